@@ -1,0 +1,57 @@
+"""The ``arm-clac`` command line: one subcommand per module in :mod:`arm_clac.commands`.
+
+Every subcommand module defines ``add_parser(subparsers)`` and ``run(args) -> int``.
+User mistakes (:class:`~arm_clac.errors.ArmClacError`, bad flags) become one line on
+stderr and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+from typing import NoReturn
+
+from arm_clac import __version__
+from arm_clac.errors import ArmClacError
+
+COMMANDS: tuple[str, ...] = ()
+"""Subcommand modules under ``arm_clac.commands``, in the order ``--help`` lists them."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``arm-clac <cmd>: error: <message>`` and exit 2."""
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser with every registered subcommand."""
+    parser = OneLineParser(prog="arm-clac", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"arm-clac {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
+    for name in COMMANDS:
+        module = importlib.import_module(f"arm_clac.commands.{name.replace('-', '_')}")
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``arm-clac`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except ArmClacError as exc:
+        print(f"arm-clac {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"arm-clac {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,60 @@
+"""Where the shipped assets and experiment configs live, installed or from a checkout.
+
+A wheel carries the repository's top-level ``assets/`` and ``experiments/`` as
+``arm_clac/_assets`` and ``arm_clac/_experiments`` (see ``pyproject.toml``); a source
+checkout or an editable install finds them beside the package.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from arm_clac.errors import ConfigError
+
+_PACKAGE = Path(__file__).resolve().parent
+
+
+def _find(installed: str, checkout: str) -> Path:
+    for candidate in (_PACKAGE / installed, _PACKAGE.parent / checkout):
+        if candidate.is_dir():
+            return candidate
+    raise FileNotFoundError(f"arm_clac data folder {checkout!r} not found beside {_PACKAGE}")
+
+
+def assets_dir() -> Path:
+    """Folder holding the shipped robot descriptions (MJCF, URDF)."""
+    return _find("_assets", "assets")
+
+
+def experiments_dir() -> Path:
+    """Folder holding the shipped experiment configs (TOML)."""
+    return _find("_experiments", "experiments")
+
+
+def asset(name: str) -> Path:
+    """Path of a shipped asset, e.g. ``asset("two_link_arm.xml")``."""
+    path = assets_dir() / name
+    if not path.is_file():
+        names = sorted(p.name for p in assets_dir().iterdir() if p.is_file())
+        raise ConfigError(f"no shipped asset {name!r}; shipped: {', '.join(names)}")
+    return path
+
+
+def experiment(name: str) -> Path:
+    """Path of a shipped experiment config, e.g. ``experiment("case_a.toml")``."""
+    path = experiments_dir() / name
+    if not path.is_file():
+        names = sorted(p.name for p in experiments_dir().glob("*.toml"))
+        raise ConfigError(f"no shipped experiment {name!r}; shipped: {', '.join(names)}")
+    return path
+
+
+def resolve_model_path(model: str | Path) -> Path:
+    """Resolve a user's model argument: an existing file, else a shipped asset name."""
+    p = Path(model)
+    if p.is_file():
+        return p
+    shipped = assets_dir() / str(model)
+    if shipped.is_file():
+        return shipped
+    return p  # the loader reports the missing file with its path
