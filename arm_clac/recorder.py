@@ -164,6 +164,23 @@ def _check_signal_name(name: str) -> None:
         )
 
 
+def _check_trace(run: str, trace: Trace) -> None:
+    """Refuse a trace whose arrays do not match its specs (rerun would drop them)."""
+    n = len(trace)
+    if trace.step.ndim != 1:
+        raise ConfigError(f"run {run!r}: step must be (N,), got {trace.step.shape}")
+    if set(trace.signals) != set(trace.specs):
+        raise ConfigError(
+            f"run {run!r}: signals {sorted(trace.signals)} do not match specs {sorted(trace.specs)}"
+        )
+    for name, spec in trace.specs.items():
+        shape = np.shape(trace.signals[name])
+        if shape != (n, spec.width):
+            raise ConfigError(
+                f"run {run!r}: signal {name!r} has shape {shape}, expected {(n, spec.width)}"
+            )
+
+
 def _shade(color: tuple[int, int, int], k: int, n: int) -> tuple[int, int, int]:
     """Component ``k`` of ``n`` of a run: the run colour, lightened/darkened across k."""
     if n <= 1:
@@ -274,11 +291,13 @@ def _log_series(
             colors=[_shade(color, k, width) for k in range(width)],
         ),
         static=True,
+        strict=True,
     )
     rec.send_columns(
         path,
         indexes=_time_indexes(step, dt_ns),
         columns=rr.Scalars.columns(scalars=np.ascontiguousarray(values, dtype=np.float64)),
+        strict=True,
     )
 
 
@@ -325,12 +344,16 @@ def write_recording(
     path = Path(path)
     if not path.parent.is_dir():
         raise OutputError(f"{path}: folder {path.parent} does not exist")
+    if path.is_dir():
+        raise OutputError(f"{path}: is a directory, expected a .rrd file path")
     if not (np.isfinite(pose_rate) and pose_rate > 0):
         raise ConfigError(f"pose_rate must be a finite number > 0 [Hz], got {pose_rate!r}")
     offset = np.asarray(arm_offset, dtype=float)
     if offset.shape != (3,) or not np.all(np.isfinite(offset)):
         raise ConfigError(f"arm_offset must be 3 finite numbers [m], got {arm_offset!r}")
     ents = entity_names(list(runs))
+    for run, trace in runs.items():
+        _check_trace(run, trace)
     statics = {k: np.asarray(v, dtype=np.float64).reshape(-1) for k, v in (static or {}).items()}
     specs: dict[str, SignalSpec] = {}
     for trace in runs.values():
@@ -352,12 +375,15 @@ def write_recording(
     except Exception as exc:  # rerun raises plain RuntimeError/OSError for I/O failures
         raise OutputError(f"{path}: cannot write: {exc}") from None
     try:
-        rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True, strict=True)
         for i, (run, trace) in enumerate(runs.items()):
             ent, color = ents[run], RUN_COLORS[i % len(RUN_COLORS)]
             dt_ns = _dt_ns(trace.dt, run)
             rec.log(
-                f"/{ent}/run_info", rr.AnyValues(run_name=run, index=i, dt=trace.dt), static=True
+                f"/{ent}/run_info",
+                rr.AnyValues(run_name=run, index=i, dt=trace.dt),
+                static=True,
+                strict=True,
             )
             for name, spec in trace.specs.items():
                 _log_series(
@@ -381,6 +407,7 @@ def write_recording(
                         rr.TimeColumn("time", duration=t_ns.astype("timedelta64[ns]")),
                     ],
                     columns=rr.TextLog.columns(text=names, level=["INFO"] * len(names)),
+                    strict=True,
                 )
             if arm is not None and run in arm.points:
                 _log_arm(rec, f"/{ent}/arm", run, trace, arm, color, pose_rate, i * offset)
@@ -420,12 +447,14 @@ def _log_arm(
         rr.Transform3D(translation=offset),
         rr.LineStrips3D.from_fields(radii=[arm.radius], colors=[color], labels=[run]),
         static=True,
+        strict=True,
     )
     if np.any(keep):
         rec.send_columns(
             path,
             indexes=_time_indexes(step[keep], _dt_ns(trace.dt, run)),
             columns=rr.LineStrips3D.columns(strips=points[keep]),
+            strict=True,
         )
 
 
@@ -515,6 +544,9 @@ def read_recording(path: Path) -> dict[str, RecordedRun]:
             )
             if leaf == "\0arm":
                 arm_signal = sig
+            elif not len(sig) and (ent, leaf) in labels:
+                empty = np.zeros((0, len(labels[(ent, leaf)])))
+                signals[leaf] = RecordedSignal(sig.step, sig.time_ns, empty)
             else:
                 signals[leaf] = sig
         out[name] = RecordedRun(
