@@ -183,30 +183,18 @@ def _save(fig: Figure, path: Path, dpi: int) -> None:
     fig.savefig(path, dpi=dpi)
 
 
-def plot_run(
-    path: Path,
+def run_figure(
     trace: Trace,
     panels: Sequence[Panel],
     title: str,
     *,
     columns: int | None = None,
     max_points: int = MAX_POINTS,
-    dpi: int = 110,
-) -> None:
-    """Draw one run as a multi-panel PNG (the paper's Figs. 7–9 layout).
-
-    Args:
-        path: Output ``.png`` (its folder must exist).
-        trace: The run.
-        panels: One subplot each, in order (row-major when ``columns > 1``).
-        title: Figure title.
-        columns: Subplot columns; None: 1 for up to three panels, else 2.
-        max_points: Upper bound on points drawn per line.
-        dpi: Resolution of the PNG.
+) -> Figure:
+    """The figure of :func:`plot_run`, not yet saved (one axes per panel, in order).
 
     Raises:
         ConfigError: No panels, or a panel names a signal or component the trace lacks.
-        OutputError: ``path``'s folder does not exist.
     """
     if not panels:
         raise ConfigError("plot_run needs at least one panel")
@@ -234,11 +222,39 @@ def plot_run(
         _events(ax, trace.events, label=i == 0)
         if panel.legend:
             ax.legend(fontsize=7, ncols=min(4, max(1, len(ax.lines) // 4)), loc="upper right")
+    return fig
+
+
+def plot_run(
+    path: Path,
+    trace: Trace,
+    panels: Sequence[Panel],
+    title: str,
+    *,
+    columns: int | None = None,
+    max_points: int = MAX_POINTS,
+    dpi: int = 110,
+) -> None:
+    """Draw one run as a multi-panel PNG (the paper's Figs. 7–9 layout).
+
+    Args:
+        path: Output ``.png`` (its folder must exist).
+        trace: The run.
+        panels: One subplot each, in order (row-major when ``columns > 1``).
+        title: Figure title.
+        columns: Subplot columns; None: 1 for up to three panels, else 2.
+        max_points: Upper bound on points drawn per line.
+        dpi: Resolution of the PNG.
+
+    Raises:
+        ConfigError: No panels, or a panel names a signal or component the trace lacks.
+        OutputError: ``path``'s folder does not exist.
+    """
+    fig = run_figure(trace, panels, title, columns=columns, max_points=max_points)
     _save(fig, path, dpi)
 
 
-def plot_comparison(
-    path: Path,
+def comparison_figure(
     runs: Mapping[str, Trace],
     signal: str,
     *,
@@ -249,39 +265,28 @@ def plot_comparison(
     ylabel: str | None = None,
     title: str = "",
     max_points: int = MAX_POINTS,
-    dpi: int = 110,
-) -> None:
-    """Overlay one signal of several runs, run ``i`` in colour ``i``.
-
-    One subplot per selected component (or a single one of ``‖signal‖`` with ``norm``).
-    The events of every run are drawn as vertical dashed lines (once per distinct time).
-
-    Args:
-        path: Output ``.png`` (its folder must exist).
-        runs: Run name → trace, in legend order.
-        signal: Signal to compare.
-        components: Component indices (None: all); ignored with ``norm``.
-        reference: Signal drawn black dashed from the first run that has it (e.g. the
-            reference ``q_ref`` shared by all runs, or the true θ).
-        norm: Plot the Euclidean norm over components per sample instead.
-        log_scale: Logarithmic y axis.
-        ylabel: Y label; None: the signal name and unit.
-        title: Figure title; default: the signal name.
-        max_points: Upper bound on points drawn per line.
-        dpi: Resolution of the PNG.
+) -> Figure:
+    """The figure of :func:`plot_comparison`, not yet saved (one axes per component).
 
     Raises:
-        ConfigError: No runs, or a run lacks ``signal``/the components.
-        OutputError: ``path``'s folder does not exist.
+        ConfigError: No runs, a run lacks ``signal`` or the components, or no run has
+            ``reference``.
     """
     if not runs:
         raise ConfigError("plot_comparison needs at least one run")
     data = {name: _signal(tr, signal, f"run {name!r}") for name, tr in runs.items()}
-    width = next(iter(data.values())).shape[1]
+    widths = {y.shape[1] for y in data.values()}
+    if len(widths) != 1:
+        raise ConfigError(f"signal {signal!r} has different widths across runs: {sorted(widths)}")
     selected = tuple(components) if components is not None else None
-    comps = [-1] if norm else _components(selected, width, f"signal {signal!r}")
+    comps = [-1] if norm else _components(selected, widths.pop(), f"signal {signal!r}")
+    ref_trace = None
+    if reference is not None:
+        having = [tr for tr in runs.values() if reference in tr.signals]
+        if not having:
+            raise ConfigError(f"no run has the reference signal {reference!r}")
+        ref_trace = max(having, key=len)  # the longest run: a diverged one stops early
     fig, axes = _grid(len(comps), 1, title or signal)
-    ref_trace = next((tr for tr in runs.values() if reference in tr.signals), None)
     spec = next(iter(runs.values())).specs.get(signal)
     events = {t: n for tr in runs.values() for n, t in tr.events.items()}
     for ax, k in zip(axes, comps, strict=True):
@@ -302,4 +307,56 @@ def plot_comparison(
         ax.set_ylabel(ylabel if ylabel is not None else label + unit)
         _events(ax, {n: t for t, n in events.items()}, label=ax is axes[0])
         ax.legend(fontsize=7, loc="upper right")
+    return fig
+
+
+def plot_comparison(
+    path: Path,
+    runs: Mapping[str, Trace],
+    signal: str,
+    *,
+    components: Sequence[int] | None = None,
+    reference: str | None = None,
+    norm: bool = False,
+    log_scale: bool = False,
+    ylabel: str | None = None,
+    title: str = "",
+    max_points: int = MAX_POINTS,
+    dpi: int = 110,
+) -> None:
+    """Overlay one signal of several runs as a PNG, run ``i`` in colour ``i``.
+
+    One subplot per selected component (or a single one of ``‖signal‖`` with ``norm``).
+    The events of every run are drawn as vertical dashed lines (once per distinct time).
+
+    Args:
+        path: Output ``.png`` (its folder must exist).
+        runs: Run name → trace, in legend order.
+        signal: Signal to compare (same width in every run).
+        components: Component indices (None: all); ignored with ``norm``.
+        reference: Signal drawn black dashed, taken from the longest run that has it
+            (e.g. the reference ``q_ref`` shared by all runs, or the true θ).
+        norm: Plot the Euclidean norm over components per sample instead.
+        log_scale: Logarithmic y axis.
+        ylabel: Y label; None: the component label and unit.
+        title: Figure title; default: the signal name.
+        max_points: Upper bound on points drawn per line.
+        dpi: Resolution of the PNG.
+
+    Raises:
+        ConfigError: No runs, a run lacks ``signal`` or the components, or no run has
+            ``reference``.
+        OutputError: ``path``'s folder does not exist.
+    """
+    fig = comparison_figure(
+        runs,
+        signal,
+        components=components,
+        reference=reference,
+        norm=norm,
+        log_scale=log_scale,
+        ylabel=ylabel,
+        title=title,
+        max_points=max_points,
+    )
     _save(fig, path, dpi)

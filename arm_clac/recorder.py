@@ -276,18 +276,18 @@ def _dt_ns(dt: float, run: str) -> int:
 def _log_series(
     rec: rr.RecordingStream,
     path: str,
-    run: str,
-    labels: Sequence[str],
+    names: Sequence[str],
     color: tuple[int, int, int],
     step: np.ndarray,
     dt_ns: int,
     values: np.ndarray,
 ) -> None:
-    width = len(labels)
+    """Static series names/colours, then all (N, width) samples in one ``send_columns``."""
+    width = len(names)
     rec.log(
         path,
         rr.SeriesLines(
-            names=[f"{run}: {lab}" for lab in labels],
+            names=list(names),
             colors=[_shade(color, k, width) for k in range(width)],
         ),
         static=True,
@@ -385,18 +385,13 @@ def write_recording(
                 static=True,
                 strict=True,
             )
-            for name, spec in trace.specs.items():
-                _log_series(
-                    rec, f"/{ent}/{name}", run, spec.labels, color, trace.step, dt_ns,
-                    trace.signals[name],
-                )  # fmt: skip
-            if len(trace) and statics:
+            series = [(name, trace.step, trace.signals[name]) for name in trace.specs]
+            if len(trace):
                 ends = np.asarray([trace.step[0], trace.step[-1]], dtype=np.int64)
-                for name, vec in statics.items():
-                    _log_series(
-                        rec, f"/{ent}/{name}", run, specs[name].labels, color, ends, dt_ns,
-                        np.vstack([vec, vec]),
-                    )  # fmt: skip
+                series += [(name, ends, np.vstack([v, v])) for name, v in statics.items()]
+            for name, step, values in series:
+                labels = [f"{run}: {lab}" for lab in specs[name].labels]
+                _log_series(rec, f"/{ent}/{name}", labels, color, step, dt_ns, values)
             if trace.events:
                 names = list(trace.events)
                 t_ns = np.asarray([round(trace.events[n] * 1e9) for n in names], dtype=np.int64)
