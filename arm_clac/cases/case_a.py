@@ -1,0 +1,389 @@
+"""Case A (paper §IV-A): the forgetting variants compared on a MuJoCo arm at 1 kHz.
+
+A run of the comparison is a pure function of its :class:`ArmExperimentConfig`: the config
+is validated and the robot loaded (:func:`prepare`) before anything touches the disk;
+each variant then runs on a fresh plant, controller and estimator (:func:`run_variant`);
+:func:`write_outputs` writes ``metrics.json``, ``config.toml``, ``<experiment>.rrd`` and
+the figures into a folder.
+
+The shipped ``experiments/case_a.toml`` is the paper's experiment: two-link arm, the
+paper's 7-parameter regressor (computed from Pinocchio), variants ``none`` (A.I),
+``uniform`` (A.II) and ``spectral`` (A.III).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from arm_clac.adaptive_law import AdaptiveLawConfig, CompositeAdaptiveLaw
+from arm_clac.config import dump_toml, from_mapping, load_toml, to_mapping
+from arm_clac.controller import CompositeLearningController, ControllerConfig
+from arm_clac.errors import ConfigError
+from arm_clac.estimators import EstimatorConfig, check_variant, make_estimator
+from arm_clac.figures import Panel, plot_comparison, plot_run
+from arm_clac.metrics import RunMetrics, format_table, summarize_run, write_metrics
+from arm_clac.outputs import check_output_dir, staged_output
+from arm_clac.paths import resolve_model_path
+from arm_clac.recorder import ArmGeometry, write_recording
+from arm_clac.reference import Reference, ReferenceConfig
+from arm_clac.regressor import make_regressor
+from arm_clac.robot import RobotModel, load_robot
+from arm_clac.simulation import (
+    ClosedLoopResult,
+    DivergenceConfig,
+    SimulationConfig,
+    arm_signal_specs,
+    run_closed_loop,
+)
+
+RegressorKind = Literal["paper", "base", "standard"]
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """Which arm, and how its dynamics are parameterised.
+
+    Attributes:
+        model: MJCF or URDF path, or the name of a shipped asset (``two_link_arm.xml``).
+        regressor: ``paper`` (the paper's 7 parameters, two-link arm only), ``base``
+            (identifiable combinations) or ``standard`` (10 per body + friction).
+    """
+
+    model: str = "two_link_arm.xml"
+    regressor: RegressorKind = "paper"
+
+    def __post_init__(self) -> None:
+        if self.regressor not in ("paper", "base", "standard"):
+            raise ConfigError(
+                f"unknown robot.regressor {self.regressor!r}; choose one of: base, paper, standard"
+            )
+
+
+@dataclass(frozen=True)
+class InitialConfig:
+    """Initial conditions the paper leaves open.
+
+    Attributes:
+        q0: Initial joint positions [rad]; None: the reference's ``q_r(0)``.
+        qd0: Initial joint velocities [rad/s]; None: zero.
+        theta_hat0: Initial estimate θ̂(0); None: zero.
+    """
+
+    q0: tuple[float, ...] | None = None
+    qd0: tuple[float, ...] | None = None
+    theta_hat0: tuple[float, ...] | None = None
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    """What is written besides ``metrics.json`` and ``config.toml``.
+
+    Attributes:
+        recording: Write the Rerun recording ``<experiment>.rrd``.
+        figures: Write the PNG figures.
+        pose_rate: Rate [Hz] at which the arm's 3-D pose is logged to Rerun.
+    """
+
+    recording: bool = True
+    figures: bool = True
+    pose_rate: float = 50.0
+
+
+@dataclass(frozen=True)
+class ArmExperimentConfig:
+    """Everything a forgetting-variant comparison on an arm depends on.
+
+    Attributes:
+        experiment: Name of the experiment (output file names, metrics).
+        variants: LRE variants to compare, in order (registry names).
+        robot: The arm and its parameterisation.
+        simulation: Duration, control period, plant integrator.
+        controller: Feedback gains and regression filter.
+        adaptive_law: γ, k_θ, μ and the discretisation of the θ̂ update.
+        estimator: σ_min, σ_max, β, ε, ... of the LRE variants.
+        reference: The joint reference.
+        initial: Initial state and estimate.
+        divergence: Bounds that stop a diverging run.
+        output: Recording and figures.
+    """
+
+    experiment: str = "case_a"
+    variants: tuple[str, ...] = ("none", "uniform", "spectral")
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    adaptive_law: AdaptiveLawConfig = field(default_factory=AdaptiveLawConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
+    initial: InitialConfig = field(default_factory=InitialConfig)
+    divergence: DivergenceConfig = field(default_factory=DivergenceConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+
+    def __post_init__(self) -> None:
+        if not self.variants:
+            raise ConfigError("variants must name at least one LRE variant")
+        for v in self.variants:
+            check_variant(v, "variant")
+        if len(set(self.variants)) != len(self.variants):
+            raise ConfigError(f"variants must not repeat, got {list(self.variants)}")
+        if not self.experiment.replace("_", "").replace("-", "").isalnum():
+            raise ConfigError(
+                f"experiment must be letters, digits, '_' or '-', got {self.experiment!r}"
+            )
+
+
+def load_config(path: str | Path) -> ArmExperimentConfig:
+    """Parse and validate an arm-comparison TOML file."""
+    return from_mapping(ArmExperimentConfig, load_toml(path), where="")
+
+
+def with_overrides(config: ArmExperimentConfig, **changes: Any) -> ArmExperimentConfig:
+    """A copy of ``config`` with dotted-path overrides, e.g. ``{"simulation.duration": 5}``.
+
+    Each override is re-validated through :func:`~arm_clac.config.from_mapping`.
+    """
+    data = to_mapping(config)
+    for dotted, value in changes.items():
+        node = data
+        *parents, leaf = dotted.split(".")
+        for key in parents:
+            node = node[key]
+        node[leaf] = value
+    return from_mapping(ArmExperimentConfig, _drop_none(data))
+
+
+def _drop_none(data: dict[str, Any]) -> dict[str, Any]:
+    return {
+        k: _drop_none(v) if isinstance(v, dict) else v for k, v in data.items() if v is not None
+    }
+
+
+@dataclass
+class ArmSetup:
+    """A validated comparison, ready to run: the loaded arm and everything derived.
+
+    Attributes:
+        config: The configuration.
+        robot: The arm in both engines.
+        q0: (n,) initial joint positions [rad].
+        qd0: (n,) initial joint velocities [rad/s].
+        theta_hat0: (p,) initial estimate.
+    """
+
+    config: ArmExperimentConfig
+    robot: RobotModel
+    q0: np.ndarray
+    qd0: np.ndarray
+    theta_hat0: np.ndarray
+    regressor_factory: Callable[[], Any] = field(repr=False, default=lambda: None)
+    theta_true: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    param_names: tuple[str, ...] = ()
+
+    def reference(self) -> Reference:
+        """A fresh reference object for the arm."""
+        return self.config.reference.build(len(self.robot.joint_names))
+
+
+def _vector(name: str, value: tuple[float, ...] | None, n: int, default: np.ndarray) -> np.ndarray:
+    if value is None:
+        return default
+    if len(value) != n:
+        raise ConfigError(f"{name} must have {n} entries, got {len(value)}")
+    return np.asarray(value, dtype=float)
+
+
+def prepare(config: ArmExperimentConfig) -> ArmSetup:
+    """Load the arm, build the regressor and check every size; touches no output.
+
+    Raises:
+        ConfigError: a setting does not fit the arm (e.g. wrong length of ``initial.q0``).
+        ModelError: the arm cannot be loaded or its engines disagree.
+    """
+    robot = load_robot(resolve_model_path(config.robot.model))
+    regressor = make_regressor(robot, config.robot.regressor)
+    n, p = len(robot.joint_names), regressor.n_params
+    reference = config.reference.build(n)
+    q_r, qd_r, qdd_r = np.zeros(n), np.zeros(n), np.zeros(n)
+    reference.evaluate(0.0, q_r, qd_r, qdd_r)
+    init = config.initial
+    return ArmSetup(
+        config=config,
+        robot=robot,
+        q0=_vector("initial.q0", init.q0, n, q_r),
+        qd0=_vector("initial.qd0", init.qd0, n, np.zeros(n)),
+        theta_hat0=_vector("initial.theta_hat0", init.theta_hat0, p, np.zeros(p)),
+        regressor_factory=lambda: make_regressor(robot, config.robot.regressor),
+        theta_true=np.array(regressor.theta_true, dtype=float),
+        param_names=tuple(regressor.param_names),
+    )
+
+
+@dataclass(frozen=True)
+class VariantResult:
+    """One variant's run: its closed-loop result and its metrics."""
+
+    variant: str
+    result: ClosedLoopResult
+    metrics: RunMetrics
+
+
+def run_variant(
+    setup: ArmSetup, variant: str, progress: Callable[[float], None] | None = None
+) -> VariantResult:
+    """Run one LRE variant on a fresh plant, controller and estimator."""
+    cfg = setup.config
+    dt = cfg.simulation.dt
+    p = len(setup.theta_true)
+    estimator = make_estimator(variant, p, cfg.estimator, dt=dt)
+    law = CompositeAdaptiveLaw(p, dt, cfg.adaptive_law, setup.theta_hat0)
+    controller = CompositeLearningController(
+        setup.regressor_factory(), setup.reference(), estimator, law, cfg.controller, dt
+    )
+    robot = setup.robot
+    result = run_closed_loop(
+        robot.mj_model,
+        robot.mj_qpos_index,
+        robot.mj_dof_index,
+        np.array([robot.mj_model.joint(j).id for j in robot.joint_names]),
+        controller,
+        setup.theta_true,
+        setup.q0,
+        setup.qd0,
+        cfg.simulation,
+        cfg.divergence,
+        arm_signal_specs(robot.joint_names, setup.param_names),
+        progress,
+    )
+    trace = result.trace
+    div = result.divergence
+    metrics = summarize_run(
+        time=trace.time,
+        tracking_error=trace["error"],
+        eigenvalues=trace["eigenvalues"],
+        excitation_matrix_final=np.array(estimator.W),
+        theta_true=setup.theta_true,
+        theta_hat_final=trace["theta_hat"][-1],
+        threshold=cfg.estimator.rank_threshold,
+        wall_time=result.wall_time,
+        divergence_time=None if div is None else div.time,
+        divergence_reason=None if div is None else div.reason,
+        extra={
+            "variant": variant,
+            "max_step_growth": controller.max_step_growth,
+            "steps": len(trace) - 1,
+        },
+    )
+    return VariantResult(variant, result, metrics)
+
+
+def figure_panels(p: int) -> list[Panel]:
+    """The paper's Figs. 7–9 layout: q and q_r, e, τ, λ_min/λ_max(W), Ĥ vs H."""
+    return [
+        Panel(("q",), reference=("q_ref",), title="joint angles q (solid) and q_r (dashed)"),
+        Panel(("error",), title="tracking error e"),
+        Panel(("tau",), title="torque τ"),
+        Panel(("eigenvalues",), components=(0, p - 1), title="λ_min and λ_max of W"),
+        Panel(("H_hat",), reference=("H",), title="Ĥ (solid) and H (dashed)"),
+        Panel(("param_error",), title="‖θ̃‖ on the excited / unexcited subspace"),
+    ]
+
+
+def write_outputs(out: Path, setup: ArmSetup, results: dict[str, VariantResult]) -> dict[str, Any]:
+    """Write metrics, resolved config, recording and figures of a comparison into ``out``."""
+    cfg = setup.config
+    name = cfg.experiment
+    runs = {v: r.metrics for v, r in results.items()}
+    data = write_metrics(
+        out / "metrics.json",
+        experiment=name,
+        dt=cfg.simulation.dt,
+        duration=cfg.simulation.duration,
+        runs=runs,
+        extra={
+            "robot": str(setup.robot.path),
+            "joints": list(setup.robot.joint_names),
+            "regressor": cfg.robot.regressor,
+            "param_names": list(setup.param_names),
+            "sigma_max": cfg.estimator.sigma_max,
+        },
+    )
+    (out / "config.toml").write_text(dump_toml(to_mapping(cfg)))
+    traces = {v: r.result.trace for v, r in results.items()}
+    if cfg.output.recording:
+        write_recording(
+            out / f"{name}.rrd",
+            f"arm_clac.{name}",
+            traces,
+            arm=ArmGeometry(points={v: r.result.arm_points for v, r in results.items()}),
+            static={"theta_true": setup.theta_true},
+            pose_rate=cfg.output.pose_rate,
+        )
+    if cfg.output.figures:
+        p = len(setup.theta_true)
+        for v, trace in traces.items():
+            plot_run(out / f"{name}_{v}.png", trace, figure_panels(p), f"{name}: {v}")
+        plot_comparison(out / f"{name}_eigenvalues.png", traces, "eigenvalues")
+    return data
+
+
+class Progress:
+    """A one-line progress bar on stderr (silent when disabled or not a terminal)."""
+
+    def __init__(self, label: str, enabled: bool) -> None:
+        self.label = label
+        self.enabled = enabled and sys.stderr.isatty()
+        self._last = -1
+
+    def __call__(self, fraction: float) -> None:
+        """Show ``fraction`` ∈ [0, 1] done."""
+        if not self.enabled:
+            return
+        pct = int(100 * fraction)
+        if pct == self._last:
+            return
+        self._last = pct
+        bar = "#" * (pct // 4)
+        end = "\n" if pct >= 100 else ""
+        sys.stderr.write(f"\r{self.label:<12} [{bar:<25}] {pct:3d}%{end}")
+        sys.stderr.flush()
+
+
+def run_comparison(
+    config: ArmExperimentConfig, out: Path, *, overwrite: bool = False, progress: bool = False
+) -> tuple[dict[str, Any], str]:
+    """Run every variant of ``config`` and write the outputs into the folder ``out``.
+
+    Everything is validated (config, arm, output folder) before the first run; the outputs
+    are staged and moved into ``out`` only when complete.
+
+    Returns:
+        The metrics object written to ``metrics.json`` and the summary table.
+    """
+    setup = prepare(config)
+    check_output_dir(out, overwrite)
+    with staged_output(out, overwrite) as stage:
+        results = {v: run_variant(setup, v, Progress(v, progress)) for v in config.variants}
+        data = write_outputs(stage, setup, results)
+    return data, format_table({v: r.metrics for v, r in results.items()})
+
+
+__all__ = [
+    "ArmExperimentConfig",
+    "ArmSetup",
+    "InitialConfig",
+    "OutputConfig",
+    "RobotConfig",
+    "VariantResult",
+    "load_config",
+    "prepare",
+    "run_comparison",
+    "run_variant",
+    "with_overrides",
+    "write_outputs",
+]

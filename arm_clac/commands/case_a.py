@@ -1,0 +1,72 @@
+"""``arm-clac case-a``: the paper's Case A comparison (shortcut for ``experiments/case_a.toml``)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from arm_clac.cases.case_a import ArmExperimentConfig, load_config, run_comparison, with_overrides
+from arm_clac.errors import ConfigError
+from arm_clac.outputs import default_run_dir
+from arm_clac.paths import experiment
+
+
+def add_common_arguments(p: argparse.ArgumentParser) -> None:
+    """Flags shared by every arm comparison command."""
+    p.add_argument("--out", type=Path, help="output folder (default: runs/<experiment>-<time>)")
+    p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
+    p.add_argument("--duration", type=float, help="simulated seconds per variant")
+    p.add_argument(
+        "--variants", help="comma-separated LRE variants (none, periodic, spectral, uniform)"
+    )
+    p.add_argument("--regressor", help="parameterisation: paper, base or standard")
+    p.add_argument("--update", help="θ̂ update discretisation: explicit (default) or semi-implicit")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Register ``case-a``."""
+    p = sub.add_parser(
+        "case-a",
+        help="run the paper's Case A comparison (two-link arm, none/uniform/spectral)",
+        description="Run the paper's Case A: the LRE forgetting variants on the two-link arm.",
+    )
+    p.add_argument("--config", type=Path, help="TOML config (default: experiments/case_a.toml)")
+    add_common_arguments(p)
+    p.set_defaults(func=run)
+
+
+def overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """Dotted-path config overrides from the common flags."""
+    changes: dict[str, Any] = {}
+    if args.duration is not None:
+        if not args.duration > 0:
+            raise ConfigError(f"--duration must be > 0 seconds, got {args.duration}")
+        changes["simulation.duration"] = args.duration
+    if args.variants is not None:
+        names = [v.strip() for v in args.variants.split(",") if v.strip()]
+        if not names:
+            raise ConfigError("--variants must name at least one variant")
+        changes["variants"] = names
+    if args.regressor is not None:
+        changes["robot.regressor"] = args.regressor
+    if args.update is not None:
+        changes["adaptive_law.discretisation"] = args.update
+    return changes
+
+
+def execute(config: ArmExperimentConfig, args: argparse.Namespace) -> int:
+    """Run a validated comparison into ``--out`` and print the table."""
+    out = args.out if args.out is not None else default_run_dir(config.experiment)
+    _, table = run_comparison(config, out, overwrite=args.overwrite, progress=not args.quiet)
+    if not args.quiet:
+        print(table)
+    print(f"wrote {out}")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run Case A from the shipped (or given) config with the flags' overrides."""
+    config = load_config(args.config if args.config is not None else experiment("case_a.toml"))
+    return execute(with_overrides(config, **overrides(args)), args)

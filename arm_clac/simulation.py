@@ -1,0 +1,279 @@
+"""The simulation loop: it owns time, steps the MuJoCo plant and samples the controller.
+
+Each control period ``dt`` (default 1 ms)::
+
+    read q_k, q̇_k  →  τ_k = controller.command(t_k, q_k, q̇_k)  →  record sample k
+    →  hold τ_k for ``substeps`` MuJoCo steps of ``dt / substeps``  →  q̈_k measured
+    →  controller.learn(q_k, q̇_k, q̈_k)  →  divergence check  →  k + 1
+
+The measured acceleration ``q̈_k`` is MuJoCo's forward-dynamics acceleration at
+``(q_k, q̇_k, τ_k)`` — what the plant integrates from — so the sampled regression
+``τ_k = Y(q_k, q̇_k, q̇_k, q̈_k) θ`` holds to the cross-engine agreement (≈1e-13 N·m). With
+one substep and the ``Euler``/``implicit``/``implicitfast`` integrators it is read after
+``mj_step`` for free; with ``RK4`` or several substeps (where ``mj_step`` leaves a later
+stage's acceleration in ``qacc``) one ``mj_forward`` per period computes it first.
+
+A divergence — a non-finite state, torque or estimate, a MuJoCo instability warning, or a
+value beyond the bounds of :class:`DivergenceConfig` — stops the run cleanly: everything up
+to the last good sample stays recorded, with the time and the reason. It is a result, not
+an exception.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+import mujoco
+import numpy as np
+
+from arm_clac.config import check_choice, check_int_range, check_positive
+from arm_clac.controller import CompositeLearningController
+from arm_clac.errors import ConfigError
+from arm_clac.trace import SignalSpec, Trace, TraceBuffer
+
+Integrator = Literal["Euler", "implicit", "implicitfast", "RK4"]
+INTEGRATORS: dict[str, int] = {
+    "Euler": int(mujoco.mjtIntegrator.mjINT_EULER),
+    "implicit": int(mujoco.mjtIntegrator.mjINT_IMPLICIT),
+    "implicitfast": int(mujoco.mjtIntegrator.mjINT_IMPLICITFAST),
+    "RK4": int(mujoco.mjtIntegrator.mjINT_RK4),
+}
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Time settings of a closed-loop run.
+
+    Attributes:
+        duration: Simulated time [s].
+        dt: Control (sampling) period [s]; τ is held over it (zero-order hold).
+        substeps: MuJoCo steps per control period; the plant timestep is ``dt/substeps``.
+        integrator: MuJoCo integrator of the plant: ``Euler`` (semi-implicit Euler with
+            implicit joint damping), ``implicitfast`` (default; MuJoCo's recommendation),
+            ``implicit`` or ``RK4``.
+    """
+
+    duration: float = 20.0
+    dt: float = 0.001
+    substeps: int = 1
+    integrator: Integrator = "implicitfast"
+
+    def __post_init__(self) -> None:
+        check_positive("simulation.duration", self.duration)
+        check_positive("simulation.dt", self.dt)
+        check_int_range("simulation.substeps", self.substeps, 1, 1000)
+        check_choice("simulation.integrator", self.integrator, INTEGRATORS)
+        if self.duration < self.dt:
+            raise ConfigError(
+                f"simulation.duration must be at least one period dt={self.dt}, got {self.duration}"
+            )
+
+    @property
+    def n_steps(self) -> int:
+        """Number of control periods, ``round(duration / dt)``."""
+        return round(self.duration / self.dt)
+
+
+@dataclass(frozen=True)
+class DivergenceConfig:
+    """Bounds beyond which a run counts as numerically diverged and is stopped.
+
+    Attributes:
+        estimate_bound: Largest allowed ``max_i |θ̂_i|``.
+        velocity_bound: Largest allowed ``max_j |q̇_j|`` [rad/s or m/s].
+        torque_bound: Largest allowed ``max_j |τ_j|`` [N·m or N].
+    """
+
+    estimate_bound: float = 1e6
+    velocity_bound: float = 1e3
+    torque_bound: float = 1e8
+
+    def __post_init__(self) -> None:
+        for name in ("estimate_bound", "velocity_bound", "torque_bound"):
+            check_positive(f"divergence.{name}", getattr(self, name))
+
+
+@dataclass(frozen=True)
+class Divergence:
+    """Why and when a run was stopped."""
+
+    time: float
+    reason: str
+
+
+@dataclass(frozen=True)
+class ClosedLoopResult:
+    """What one closed-loop run produced.
+
+    Attributes:
+        trace: Recorded signals up to the last good sample.
+        arm_points: (N, n_points, 3) world positions [m] of the joint anchors and the tool
+            point at every recorded sample (for the 3-D view).
+        divergence: Set when the run was stopped early.
+        wall_time: Wall-clock seconds spent in the loop.
+    """
+
+    trace: Trace
+    arm_points: np.ndarray
+    divergence: Divergence | None
+    wall_time: float
+
+
+def arm_signal_specs(
+    joint_names: tuple[str, ...], param_names: tuple[str, ...]
+) -> list[SignalSpec]:
+    """The signals recorded for every arm run (names are the recording's entity names)."""
+    j, p = joint_names, param_names
+    return [
+        SignalSpec("q", j, "rad", "joint positions q"),
+        SignalSpec("q_ref", j, "rad", "reference q_r"),
+        SignalSpec("error", j, "rad", "tracking error e = q − q_r"),
+        SignalSpec("tau", j, "N·m", "joint torques τ"),
+        SignalSpec("H_hat", j, "N·m", "estimate Ĥ = Y(q,q̇,v,v̇) θ̂"),
+        SignalSpec("H", j, "N·m", "true H = Y(q,q̇,v,v̇) θ"),
+        SignalSpec("theta_hat", p, "", "parameter estimate θ̂"),
+        SignalSpec(
+            "eigenvalues",
+            tuple(f"λ{i + 1}" for i in range(len(p))),
+            "",
+            "eigenvalues of W, ascending",
+        ),
+        SignalSpec("rank", ("rank",), "", "rank W (eigenvalues ≥ ε)"),
+        SignalSpec(
+            "param_error",
+            ("excited", "unexcited"),
+            "",
+            "‖θ̃_e‖ and ‖θ̃_u‖: θ − θ̂ projected on R[W] and N[W]",
+        ),
+    ]
+
+
+def _arm_point_sources(model: mujoco.MjModel, joint_ids: np.ndarray) -> tuple[np.ndarray, int]:
+    """Joint ids whose anchors are drawn, and the site (or -1: last body) of the tool point."""
+    site = model.nsite - 1 if model.nsite > 0 else -1
+    return joint_ids, site
+
+
+def run_closed_loop(
+    model: mujoco.MjModel,
+    qpos_index: np.ndarray,
+    qvel_index: np.ndarray,
+    joint_ids: np.ndarray,
+    controller: CompositeLearningController,
+    theta_true: np.ndarray,
+    q0: np.ndarray,
+    qd0: np.ndarray,
+    sim: SimulationConfig,
+    bounds: DivergenceConfig,
+    specs: list[SignalSpec],
+    progress: Callable[[float], None] | None = None,
+) -> ClosedLoopResult:
+    """Simulate one closed-loop run of an arm and record it.
+
+    Args:
+        model: The plant's MuJoCo model (copied: timestep and integrator are set on the copy).
+        qpos_index: (n,) qpos addresses of the controlled joints.
+        qvel_index: (n,) qvel addresses of the controlled joints.
+        joint_ids: (n,) MuJoCo joint ids (for the drawn anchors).
+        controller: The controller (fresh: its estimator and θ̂ at their initial values).
+        theta_true: (p,) the plant's true θ in the controller's parameterisation.
+        q0: (n,) initial joint positions [rad].
+        qd0: (n,) initial joint velocities [rad/s].
+        sim: Time settings.
+        bounds: Divergence bounds.
+        specs: The recorded signals (:func:`arm_signal_specs`).
+        progress: Called now and then with the fraction of the run done.
+
+    Returns:
+        The trace, the arm points, the divergence (if any) and the wall time.
+    """
+    m = copy.copy(model)
+    m.opt.timestep = sim.dt / sim.substeps
+    m.opt.integrator = INTEGRATORS[sim.integrator]
+    d = mujoco.MjData(m)
+    d.qpos[qpos_index] = q0
+    d.qvel[qvel_index] = qd0
+    mujoco.mj_forward(m, d)
+    forward_first = sim.substeps > 1 or sim.integrator == "RK4"
+    n_steps = sim.n_steps
+    buf = TraceBuffer(sim.dt, n_steps + 1, specs)
+    cols = {s.name: buf[s.name] for s in specs}
+    anchors, site = _arm_point_sources(m, joint_ids)
+    points = np.full((n_steps + 1, len(anchors) + 1, 3), np.nan)
+    lre, theta_hat = controller.estimator, controller.theta_hat
+    q, qd, qdd = np.zeros(len(q0)), np.zeros(len(q0)), np.zeros(len(q0))
+    theta_err = np.zeros_like(theta_true)
+    warn = d.warning
+    bad = (
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    )
+    divergence: Divergence | None = None
+    report_every = max(1, n_steps // 100)
+    start = time.perf_counter()
+    k = 0
+    for k in range(n_steps + 1):
+        t = k * sim.dt
+        q[:] = d.qpos[qpos_index]
+        qd[:] = d.qvel[qvel_index]
+        tau = controller.command(t, q, qd)
+        # -- record sample k ---------------------------------------------------------------
+        err = controller.errors
+        cols["q"][k] = q
+        cols["q_ref"][k] = controller.q_r
+        cols["error"][k] = err.e
+        cols["tau"][k] = tau
+        cols["H_hat"][k] = tau + controller.config.k_q * err.ef
+        np.matmul(controller.Y, theta_true, out=cols["H"][k])
+        cols["theta_hat"][k] = theta_hat
+        cols["eigenvalues"][k] = lre.eigenvalues
+        cols["rank"][k, 0] = lre.rank
+        np.subtract(theta_true, theta_hat, out=theta_err)
+        unexcited = lre.project_unexcited(theta_err)
+        cols["param_error"][k, 1] = math.sqrt(unexcited @ unexcited)
+        unexcited -= theta_err
+        cols["param_error"][k, 0] = math.sqrt(unexcited @ unexcited)
+        points[k, :-1] = d.xanchor[anchors]
+        points[k, -1] = d.site_xpos[site] if site >= 0 else d.xpos[-1]
+        if k == n_steps:
+            break
+        if not np.all(np.isfinite(tau)) or np.max(np.abs(tau)) > bounds.torque_bound:
+            divergence = Divergence(t, f"torque beyond {bounds.torque_bound:g} or not finite")
+            break
+        # -- plant: hold τ_k for one control period ------------------------------------------
+        d.ctrl[:] = tau
+        if forward_first:
+            mujoco.mj_forward(m, d)
+            qdd[:] = d.qacc[qvel_index]
+            for _ in range(sim.substeps):
+                mujoco.mj_step(m, d)
+        else:
+            mujoco.mj_step(m, d)
+            qdd[:] = d.qacc[qvel_index]
+        controller.learn(q, qd, qdd)
+        # -- divergence checks (at t_{k+1}) --------------------------------------------------
+        t_next = (k + 1) * sim.dt
+        if any(warn[w].number > 0 for w in bad):
+            divergence = Divergence(t_next, "MuJoCo instability warning (bad qacc/qpos/qvel)")
+        elif not (np.all(np.isfinite(theta_hat)) and np.all(np.isfinite(lre.eigenvalues))):
+            divergence = Divergence(t_next, "estimate or excitation matrix not finite")
+        elif np.max(np.abs(theta_hat)) > bounds.estimate_bound:
+            divergence = Divergence(t_next, f"|θ̂| beyond {bounds.estimate_bound:g}")
+        elif np.max(np.abs(d.qvel)) > bounds.velocity_bound:
+            divergence = Divergence(t_next, f"|q̇| beyond {bounds.velocity_bound:g}")
+        if divergence is not None:
+            break
+        if progress is not None and k % report_every == 0:
+            progress(k / n_steps)
+    wall = time.perf_counter() - start
+    if progress is not None:
+        progress(1.0)
+    n_samples = k + 1
+    trace = buf.finish(n_samples)
+    return ClosedLoopResult(trace, points[:n_samples].copy(), divergence, wall)
