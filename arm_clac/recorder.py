@@ -321,7 +321,9 @@ def write_recording(
 
     Args:
         path: Output ``.rrd`` file (its folder must exist; an existing file is replaced).
-        application_id: Rerun application id (e.g. ``"arm_clac.case_b"``).
+        application_id: Rerun application id (e.g. ``"arm_clac.case_b"``); characters
+            other than ``[A-Za-z0-9_-]`` become ``_`` (Rerun 0.41 would otherwise rename
+            it with a warning), so ``"arm_clac.case_b"`` is stored as ``"arm_clac_case_b"``.
         runs: Run name → trace, in display order. Runs may differ in length (a diverged
             run stops early).
         overlay: Time-series views, as for :func:`build_blueprint`; None: one per signal.
@@ -369,7 +371,9 @@ def write_recording(
     has_events = any(t.events for t in runs.values())
     blueprint = build_blueprint(list(runs), specs, overlay, arm=has_arm, events=has_events)
 
-    rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
+    # Rerun 0.41 renames (with a warning) application ids that are not entry names, e.g.
+    # "arm_clac.case_b" -> "arm_clac-case_b<hash>"; sanitise them the way run names are.
+    rec = rr.RecordingStream(entity_name(application_id), recording_id=uuid.uuid4())
     try:
         rec.save(path, default_blueprint=blueprint)
     except Exception as exc:  # rerun raises plain RuntimeError/OSError for I/O failures

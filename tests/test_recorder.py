@@ -133,6 +133,11 @@ def test_arm_pose_is_downsampled_with_the_last_sample(
         np.testing.assert_array_equal(pose.values, want.astype(np.float32))
 
 
+def test_application_id_is_an_entry_name(recording: Path) -> None:
+    (store,) = rr.chunk.RrdReader(recording).recordings()
+    assert store.application_id == "arm_clac_test"
+
+
 def test_blueprint_is_stored_with_one_overlay_view_per_quantity(recording: Path) -> None:
     assert has_blueprint(recording)
     reader = rr.chunk.RrdReader(recording)
