@@ -106,7 +106,8 @@ class CompositeAdaptiveLaw:
         r = lre.Z - lre.W @ th
         r *= self._composite_gain
         r += tracking_term
-        r -= self.config.mu * lre.project_unexcited(th)
+        if lre.rank < lre.n_params:  # W⊥ = 0 at full rank
+            r -= self.config.mu * lre.project_unexcited(th)
         return r
 
     def step(self, tracking_term: np.ndarray, lre: LinearRegressionEquation) -> np.ndarray:
@@ -122,7 +123,8 @@ class CompositeAdaptiveLaw:
             return th
         rhs = self._composite_gain * lre.Z
         rhs += tracking_term
-        rhs -= self.config.mu * lre.project_unexcited(th)
+        if lre.rank < lre.n_params:
+            rhs -= self.config.mu * lre.project_unexcited(th)
         rhs *= self.dt
         rhs += th
         th[:] = lre.solve_shifted(self.dt * self._composite_gain, rhs)

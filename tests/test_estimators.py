@@ -368,3 +368,35 @@ def test_bad_adaptive_law_config(kwargs: dict, fragment: str) -> None:
 def test_bad_initial_estimate() -> None:
     with pytest.raises(ConfigError, match="theta_hat0 must have 3 entries"):
         CompositeAdaptiveLaw(3, 0.01, None, np.zeros(2))
+
+
+@PROPERTY
+@given(
+    p=st.integers(1, 7),
+    m=st.integers(1, 7),
+    log_scale=st.floats(-3.0, 3.0),
+    rank_one=st.booleans(),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_regressor_gram_max_eigenvalue_matches_eigvalsh(
+    p: int, m: int, log_scale: float, rank_one: bool, seed: int
+) -> None:
+    rng = np.random.default_rng(seed)
+    phi = rng.normal(size=(p, m)) * 10.0**log_scale
+    if rank_one:
+        phi = np.outer(phi[:, 0], rng.normal(size=m))
+    expected = np.linalg.eigvalsh(phi @ phi.T)[-1]
+    assert regressor_gram_max_eigenvalue(phi) == pytest.approx(expected, rel=1e-12, abs=1e-300)
+    assert regressor_gram_max_eigenvalue(phi[:, 0]) == pytest.approx(phi[:, 0] @ phi[:, 0])
+
+
+def test_spectral_step_uses_the_paper_forgetting_factor() -> None:
+    rng = np.random.default_rng(6)
+    lre = SpectralForgetting(3, 0.01, CONFIG)
+    for _ in range(300):
+        phi = rng.normal(size=(3, 2)) * 4
+        lam = lre.eigenvalues.copy()
+        lre.step(phi, np.zeros(2))
+        expected = forgetting_factor(lam, regressor_gram_max_eigenvalue(phi), 5.0, 10.0)
+        np.testing.assert_allclose(lre.forgetting_rates, expected, rtol=1e-15)
+    assert lre.eigenvalues[-1] > CONFIG.sigma_min  # forgetting was active

@@ -37,6 +37,7 @@ The estimator is plain NumPy: it never imports MuJoCo, Pinocchio or Rerun.
 from __future__ import annotations
 
 import abc
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -280,8 +281,9 @@ class LinearRegressionEquation(abc.ABC):
 def regressor_gram_max_eigenvalue(regressor: np.ndarray) -> float:
     """``λ_max(Φ Φᵀ)`` of a (p,) or (p, m) regressor, via the smaller Gram matrix.
 
-    Closed form for ``m ≤ 2`` (no decomposition); ``eigvalsh`` of the (min(p, m))² Gram
-    matrix otherwise. This is a decomposition of the *regressor's* Gram matrix, not of W.
+    ``λ_max(Φ Φᵀ) = λ_max(Φᵀ Φ)``; for ``min(p, m) ≤ 3`` a closed form of the largest
+    eigenvalue of that Gram matrix is used (no decomposition), else ``eigvalsh``. This is
+    the *regressor's* Gram matrix, not W: it costs no eigendecomposition of W.
 
     Returns:
         The largest eigenvalue (≥ 0).
@@ -289,14 +291,30 @@ def regressor_gram_max_eigenvalue(regressor: np.ndarray) -> float:
     phi = regressor
     if phi.ndim == 1:
         return float(phi @ phi)
-    m = phi.shape[1]
-    if m == 1:
-        return float(np.sum(phi * phi))
-    if m == 2:
-        a = float(phi[:, 0] @ phi[:, 0])
-        c = float(phi[:, 1] @ phi[:, 1])
-        b = float(phi[:, 0] @ phi[:, 1])
-        half = 0.5 * (a - c)
-        return 0.5 * (a + c) + float(np.hypot(half, b))
-    gram = phi.T @ phi if m <= phi.shape[0] else phi @ phi.T
+    gram = phi.T @ phi if phi.shape[1] <= phi.shape[0] else phi @ phi.T
+    size = gram.shape[0]
+    if size == 1:
+        return float(gram[0, 0])
+    if size == 2:
+        a, b, c = float(gram[0, 0]), float(gram[0, 1]), float(gram[1, 1])
+        return 0.5 * (a + c) + math.hypot(0.5 * (a - c), b)
+    if size == 3:
+        return _symmetric3_max_eigenvalue(gram)
     return float(np.linalg.eigvalsh(gram)[-1])
+
+
+def _symmetric3_max_eigenvalue(a: np.ndarray) -> float:
+    """Largest eigenvalue of a symmetric 3×3 matrix (trigonometric closed form, Smith 1961)."""
+    a00, a01, a02 = float(a[0, 0]), float(a[0, 1]), float(a[0, 2])
+    a11, a12, a22 = float(a[1, 1]), float(a[1, 2]), float(a[2, 2])
+    off = a01 * a01 + a02 * a02 + a12 * a12
+    q = (a00 + a11 + a22) / 3.0
+    d0, d1, d2 = a00 - q, a11 - q, a22 - q
+    p2 = d0 * d0 + d1 * d1 + d2 * d2 + 2.0 * off
+    if p2 <= 1e-300 or off <= 1e-32 * p2:
+        return max(a00, a11, a22)
+    p = math.sqrt(p2 / 6.0)
+    # det((A − qI)/p) / 2, clamped against round-off to [−1, 1]
+    det = d0 * (d1 * d2 - a12 * a12) - a01 * (a01 * d2 - a12 * a02) + a02 * (a01 * a12 - d1 * a02)
+    r = min(1.0, max(-1.0, det / (2.0 * p * p * p)))
+    return q + 2.0 * p * math.cos(math.acos(r) / 3.0)

@@ -36,6 +36,10 @@ def forgetting_factor(
 ) -> np.ndarray:
     """The paper's forgetting factor β(λ_k) (eq. forgetting), vectorised.
 
+    ``λ_max(ΦΦᵀ)/2 · (sat((λ − c)/w) + 1)`` for ``λ > σ_min``, 0 otherwise, computed in the
+    equivalent form ``λ_max(ΦΦᵀ) · min(max((λ − σ_min)/(σ_max − σ_min), 0), 1)``
+    (``(λ − c)/w + 1 = (λ − σ_min)/w`` and ``2w = σ_max − σ_min``).
+
     Args:
         eigenvalues: (p,) eigenvalues λ_k of W.
         regressor_max_eigenvalue: ``λ_max(Φ Φᵀ)`` of the current sample.
@@ -46,10 +50,8 @@ def forgetting_factor(
         (p,) β(λ_k) [1/s · units of W]: 0 for ``λ_k ≤ σ_min``, ``λ_max(ΦΦᵀ)`` for
         ``λ_k ≥ σ_max``, linear in between.
     """
-    center = 0.5 * (sigma_max + sigma_min)
-    width = 0.5 * (sigma_max - sigma_min)
-    sat = np.clip((eigenvalues - center) / width, -1.0, 1.0)
-    return 0.5 * regressor_max_eigenvalue * (sat + 1.0)
+    excess = np.maximum(eigenvalues - sigma_min, 0.0)
+    return regressor_max_eigenvalue * np.minimum(excess / (sigma_max - sigma_min), 1.0)
 
 
 class SpectralForgetting(LinearRegressionEquation):
@@ -64,24 +66,25 @@ class SpectralForgetting(LinearRegressionEquation):
 
     def _check_config(self) -> None:
         self.forgetting_rates = np.zeros(self.n_params)
-        self._ratio = np.zeros(self.n_params)
+        self._inv_band = 1.0 / (self.config.sigma_max - self.config.sigma_min)
 
     def _forget(self, regressor: np.ndarray) -> None:
         """Subtract ``Σ_k d_k E_k`` from W and ``Σ_k d_k/λ_k E_k Z`` from Z."""
         lam = self.eigenvalues
         smin = self.config.sigma_min
-        active = lam > smin
-        if not active.any():
-            self.forgetting_rates[:] = 0.0
+        if lam[-1] <= smin:  # ascending: nothing to forget
+            self.forgetting_rates = np.zeros(self.n_params)
             return
-        beta = forgetting_factor(
-            lam, regressor_gram_max_eigenvalue(regressor), smin, self.config.sigma_max
-        )
+        gram_max = regressor_gram_max_eigenvalue(regressor)
+        excess = lam - smin
+        np.maximum(excess, 0.0, out=excess)
+        beta = np.minimum(excess * self._inv_band, 1.0)
+        beta *= gram_max
         self.forgetting_rates = beta
-        decrement = np.minimum(self.dt * beta, np.maximum(lam - smin, 0.0))
-        ratio = self._ratio
-        ratio[:] = 0.0
-        np.divide(decrement, lam, out=ratio, where=active)
+        decrement = np.minimum(self.dt * beta, excess)
+        # decrement is 0 wherever λ ≤ σ_min, so dividing by max(λ, σ_min) > 0 divides
+        # exactly the eigenvalues λ > σ_min by themselves and never touches a zero one.
+        ratio = decrement / np.maximum(lam, smin)
         v = self.eigenvectors
         self._W -= (v * decrement) @ v.T
         self._Z -= v @ (ratio * (v.T @ self._Z))
