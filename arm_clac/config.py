@@ -99,7 +99,7 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], where: str = "") -> T:
     if unknown:
         prefix = f"{where}." if where else ""
         raise ConfigError(
-            f"unknown key {prefix}{unknown[0]!r}; allowed keys: {', '.join(sorted(fields))}"
+            f"unknown key '{prefix}{unknown[0]}'; allowed keys: {', '.join(sorted(fields))}"
         )
     kwargs = {}
     for key, value in data.items():

@@ -172,6 +172,7 @@ def run_closed_loop(
     bounds: DivergenceConfig,
     specs: list[SignalSpec],
     progress: Callable[[float], None] | None = None,
+    events: dict[str, float] | None = None,
 ) -> ClosedLoopResult:
     """Simulate one closed-loop run of an arm and record it.
 
@@ -188,6 +189,7 @@ def run_closed_loop(
         bounds: Divergence bounds.
         specs: The recorded signals (:func:`arm_signal_specs`).
         progress: Called now and then with the fraction of the run done.
+        events: Named instants [s] to mark in the recording and figures.
 
     Returns:
         The trace, the arm points, the divergence (if any) and the wall time.
@@ -219,7 +221,7 @@ def run_closed_loop(
     start = time.perf_counter()
     k = 0
     for k in range(n_steps + 1):
-        t = k * sim.dt
+        t = round(k * sim.dt, 12)
         q[:] = d.qpos[qpos_index]
         qd[:] = d.qvel[qvel_index]
         tau = controller.command(t, q, qd)
@@ -258,7 +260,7 @@ def run_closed_loop(
             qdd[:] = d.qacc[qvel_index]
         controller.learn(q, qd, qdd)
         # -- divergence checks (at t_{k+1}) --------------------------------------------------
-        t_next = (k + 1) * sim.dt
+        t_next = round((k + 1) * sim.dt, 12)
         if any(warn[w].number > 0 for w in bad):
             divergence = Divergence(t_next, "MuJoCo instability warning (bad qacc/qpos/qvel)")
         elif not (np.all(np.isfinite(theta_hat)) and np.all(np.isfinite(lre.eigenvalues))):
@@ -275,5 +277,6 @@ def run_closed_loop(
     if progress is not None:
         progress(1.0)
     n_samples = k + 1
-    trace = buf.finish(n_samples)
+    reached = (n_samples - 1) * sim.dt
+    trace = buf.finish(n_samples, {k: v for k, v in (events or {}).items() if v <= reached})
     return ClosedLoopResult(trace, points[:n_samples].copy(), divergence, wall)

@@ -46,7 +46,7 @@ def test_from_mapping_builds_nested_dataclasses() -> None:
     ("data", "fragment"),
     [
         ({"nme": "y"}, "unknown key 'nme'"),
-        ({"inner": {"gian": 1}}, "unknown key inner.'gian'"),
+        ({"inner": {"gian": 1}}, "unknown key 'inner.gian'"),
         ({"steps": 1.5}, "steps must be an integer"),
         ({"name": 3}, "name must be a string"),
         ({"values": "abc"}, "values must be an array"),

@@ -139,8 +139,12 @@ class ArmExperimentConfig:
 
 
 def load_config(path: str | Path) -> ArmExperimentConfig:
-    """Parse and validate an arm-comparison TOML file."""
-    return from_mapping(ArmExperimentConfig, load_toml(path), where="")
+    """Parse and validate an arm-comparison TOML file (errors name the file and the key)."""
+    data = load_toml(path)
+    try:
+        return from_mapping(ArmExperimentConfig, data)
+    except ConfigError as exc:
+        raise ConfigError(f"{Path(path).name}: {exc}") from None
 
 
 def with_overrides(config: ArmExperimentConfig, **changes: Any) -> ArmExperimentConfig:
@@ -259,6 +263,7 @@ def run_variant(
         cfg.divergence,
         arm_signal_specs(robot.joint_names, setup.param_names),
         progress,
+        events={"reference switch": cfg.reference.switch_time},
     )
     trace = result.trace
     div = result.divergence
@@ -280,6 +285,19 @@ def run_variant(
         },
     )
     return VariantResult(variant, result, metrics)
+
+
+RECORDING_VIEWS: tuple[tuple[str, ...], ...] = (
+    ("q", "q_ref"),
+    ("error",),
+    ("tau",),
+    ("eigenvalues",),
+    ("rank",),
+    ("theta_hat", "theta_true"),
+    ("param_error",),
+    ("H_hat", "H"),
+)
+"""The recording's plots: each overlays these signals of every variant."""
 
 
 def figure_panels(p: int) -> list[Panel]:
@@ -318,9 +336,10 @@ def write_outputs(out: Path, setup: ArmSetup, results: dict[str, VariantResult])
     if cfg.output.recording:
         write_recording(
             out / f"{name}.rrd",
-            f"arm_clac.{name}",
+            f"arm_clac_{name}",
             traces,
             arm=ArmGeometry(points={v: r.result.arm_points for v, r in results.items()}),
+            overlay=RECORDING_VIEWS,
             static={"theta_true": setup.theta_true},
             pose_rate=cfg.output.pose_rate,
         )

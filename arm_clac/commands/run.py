@@ -1,0 +1,53 @@
+"""``arm-clac run FILE.toml``: run any experiment config.
+
+The file's top-level ``experiment`` key selects the runner: ``case_b`` and ``case_c`` are
+the paper's ODE examples; any other name is a forgetting-variant comparison on an arm
+(:class:`~arm_clac.cases.case_a.ArmExperimentConfig`, e.g. ``experiments/case_a.toml``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+from pathlib import Path
+
+from arm_clac.config import load_toml
+from arm_clac.outputs import check_output_dir, default_run_dir, staged_output
+
+ODE_EXPERIMENTS: dict[str, str] = {"case_b": "arm_clac.cases.case_b"}
+"""``experiment`` name → module with ``config_from_mapping(data, where)`` and
+``run_<name>(config, out_dir)``."""
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Register ``run``."""
+    p = sub.add_parser(
+        "run",
+        help="run an experiment config (TOML)",
+        description="Run an experiment config: case_a-style arm comparisons, case_b, case_c.",
+    )
+    p.add_argument("file", type=Path, help="experiment config, e.g. experiments/case_a.toml")
+    p.add_argument("--out", type=Path, help="output folder (default: runs/<experiment>-<time>)")
+    p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate the file, then run it into ``--out``."""
+    data = load_toml(args.file)
+    name = data.get("experiment", "")
+    where = args.file.name
+    if name in ODE_EXPERIMENTS:
+        module = importlib.import_module(ODE_EXPERIMENTS[name])
+        config = module.config_from_mapping(data, where=where)
+        out = args.out if args.out is not None else default_run_dir(name)
+        check_output_dir(out, args.overwrite)
+        with staged_output(out, args.overwrite) as stage:
+            getattr(module, f"run_{name}")(config, stage)
+        print(f"wrote {out}")
+        return 0
+    from arm_clac.cases.case_a import load_config
+    from arm_clac.commands.case_a import execute
+
+    return execute(load_config(args.file), args)

@@ -1,0 +1,304 @@
+"""Case A end to end: the paper's qualitative findings, read-back, determinism, bad input.
+
+The full 20 s comparison runs once per parameterisation (module fixtures); every check on
+it reads the written ``metrics.json`` / ``case_a.rrd``, as a user would.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from arm_clac.cli import main
+from arm_clac.metrics import WALL_CLOCK_FIELDS
+from arm_clac.recorder import has_blueprint, read_recording
+
+SIGMA_MAX = 10.0
+ESTIMATION_SHARE = 0.05  # A.III parameter error below 5 % of the (excited) θ
+TRACKING_FACTOR = 2.0  # base/standard A.III tracking within 2x of the paper run
+
+
+def _run(tmp_path_factory: pytest.TempPathFactory, name: str, *flags: str) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp(name) / "run"
+    assert main(["case-a", "--out", str(out), "--quiet", *flags]) == 0
+    return out, json.loads((out / "metrics.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    return _run(tmp_path_factory, "paper")
+
+
+@pytest.fixture(scope="module")
+def base_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    return _run(tmp_path_factory, "base", "--regressor", "base")
+
+
+@pytest.fixture(scope="module")
+def standard_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    return _run(tmp_path_factory, "standard", "--regressor", "standard")
+
+
+def _below_sigma_max(run: dict) -> bool:
+    return run["eigenvalue_max"] <= SIGMA_MAX + run["max_step_growth"]
+
+
+def test_outputs_are_complete(paper_run: tuple[Path, dict]) -> None:
+    out, metrics = paper_run
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted(
+        [
+            "case_a.rrd",
+            "case_a_eigenvalues.png",
+            "case_a_none.png",
+            "case_a_spectral.png",
+            "case_a_uniform.png",
+            "config.toml",
+            "metrics.json",
+        ]
+    )
+    assert metrics["experiment"] == "case_a"
+    assert metrics["duration"] == 20.0 and metrics["dt"] == 0.001
+    assert list(metrics["runs"]) == ["none", "uniform", "spectral"]
+    for run in metrics["runs"].values():
+        for key in (
+            "status",
+            "divergence_time",
+            "rms_tracking_error",
+            "rms_tracking_error_last_half",
+            "eigenvalue_max",
+            "eigenvalue_min_final",
+            "rank_final",
+            "theta_true",
+            "theta_hat_final",
+            "parameter_error_final",
+            "excited_parameter_error_final",
+            "unexcited_parameter_error_final",
+            "wall_time",
+            "real_time_factor",
+        ):
+            assert key in run
+
+
+def test_paper_findings(paper_run: tuple[Path, dict]) -> None:
+    _, metrics = paper_run
+    a1, a2, a3 = (metrics["runs"][v] for v in ("none", "uniform", "spectral"))
+    # A.I: the eigenvalues of W grow without bound.
+    assert a1["status"] == "diverged" or a1["eigenvalue_max"] > 10 * SIGMA_MAX
+    # A.II: bounded, but its weakest direction is forgotten.
+    assert a2["status"] == "ok"
+    assert a2["eigenvalue_max"] < 10 * SIGMA_MAX
+    assert a2["eigenvalue_min_final"] < 0.1 * a3["eigenvalue_min_final"]
+    # A.III: bounded by σ_max, full rank, best tracking, accurate estimate.
+    assert a3["status"] == "ok"
+    assert _below_sigma_max(a3)
+    assert a3["rank_final"] == len(a3["theta_true"]) == 7
+    assert a3["rms_tracking_error_last_half"] < a2["rms_tracking_error_last_half"]
+    assert a3["rms_tracking_error_last_half"] < a1["rms_tracking_error_last_half"]
+    assert a3["parameter_error_final"] < ESTIMATION_SHARE * np.linalg.norm(a3["theta_true"])
+
+
+def test_paper_theta_true_is_the_papers(paper_run: tuple[Path, dict]) -> None:
+    _, metrics = paper_run
+    m1, m2, l1, lc1, lc2, i1, i2 = 2.0, 1.4, 0.8, 0.4, 0.4, 0.5, 0.1
+    theta = [
+        i1 + m1 * lc1**2 + m2 * l1**2 + i2 + m2 * lc2**2,
+        m2 * lc2**2 + i2,
+        m2 * l1 * lc2,
+        m1 * lc1 + m2 * l1,
+        m2 * lc2,
+        0.8,
+        1.6,
+    ]
+    np.testing.assert_allclose(metrics["runs"]["spectral"]["theta_true"], theta, atol=1e-12)
+
+
+@pytest.mark.parametrize("fixture", ["base_run", "standard_run"])
+def test_pinocchio_parameterisations(
+    fixture: str, paper_run: tuple[Path, dict], request: pytest.FixtureRequest
+) -> None:
+    _, metrics = request.getfixturevalue(fixture)
+    a3 = metrics["runs"]["spectral"]
+    assert a3["status"] == "ok"
+    assert _below_sigma_max(a3)
+    assert a3["excited_parameter_error_final"] < ESTIMATION_SHARE * a3["excited_theta_norm"]
+    paper_a3 = paper_run[1]["runs"]["spectral"]
+    ratio = a3["rms_tracking_error_last_half"] / paper_a3["rms_tracking_error_last_half"]
+    assert ratio < TRACKING_FACTOR
+    # A.I and A.II are recorded whatever they do.
+    assert set(metrics["runs"]) == {"none", "uniform", "spectral"}
+
+
+def test_base_uniform_diverges_past_the_explicit_stability_limit(
+    base_run: tuple[Path, dict],
+) -> None:
+    """With `base`, λ_max(W) of uniform forgetting passes 2/(γ k_θ dt) = 40 and θ̂ blows up."""
+    out, metrics = base_run
+    a2 = metrics["runs"]["uniform"]
+    assert a2["status"] == "diverged"
+    assert 0.5 < a2["divergence_time"] < 5.0
+    runs = read_recording(out / "case_a.rrd")
+    lam_max = runs["uniform"]["eigenvalues"].values[:, -1]
+    stability_limit = 2.0 / (5.0 * 10.0 * 0.001)
+    first_unstable = np.argmax(lam_max > stability_limit)
+    assert lam_max[first_unstable] > stability_limit
+    assert first_unstable * 0.001 < a2["divergence_time"]
+
+
+def test_semi_implicit_update_never_diverges(tmp_path: Path) -> None:
+    for regressor in ("paper", "base"):
+        out = tmp_path / regressor
+        flags = ["--regressor", regressor, "--update", "semi-implicit", "--duration", "10"]
+        assert main(["case-a", "--out", str(out), "--quiet", *flags]) == 0
+        runs = json.loads((out / "metrics.json").read_text())["runs"]
+        assert {v: r["status"] for v, r in runs.items()} == dict.fromkeys(runs, "ok")
+
+
+def test_recording_matches_metrics(paper_run: tuple[Path, dict]) -> None:
+    out, metrics = paper_run
+    rrd = out / "case_a.rrd"
+    assert has_blueprint(rrd)
+    runs = read_recording(rrd)
+    assert list(runs) == ["none", "uniform", "spectral"]
+    for variant, m in metrics["runs"].items():
+        run = runs[variant]
+        n = m["steps"] + 1
+        for signal, width in (
+            ("q", 2),
+            ("q_ref", 2),
+            ("error", 2),
+            ("tau", 2),
+            ("eigenvalues", 7),
+            ("theta_hat", 7),
+            ("rank", 1),
+            ("param_error", 2),
+            ("H_hat", 2),
+            ("H", 2),
+        ):
+            assert run[signal].values.shape == (n, width), (variant, signal)
+        np.testing.assert_array_equal(run["q"].step, np.arange(n))
+        assert run["theta_hat"].values[-1].tolist() == m["theta_hat_final"]
+        assert run["eigenvalues"].values.max() == m["eigenvalue_max"]
+        assert run["eigenvalues"].values[-1, 0] == m["eigenvalue_min_final"]
+        assert int(run["rank"].values[-1, 0]) == m["rank_final"]
+        assert run.arm is not None
+    assert metrics["runs"]["spectral"]["steps"] == 20000
+
+
+def test_same_command_twice_gives_identical_metrics(tmp_path: Path) -> None:
+    results = []
+    for i in range(2):
+        out = tmp_path / f"r{i}"
+        assert main(["case-a", "--out", str(out), "--quiet", "--duration", "2"]) == 0
+        data = json.loads((out / "metrics.json").read_text())
+        for run in data["runs"].values():
+            for key in WALL_CLOCK_FIELDS:
+                run.pop(key)
+        results.append(data)
+    assert results[0] == results[1]
+
+
+@pytest.mark.parametrize(
+    ("flags", "fragment"),
+    [
+        (["--variants", "none,spectal"], "unknown variant 'spectal'"),
+        (["--regressor", "fancy"], "robot.regressor"),
+        (["--update", "implicit"], "adaptive_law.discretisation"),
+        (["--duration", "-1"], "--duration"),
+    ],
+)
+def test_bad_flags_are_refused(
+    flags: list[str], fragment: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    assert main(["case-a", "--out", str(out), "--quiet", *flags]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and fragment in err[0]
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        ("experiment = 'case_a'\n[simulation\nduration = 1\n", "malformed TOML"),
+        ("[simulation]\nduraton = 1.0\n", "unknown key 'simulation.duraton'"),
+        ("[simulation]\nduration = 'long'\n", "simulation.duration must be a number"),
+        ("[estimator]\nsigma_min = 10.0\nsigma_max = 5.0\n", "sigma_min must be < "),
+        ("[simulation]\nduration = -3.0\n", "simulation.duration must be a finite number > 0"),
+        ("variants = ['none', 'spectral', 'none']\n", "variants must not repeat"),
+        ("[initial]\nq0 = [0.0]\n", "initial.q0 must have 2 entries"),
+    ],
+)
+def test_bad_config_files_are_refused(
+    text: str, fragment: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(text)
+    out = tmp_path / "out"
+    assert main(["case-a", "--config", str(cfg), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and fragment in err[0], err
+    assert not out.exists()
+
+
+def test_existing_output_is_never_overwritten(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    assert main(["case-a", "--out", str(out), "--quiet", "--duration", "0.01"]) == 2
+    assert "--overwrite" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+
+
+def test_unwritable_output_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["case-a", "--out", str(blocker / "sub"), "--quiet", "--duration", "0.01"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a directory" in err[0]
+
+
+def test_cli_subprocess_prints_table_and_exit_code(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    proc = subprocess.run(
+        [sys.executable, "-m", "arm_clac", "case-a", "--out", str(out), "--duration", "0.5"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "spectral" in proc.stdout and "λmax(W)" in proc.stdout
+    assert "Traceback" not in proc.stderr
+
+
+def test_run_command_runs_an_arm_config(tmp_path: Path) -> None:
+    from arm_clac.paths import experiment
+
+    text = experiment("case_a.toml").read_text().replace("duration = 20.0", "duration = 0.2")
+    cfg = tmp_path / "short.toml"
+    cfg.write_text(text.replace('experiment = "case_a"', 'experiment = "short_a"'))
+    out = tmp_path / "out"
+    assert main(["run", str(cfg), "--out", str(out), "--quiet"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["experiment"] == "short_a" and metrics["duration"] == 0.2
+    assert (out / "short_a.rrd").is_file()
+
+
+def test_run_command_runs_case_b(tmp_path: Path) -> None:
+    from arm_clac.paths import experiment
+
+    text = experiment("case_b.toml").read_text().replace("duration = 40.0", "duration = 0.5")
+    cfg = tmp_path / "b.toml"
+    cfg.write_text(text)
+    out = tmp_path / "out"
+    assert main(["run", str(cfg), "--out", str(out), "--quiet"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["experiment"] == "case_b" and set(metrics["runs"]) == {"B.I", "B.II"}
