@@ -188,11 +188,15 @@ class LinearRegressionEquation(abc.ABC):
 
     def project_unexcited(self, vector: np.ndarray) -> np.ndarray:
         """``W⊥ v``: projection of a (p,) vector on the unexcited subspace N[W]."""
+        if self.rank == self.n_params:
+            return np.zeros_like(vector, dtype=float)
         v = self.eigenvectors
         return v @ (self._unexcited_mask * (v.T @ vector))
 
     def project_excited(self, vector: np.ndarray) -> np.ndarray:
         """``(I − W⊥) v``: projection of a (p,) vector on the excited subspace R[W]."""
+        if self.rank == self.n_params:
+            return np.array(vector, dtype=float)
         return vector - self.project_unexcited(vector)
 
     def solve_shifted(self, scale: float, rhs: np.ndarray) -> np.ndarray:

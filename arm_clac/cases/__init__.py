@@ -1,0 +1,1 @@
+"""The paper's experiments, one module each: a typed config and a pure ``run_*`` function."""
