@@ -1,0 +1,135 @@
+"""``arm-clac inspect MODEL``: load an arm into both engines and report what arm_clac sees.
+
+Prints the joints (name, type, sampling range), the sizes nq/nv, the parameter counts
+(standard, base and, for the paper's two-link arm, paper), the measured agreement of
+Pinocchio and MuJoCo at load (max |Δτ| against the tolerance) and the regressor's cost
+per call (median of timed batches). ``--json`` prints the same as one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from arm_clac.errors import ConfigError
+from arm_clac.outputs import jsonable
+from arm_clac.paths import resolve_model_path
+from arm_clac.regressor import Regressor, make_regressor
+from arm_clac.robot import load_robot
+
+TIMING_BATCHES = 15
+"""Timed batches per figure; the median batch is reported."""
+
+TIMING_CALLS = 2000
+"""Calls per timed batch."""
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``inspect`` on the CLI's subparsers."""
+    p = sub.add_parser(
+        "inspect",
+        help="load an MJCF/URDF arm into MuJoCo and Pinocchio, check they agree, report sizes",
+        description=__doc__.splitlines()[0],
+    )
+    p.add_argument("model", metavar="MODEL", help="MJCF/URDF file, or a shipped asset name")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def regressor_cost_us(regressor: Regressor, *, full: bool = False, seed: int = 0) -> float:
+    """Median wall time of one regressor call in [µs].
+
+    Args:
+        regressor: The regressor to time.
+        full: Time :meth:`Regressor.full` (``v = q̇``) instead of ``Y(q, q̇, v, v̇)``.
+        seed: Seed of the (fixed) random state the calls are made at.
+
+    Returns:
+        Median over :data:`TIMING_BATCHES` batches of :data:`TIMING_CALLS` calls.
+    """
+    q, qd, qdd = regressor.robot.sample_states(2, seed=seed)
+    args = (q[0], qd[0], qdd[0]) if full else (q[0], qd[0], qd[1], qdd[0])
+    call = regressor.full if full else regressor
+    call(*args)  # warm up
+    batches = []
+    for _ in range(TIMING_BATCHES):
+        start = time.perf_counter()
+        for _ in range(TIMING_CALLS):
+            call(*args)
+        batches.append((time.perf_counter() - start) / TIMING_CALLS)
+    return float(np.median(batches) * 1e6)
+
+
+def inspect_model(model: str) -> dict[str, object]:
+    """Everything ``arm-clac inspect`` reports, as a JSON-ready mapping.
+
+    Raises:
+        ModelError: the model cannot be loaded or its engines disagree.
+    """
+    path = resolve_model_path(model)
+    robot = load_robot(path)
+    regressors = {kind: make_regressor(robot, kind) for kind in ("standard", "base")}
+    try:
+        regressors["paper"] = make_regressor(robot, "paper")
+    except ConfigError:
+        pass  # not the paper's two-link arm
+    cost = {kind: regressor_cost_us(reg) for kind, reg in regressors.items()}
+    cost_full = {kind: regressor_cost_us(reg, full=True) for kind, reg in regressors.items()}
+    default = "paper" if "paper" in regressors else "base"
+    return {
+        "model": str(path),
+        "joints": list(robot.joint_names),
+        "joint_types": list(robot.joint_types),
+        "joint_ranges": robot.joint_ranges.tolist(),
+        "nq": robot.nq,
+        "nv": robot.nv,
+        "gravity": robot.gravity.tolist(),
+        "damping": robot.damping.tolist(),
+        "n_params_standard": regressors["standard"].n_params,
+        "n_params_base": regressors["base"].n_params,
+        "n_params_paper": regressors["paper"].n_params if "paper" in regressors else None,
+        "base_params": list(regressors["base"].param_names),
+        "max_torque_mismatch": robot.max_torque_mismatch,
+        "torque_scale": robot.torque_scale,
+        "tolerance": robot.tolerance,
+        "allowed_mismatch": robot.tolerance * robot.torque_scale,
+        "regressor_kind": default,
+        "regressor_us": cost[default],
+        "regressor_full_us": cost_full[default],
+        "regressor_us_by_kind": cost,
+        "regressor_full_us_by_kind": cost_full,
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the report of ``args.model`` (text, or JSON with ``--json``); return 0."""
+    report = inspect_model(args.model)
+    if args.json:
+        print(json.dumps(jsonable(report), allow_nan=False))
+        return 0
+    print(f"model   {report['model']}")
+    print(f"sizes   nq = {report['nq']}, nv = {report['nv']}")
+    print("joints")
+    rows = zip(report["joints"], report["joint_types"], report["joint_ranges"], strict=True)
+    for name, kind, (low, high) in rows:
+        print(f"  {name:<20} {kind:<10} [{low:+.4g}, {high:+.4g}]")
+    paper = report["n_params_paper"]
+    print(
+        f"params  standard {report['n_params_standard']}, base {report['n_params_base']}"
+        + (f", paper {paper}" if paper is not None else "")
+    )
+    for name in report["base_params"]:
+        print(f"  base: {name}")
+    print(
+        f"agree   max |Δτ| = {report['max_torque_mismatch']:.3g} N·m "
+        f"(tolerance {report['tolerance']:g} × {report['torque_scale']:.3g} N·m "
+        f"= {report['allowed_mismatch']:.3g} N·m)"
+    )
+    print("cost    µs per call (median)   Y(q,q̇,v,v̇)   Y(q,q̇,q̇,q̈)")
+    for kind, us in report["regressor_us_by_kind"].items():
+        full = report["regressor_full_us_by_kind"][kind]
+        print(f"  {kind:<26} {us:10.2f}   {full:10.2f}")
+    return 0
