@@ -30,7 +30,11 @@ class OneLineParser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The top-level parser with every registered subcommand."""
-    parser = OneLineParser(prog="arm-clac", description=__doc__.splitlines()[0])
+    parser = OneLineParser(
+        prog="arm-clac",
+        description="Composite learning adaptive control benchmark for robot arms "
+        "(MuJoCo + Pinocchio + Rerun).",
+    )
     parser.add_argument("--version", action="version", version=f"arm-clac {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     for name in COMMANDS:

@@ -84,9 +84,9 @@ class DivergenceConfig:
     """Bounds beyond which a run counts as numerically diverged and is stopped.
 
     Attributes:
-        estimate_bound: Largest allowed ``max_i |θ̂_i|``.
-        velocity_bound: Largest allowed ``max_j |q̇_j|`` [rad/s or m/s].
-        torque_bound: Largest allowed ``max_j |τ_j|`` [N·m or N].
+        estimate_bound: Largest allowed ``‖θ̂‖₂``.
+        velocity_bound: Largest allowed ``‖q̇‖₂`` over all plant dofs [rad/s or m/s].
+        torque_bound: Largest allowed ``‖τ‖₂`` [N·m or N].
     """
 
     estimate_bound: float = 1e6
@@ -204,20 +204,30 @@ def run_closed_loop(
     forward_first = sim.substeps > 1 or sim.integrator == "RK4"
     n_steps = sim.n_steps
     buf = TraceBuffer(sim.dt, n_steps + 1, specs)
-    cols = {s.name: buf[s.name] for s in specs}
     anchors, site = _arm_point_sources(m, joint_ids)
     points = np.full((n_steps + 1, len(anchors) + 1, 3), np.nan)
-    lre, theta_hat = controller.estimator, controller.theta_hat
-    q, qd, qdd = np.zeros(len(q0)), np.zeros(len(q0)), np.zeros(len(q0))
-    theta_err = np.zeros_like(theta_true)
-    warn = d.warning
+    lre, theta_hat, err = controller.estimator, controller.theta_hat, controller.errors
+    n, p = len(q0), len(theta_true)
+    q, qd, qdd = np.zeros(n), np.zeros(n), np.zeros(n)
+    theta_err = np.zeros(p)
+    k_q = controller.config.k_q
+    # Row views of the preallocated trace (no dict look-ups in the loop).
+    rec_q, rec_qr, rec_e, rec_tau = buf["q"], buf["q_ref"], buf["error"], buf["tau"]
+    rec_hh, rec_h, rec_th = buf["H_hat"], buf["H"], buf["theta_hat"]
+    rec_eig, rec_rank, rec_perr = buf["eigenvalues"], buf["rank"], buf["param_error"]
+    warnings = d.warning
     bad = (
-        int(mujoco.mjtWarning.mjWARN_BADQACC),
         int(mujoco.mjtWarning.mjWARN_BADQPOS),
         int(mujoco.mjtWarning.mjWARN_BADQVEL),
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
     )
+    # Bounds compared on squared 2-norms: a NaN fails every `<=` and is caught too.
+    tau_bound2 = bounds.torque_bound**2
+    est_bound2 = bounds.estimate_bound**2
+    vel_bound2 = bounds.velocity_bound**2
     divergence: Divergence | None = None
     report_every = max(1, n_steps // 100)
+    xanchor, site_xpos, xpos = d.xanchor, d.site_xpos, d.xpos
     start = time.perf_counter()
     k = 0
     for k in range(n_steps + 1):
@@ -226,27 +236,30 @@ def run_closed_loop(
         qd[:] = d.qvel[qvel_index]
         tau = controller.command(t, q, qd)
         # -- record sample k ---------------------------------------------------------------
-        err = controller.errors
-        cols["q"][k] = q
-        cols["q_ref"][k] = controller.q_r
-        cols["error"][k] = err.e
-        cols["tau"][k] = tau
-        cols["H_hat"][k] = tau + controller.config.k_q * err.ef
-        np.matmul(controller.Y, theta_true, out=cols["H"][k])
-        cols["theta_hat"][k] = theta_hat
-        cols["eigenvalues"][k] = lre.eigenvalues
-        cols["rank"][k, 0] = lre.rank
+        rec_q[k] = q
+        rec_qr[k] = controller.q_r
+        rec_e[k] = err.e
+        rec_tau[k] = tau
+        np.multiply(err.ef, k_q, out=rec_hh[k])
+        rec_hh[k] += tau
+        np.matmul(controller.Y, theta_true, out=rec_h[k])
+        rec_th[k] = theta_hat
+        rec_eig[k] = lre.eigenvalues
+        rec_rank[k, 0] = lre.rank
         np.subtract(theta_true, theta_hat, out=theta_err)
-        unexcited = lre.project_unexcited(theta_err)
-        cols["param_error"][k, 1] = math.sqrt(unexcited @ unexcited)
-        unexcited -= theta_err
-        cols["param_error"][k, 0] = math.sqrt(unexcited @ unexcited)
-        points[k, :-1] = d.xanchor[anchors]
-        points[k, -1] = d.site_xpos[site] if site >= 0 else d.xpos[-1]
+        total = float(theta_err @ theta_err)
+        if lre.rank == p:
+            rec_perr[k, 0], rec_perr[k, 1] = math.sqrt(total), 0.0
+        else:
+            unexcited = lre.project_unexcited(theta_err)
+            u2 = float(unexcited @ unexcited)
+            rec_perr[k, 0], rec_perr[k, 1] = math.sqrt(max(total - u2, 0.0)), math.sqrt(u2)
+        points[k, :-1] = xanchor[anchors]
+        points[k, -1] = site_xpos[site] if site >= 0 else xpos[-1]
         if k == n_steps:
             break
-        if not np.all(np.isfinite(tau)) or np.max(np.abs(tau)) > bounds.torque_bound:
-            divergence = Divergence(t, f"torque beyond {bounds.torque_bound:g} or not finite")
+        if not float(tau @ tau) <= tau_bound2:
+            divergence = Divergence(t, f"‖τ‖ beyond {bounds.torque_bound:g} or not finite")
             break
         # -- plant: hold τ_k for one control period ------------------------------------------
         d.ctrl[:] = tau
@@ -258,17 +271,19 @@ def run_closed_loop(
         else:
             mujoco.mj_step(m, d)
             qdd[:] = d.qacc[qvel_index]
+        t_next = round((k + 1) * sim.dt, 12)
+        counts = warnings.number
+        if counts[bad[0]] or counts[bad[1]] or counts[bad[2]] or not math.isfinite(qdd @ qdd):
+            divergence = Divergence(t_next, "MuJoCo instability warning (bad qacc/qpos/qvel)")
+            break
         controller.learn(q, qd, qdd)
         # -- divergence checks (at t_{k+1}) --------------------------------------------------
-        t_next = round((k + 1) * sim.dt, 12)
-        if any(warn[w].number > 0 for w in bad):
-            divergence = Divergence(t_next, "MuJoCo instability warning (bad qacc/qpos/qvel)")
-        elif not (np.all(np.isfinite(theta_hat)) and np.all(np.isfinite(lre.eigenvalues))):
-            divergence = Divergence(t_next, "estimate or excitation matrix not finite")
-        elif np.max(np.abs(theta_hat)) > bounds.estimate_bound:
-            divergence = Divergence(t_next, f"|θ̂| beyond {bounds.estimate_bound:g}")
-        elif np.max(np.abs(d.qvel)) > bounds.velocity_bound:
-            divergence = Divergence(t_next, f"|q̇| beyond {bounds.velocity_bound:g}")
+        if not float(theta_hat @ theta_hat) <= est_bound2:
+            divergence = Divergence(t_next, f"‖θ̂‖ beyond {bounds.estimate_bound:g} or not finite")
+        elif not math.isfinite(lre.eigenvalues[-1]):
+            divergence = Divergence(t_next, "excitation matrix not finite")
+        elif not float(d.qvel @ d.qvel) <= vel_bound2:
+            divergence = Divergence(t_next, f"‖q̇‖ beyond {bounds.velocity_bound:g}")
         if divergence is not None:
             break
         if progress is not None and k % report_every == 0:
