@@ -1,6 +1,6 @@
 """The Slotine–Li regressor of an arm, from Pinocchio, in three parameterisations.
 
-The controller needs, with an auxiliary velocity ``v ≠ q̇`` (DESIGN §2, paper eq. (80)),
+The controller needs, with an auxiliary velocity ``v ≠ q̇`` (DESIGN §2; the paper's H of §IV-A),
 
     H(q, q̇, v, v̇) = M(q) v̇ + C(q, q̇) v + D q̇ + g(q) = Y(q, q̇, v, v̇) θ,
 
@@ -8,12 +8,15 @@ with C built from Christoffel symbols, so ``C(q, q̇) v = B(q̇, v)`` is the sym
 bilinear form whose diagonal is the Coriolis/centrifugal torque ``B(q̇, q̇)``.
 Pinocchio's ``computeJointTorqueRegressor`` gives ``R(q, w, a)`` with
 ``R π = M a + B(w, w) + g`` (π: 10 inertial parameters per body; no damping, no
-armature). Polarisation ``B(q̇, v) = ¼[B(q̇+v, q̇+v) − B(q̇−v, q̇−v)]`` folded into two
-calls (gravity and ``M v̇`` enter with weights 2 − 1 = 1, so they appear once):
+armature). DESIGN §2 polarises with three calls,
+``Y_R = R(q, 0, v̇) + ¼[R(q, q̇+v, 0) − R(q, q̇−v, 0)]``; the same identity in two calls
+uses a copy of the model whose gravity is 2g (``R_2g``):
 
-    Y_R(q, q̇, v, v̇) = 2 R(q, (q̇+v)/(2√2), v̇) − R(q, (q̇−v)/2, v̇)
+    Y_R(q, q̇, v, v̇) = R_2g(q, (q̇+v)/2, v̇) − R(q, (q̇−v)/2, 0)
 
-since ``2 B(w₁, w₁) − B(w₂, w₂) = ¼[B(q̇+v) − B(q̇−v)] = B(q̇, v)`` for those ``w₁, w₂``.
+since ``B((q̇+v)/2) − B((q̇−v)/2) = B(q̇, v)``, ``M (v̇ − 0) = M v̇`` and the gravity
+enters as ``2g − g``: once. (A regressor depends on the kinematics and gravity only,
+never on the model's own inertias, so the copy is exact.)
 One viscous-friction column per joint follows: ``Y = [Y_R, diag(q̇)]``, θ = [π, D].
 For ``v = q̇`` (the filtered regression ``τ = Y(q, q̇, q̇, q̈) θ``) one call suffices:
 ``Y = [R(q, q̇, q̈), diag(q̇)]`` (:meth:`Regressor.full`).
@@ -27,15 +30,14 @@ Parameterisations (``kind``), each with ``θ = standard_map @ θ_standard``:
   regressors stacked over random states; ``Y_base`` is a subset of the standard columns
   and ``θ_base = standard_map @ θ_standard``.
 * ``paper``: the paper's ``θ = [θ1 … θ5, k_v1, k_v2]`` (Table IV) for the planar two-link
-  arm, computed from Pinocchio: the inertial part ``Y_R − R(q, 0, 0)`` and the gravity
-  part ``R(q, 0, 0)`` are each mapped by a fixed matrix built from the kinematics (joint
-  axes, the link-1 length l1), so that link 2's first moment feeds both
-  ``θ3 = m2 l1 lc2`` (inertial) and ``θ5 = m2 lc2`` (gravity).
+  arm, computed from Pinocchio: the inertial part ``Y_in = Y_R − R(q, 0, 0)`` (computed
+  directly with a zero-gravity copy of the model) and the gravity part ``R(q, 0, 0)``
+  are each mapped by a fixed matrix built from the kinematics (joint axes, the link-1
+  length l1), so that link 2's first moment feeds both ``θ3 = m2 l1 lc2`` (inertial) and
+  ``θ5 = m2 lc2`` (gravity). Three Pinocchio calls.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 import pinocchio as pin
@@ -67,7 +69,7 @@ RANK_TOLERANCE = 1e-9
 GEOMETRY_TOLERANCE = 1e-9
 """Tolerance on unit vectors when checking the paper's planar two-link geometry."""
 
-_W1 = 1.0 / (2.0 * math.sqrt(2.0))
+_joint_torque_regressor = pin.computeJointTorqueRegressor  # hot path: skip the lookup
 
 
 class Regressor:
@@ -97,6 +99,7 @@ class Regressor:
         "_n_inertial",
         "_n_out_inertial",
         "_paper_stack",
+        "_shape",
         "_zeros",
         "kind",
         "n_params",
@@ -156,6 +159,7 @@ class Regressor:
         self.standard_map = smap
         self.n_params = smap.shape[0]
         self._n_out_inertial = self.n_params - nv
+        self._shape = (nv, self.n_params)
         self.param_names = names
         theta = smap @ theta_std
         theta.flags.writeable = False
@@ -182,24 +186,22 @@ class Regressor:
         w1 = qd + v
         w1 *= 0.5
         w2 = w1 - v
-        y = np.zeros((self.robot.nv, self.n_params))
+        y = np.zeros(self._shape)
         k = self._n_out_inertial
         if self.kind == "paper":
             # Y_paper = Y_in A_in + R0 A_grav = [R_0(w1, v̇), R0, R_0(w2, 0)] @ paper_stack
-            r1 = pin.computeJointTorqueRegressor(self._model_0g, self._data_0g, pq, w1, vd)
-            r2 = pin.computeJointTorqueRegressor(self._model_0g, self._data_0g, pq, w2, self._zeros)
-            grav = pin.computeJointTorqueRegressor(
-                self._model, self._data, pq, self._zeros, self._zeros
-            )
+            r1 = _joint_torque_regressor(self._model_0g, self._data_0g, pq, w1, vd)
+            r2 = _joint_torque_regressor(self._model_0g, self._data_0g, pq, w2, self._zeros)
+            grav = _joint_torque_regressor(self._model, self._data, pq, self._zeros, self._zeros)
             np.matmul(np.concatenate((r1, grav, r2), axis=1), self._paper_stack, out=y[:, :k])
         else:
-            r1 = pin.computeJointTorqueRegressor(self._model_2g, self._data_2g, pq, w1, vd)
-            r2 = pin.computeJointTorqueRegressor(self._model, self._data, pq, w2, self._zeros)
+            r1 = _joint_torque_regressor(self._model_2g, self._data_2g, pq, w1, vd)
+            r2 = _joint_torque_regressor(self._model, self._data, pq, w2, self._zeros)
             if self.kind == "standard":
                 np.subtract(r1, r2, out=y[:, :k])
             else:
                 r1 -= r2
-                y[:, :k] = r1[:, self._base_columns]
+                y[:, :k] = r1[..., self._base_columns]
         y.reshape(-1)[k :: self.n_params + 1] = qd
         return y
 
@@ -215,18 +217,16 @@ class Regressor:
             (nv, p) regressor (a new array).
         """
         pq = self.robot.pin_configuration(q) if self._convert else q
-        y = np.zeros((self.robot.nv, self.n_params))
+        y = np.zeros(self._shape)
         k = self._n_out_inertial
         if self.kind == "paper":
             ni = self._n_inertial
-            r = pin.computeJointTorqueRegressor(self._model_0g, self._data_0g, pq, qd, qdd)
-            grav = pin.computeJointTorqueRegressor(
-                self._model, self._data, pq, self._zeros, self._zeros
-            )
+            r = _joint_torque_regressor(self._model_0g, self._data_0g, pq, qd, qdd)
+            grav = _joint_torque_regressor(self._model, self._data, pq, self._zeros, self._zeros)
             np.matmul(np.concatenate((r, grav), axis=1), self._paper_stack[: 2 * ni], out=y[:, :k])
         else:
-            r = pin.computeJointTorqueRegressor(self._model, self._data, pq, qd, qdd)
-            y[:, :k] = r if self.kind == "standard" else r[:, self._base_columns]
+            r = _joint_torque_regressor(self._model, self._data, pq, qd, qdd)
+            y[:, :k] = r if self.kind == "standard" else r[..., self._base_columns]
         y.reshape(-1)[k :: self.n_params + 1] = qd
         return y
 
@@ -244,9 +244,7 @@ class Regressor:
         for k in range(n):
             block = rows[k * nv : (k + 1) * nv]
             pq = self.robot.pin_configuration(q[k])
-            block[:, :ni] = pin.computeJointTorqueRegressor(
-                self._model, self._data, pq, qd[k], qdd[k]
-            )
+            block[:, :ni] = _joint_torque_regressor(self._model, self._data, pq, qd[k], qdd[k])
             block[:, ni:] = np.diag(qd[k])
         return rows, np.stack([q, qd, qdd], axis=1)
 

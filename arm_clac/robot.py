@@ -397,6 +397,8 @@ def load_robot(
         spec = mujoco.MjSpec.from_file(str(p))
     except Exception as exc:  # MuJoCo raises ValueError; keep any parser failure one line
         raise ModelError(f"{p}: MuJoCo cannot parse the {kind}: {_one_line(exc)}") from None
+    if not [j for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE]:
+        raise ModelError(f"{p}: the model has no movable joint")
     if kind == "URDF":
         for geom in list(spec.geoms):
             if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
@@ -411,7 +413,7 @@ def load_robot(
         raise ModelError(f"{p}: Pinocchio cannot load the {kind}: {_one_line(exc)}") from None
 
     movable = [pin_model.names[i] for i in range(1, pin_model.njoints)]
-    if not movable or not [j for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE]:
+    if not movable:
         raise ModelError(f"{p}: the model has no movable joint")
     if joints is not None:
         pin_model = _lock_joints(spec, pin_model, tuple(joints), movable, p)
@@ -596,4 +598,8 @@ def _fmt_vec(v: np.ndarray) -> str:
 
 
 def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
+    """The exception's message on one line (Pinocchio's: only the part after "message:")."""
+    text = str(exc)
+    if "message:" in text:  # Pinocchio prefixes file, function and line of its C++ source
+        text = text.rsplit("message:", 1)[1]
+    return " ".join(text.split()) or type(exc).__name__

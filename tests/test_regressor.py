@@ -246,3 +246,17 @@ def test_continuous_joint_regressor(tmp_path: Path) -> None:
             )
     with pytest.raises(ConfigError, match="paper"):
         make_regressor(robot, "paper")
+
+
+def test_single_joint_regressor() -> None:
+    """nv = 1: Pinocchio hands back its (1, 10) regressor as a 1-D array."""
+    robot = load_robot(asset("two_link_arm.xml"), joints=["elbow"])
+    q, qd, qdd = robot.sample_states(N_STATES, seed=SEED)
+    for kind in ("standard", "base"):
+        reg = make_regressor(robot, kind)
+        for k in range(N_STATES):
+            tau = robot.inverse_dynamics_mujoco(q[k], qd[k], qdd[k])
+            y = reg(q[k], qd[k], qd[k], qdd[k])
+            assert y.shape == (1, reg.n_params)
+            np.testing.assert_allclose(y @ reg.theta_true, tau, rtol=0, atol=TORQUE_ATOL)
+            np.testing.assert_allclose(reg.full(q[k], qd[k], qdd[k]), y, atol=REGRESSOR_ATOL)
