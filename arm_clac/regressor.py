@@ -98,7 +98,8 @@ class Regressor:
         "_model_2g",
         "_n_inertial",
         "_n_out_inertial",
-        "_paper_stack",
+        "_paper_call",
+        "_paper_full",
         "_shape",
         "_zeros",
         "kind",
@@ -131,7 +132,8 @@ class Regressor:
         n_std = self._n_inertial + nv
         self._zeros = np.zeros(nv)
         self._base_columns = np.arange(self._n_inertial)
-        self._paper_stack = np.zeros((0, 0))
+        self._paper_call: tuple | None = None
+        self._paper_full: tuple | None = None
 
         std_names = tuple(
             f"{joint}.{p}" for joint in robot.joint_names for p in INERTIAL_NAMES
@@ -152,8 +154,18 @@ class Regressor:
             )
         else:
             a_in, a_grav, smap = self._paper_maps()
-            # rows multiply [R_0(q, w1, v̇), R(q, 0, 0), R_0(q, w2, 0)]; see __call__
-            self._paper_stack = np.vstack([a_in, a_grav, -a_in])
+            # Products of [R_0(q, w1, v̇), R(q, 0, 0), R_0(q, w2, 0), diag(q̇)] (__call__)
+            # and [R_0(q, q̇, q̈), R(q, 0, 0), diag(q̇)] (full) with these give Y_paper.
+            friction = np.hstack([np.zeros((nv, 5)), np.eye(nv)])
+            inertial = np.hstack([a_in, np.zeros((self._n_inertial, nv))])
+            gravity = np.hstack([a_grav, np.zeros((self._n_inertial, nv))])
+            common = (self._model_0g, self._data_0g, self._model, self._data, self._zeros)
+            self._paper_call = (
+                *common,
+                np.vstack([inertial, gravity, -inertial, friction]),
+                np.eye(nv),
+            )
+            self._paper_full = (*common, np.vstack([inertial, gravity, friction]), np.eye(nv))
             names = PAPER_NAMES
         smap.flags.writeable = False
         self.standard_map = smap
@@ -186,22 +198,26 @@ class Regressor:
         w1 = qd + v
         w1 *= 0.5
         w2 = w1 - v
+        if self._paper_call is not None:
+            # Y_paper = Y_in A_in + R0 A_grav + [0, diag(q̇)]
+            #         = [R_0(w1, v̇), R0, R_0(w2, 0), diag(q̇)] @ stack   (one product)
+            m0, d0, m, d, z, stack, eye = self._paper_call
+            rows = (
+                _joint_torque_regressor(m0, d0, pq, w1, vd),
+                _joint_torque_regressor(m, d, pq, z, z),
+                _joint_torque_regressor(m0, d0, pq, w2, z),
+                eye * qd,
+            )
+            return np.concatenate(rows, axis=1) @ stack
         y = np.zeros(self._shape)
         k = self._n_out_inertial
-        if self.kind == "paper":
-            # Y_paper = Y_in A_in + R0 A_grav = [R_0(w1, v̇), R0, R_0(w2, 0)] @ paper_stack
-            r1 = _joint_torque_regressor(self._model_0g, self._data_0g, pq, w1, vd)
-            r2 = _joint_torque_regressor(self._model_0g, self._data_0g, pq, w2, self._zeros)
-            grav = _joint_torque_regressor(self._model, self._data, pq, self._zeros, self._zeros)
-            np.matmul(np.concatenate((r1, grav, r2), axis=1), self._paper_stack, out=y[:, :k])
+        r1 = _joint_torque_regressor(self._model_2g, self._data_2g, pq, w1, vd)
+        r2 = _joint_torque_regressor(self._model, self._data, pq, w2, self._zeros)
+        if self.kind == "standard":
+            np.subtract(r1, r2, out=y[:, :k])
         else:
-            r1 = _joint_torque_regressor(self._model_2g, self._data_2g, pq, w1, vd)
-            r2 = _joint_torque_regressor(self._model, self._data, pq, w2, self._zeros)
-            if self.kind == "standard":
-                np.subtract(r1, r2, out=y[:, :k])
-            else:
-                r1 -= r2
-                y[:, :k] = r1[..., self._base_columns]
+            r1 -= r2
+            y[:, :k] = r1[..., self._base_columns]
         y.reshape(-1)[k :: self.n_params + 1] = qd
         return y
 
@@ -217,16 +233,18 @@ class Regressor:
             (nv, p) regressor (a new array).
         """
         pq = self.robot.pin_configuration(q) if self._convert else q
+        if self._paper_full is not None:
+            m0, d0, m, d, z, stack, eye = self._paper_full
+            rows = (
+                _joint_torque_regressor(m0, d0, pq, qd, qdd),
+                _joint_torque_regressor(m, d, pq, z, z),
+                eye * qd,
+            )
+            return np.concatenate(rows, axis=1) @ stack
         y = np.zeros(self._shape)
         k = self._n_out_inertial
-        if self.kind == "paper":
-            ni = self._n_inertial
-            r = _joint_torque_regressor(self._model_0g, self._data_0g, pq, qd, qdd)
-            grav = _joint_torque_regressor(self._model, self._data, pq, self._zeros, self._zeros)
-            np.matmul(np.concatenate((r, grav), axis=1), self._paper_stack[: 2 * ni], out=y[:, :k])
-        else:
-            r = _joint_torque_regressor(self._model, self._data, pq, qd, qdd)
-            y[:, :k] = r if self.kind == "standard" else r[..., self._base_columns]
+        r = _joint_torque_regressor(self._model, self._data, pq, qd, qdd)
+        y[:, :k] = r if self.kind == "standard" else r[..., self._base_columns]
         y.reshape(-1)[k :: self.n_params + 1] = qd
         return y
 
