@@ -1,0 +1,836 @@
+"""Case C of the paper (§III, §IV-C): RBFNN dynamic surface control of a third-order system.
+
+Plant (paper eq. simu_model), ``x ∈ R³``, scalar ``u``::
+
+    ẋ1 = x2 + ψ1(x1) + d1(t),   ψ1 = 0.1 x1² + 0.5 sin x1,   d1 = 0.05 sin 2t,
+    ẋ2 = x3 + ψ2(x2) + d2(t),   ψ2 = 0.1 x2² + 0.5 cos x2,   d2 = 0.05 cos 3t,
+    ẋ3 = u  + ψ3(x3) + d3(t),   ψ3 = 0.1 x3² + 0.5 sin x3,   d3 = 0.05 sin 4t,
+
+``f_j = 0``, reference ``x_r = sin t``, ``x(0) = [0.1, 0.9, 0.1]``, ``θ̂(0) = 0``.
+
+RBF network (eq. RBFNN): ``ψ_j ≈ φ_jᵀ θ_j*`` with ``p_j = 5`` Gaussians
+``φ_{j,l} = exp(−(s − μ_l)²/η²)`` per subsystem, centres ``μ = −4, −2, 0, 2, 4``, width
+``η = 4`` (the paper's ``/η²``, no factor 2). The argument ``s`` (``rbf_input``):
+
+* ``"own_state"`` (default): ``φ_j(x_j)``. ψ_j of §IV-C depends on ``x_j`` only and the
+  paper's centres are scalars, so this is the network the simulation describes.
+* ``"leading_states"``: ``φ_j(x̄_j)``, ``x̄_j = [x1 … x_j]``, as eq. RBFNN is written, with
+  the scalar centres read as points ``μ_l·1_j`` on the diagonal:
+  ``φ_{j,l}(x̄_j) = Π_{i≤j} exp(−(x_i − μ_l)²/η²)``.
+
+Compact form (eq. compactform): ``ẋ = F(x, u) + Φ(x)ᵀ θ* + Δ``, ``F = [x2, x3, u]``,
+``Φ = blockdiag(φ1, φ2, φ3)`` of shape (15, 3) (column j holds φ_j in rows 5j … 5j+4),
+``θ* = [θ1*; θ2*; θ3*]``.
+
+Dynamic surface control (Table III, eqs. z_i, filter, CE_controller, adaptive-law-h),
+``j = 1 … n``, ``x_r^{(j)}`` the reference derivatives::
+
+    z1 = x1 − x_r,   z_j = x_j − ᾱ_{j−1} − x_r^{(j−1)},
+    ᾱ̇_j = ι (α_j − ᾱ_j) + c z_j,   α̃_j = ᾱ_j − α_j            (j ≤ n − 1, ι: a gain [1/s])
+    α1 = −k1 z1 − Φ1ᵀθ̂,   α_j = −a z_{j−1} − k_j z_j − Φ_jᵀθ̂ − ι α̃_{j−1},
+    u = α_n + x_r^{(n)},
+
+with the filters started at ``ᾱ_j(0) = α_j(0)``. Weight updates: C.I ``θ̂' = γ Φ z − σ θ̂``
+(σ-modification), C.II ``θ̂' = γ Φ z + γ k_θ (Z − W θ̂) − μ W⊥ θ̂`` with the registered
+``spectral`` LRE (eqs. Zh, Wh) fed by Remark 1's increment (no ẋ)::
+
+    ΔZ = Φ(x_k) [(x_{k+1} − x_k) − F(x_k, u_k) dt],    ΔW = dt Φ(x_k) Φ(x_k)ᵀ.
+
+**Sign check** (``dsc_coupling``). With ``ψ_j = φ_jᵀθ* + δ_j``, ``θ̃ = θ* − θ̂`` and the
+closed loop above, ``V = ½Σz_j² + ½Σα̃_j² + ½γ⁻¹θ̃ᵀθ̃`` gives, exactly,
+
+    V̇ = −Σ k_j z_j² − Σ ι α̃_j² + Σ z_j (δ_j + d_j) − Σ α̃_j α̇_j − γ⁻¹θ̃ᵀ(θ̂' − γ Φ z)
+        + (1 − a − c) Σ_{j≥2} z_{j−1} z_j + (1 + c) Σ_{j≤n−1} z_j α̃_j.
+
+The paper's proof (eq. dot-V-h-1) has no cross terms, which needs ``a + c = 1`` and
+``c = −1``: ``a = 2, c = −1`` (``"lyapunov"``, default). The printed Table III has
+``a = 1, c = +1`` (``"printed"``), which leaves ``−Σ z_{j−1}z_j + 2Σ z_j α̃_j``; the
+classical DSC filter ``ᾱ̇ = ι(α − ᾱ)`` is ``a = 1, c = 0`` (``"standard"``), which leaves
+``Σ z_j α̃_j`` (bounded by Young's inequality in the DSC literature). So the printed
+filter's ``+ z_j`` had to become ``− z_j`` and α_j's ``−z_{j−1}`` had to become
+``−2 z_{j−1}``. The weight-update signs are right as printed: ``+γ Φ z`` cancels
+``Σ z_j Φ_jᵀθ̃`` (u enters with ``−Φ_jᵀθ̂``, as in Case B), and ``γ k_θ(Z − Wθ̂) =
+γ k_θ(Wθ̃ + Δ_Φ)`` gives ``−k_θ θ̃ᵀWθ̃``. All three couplings stay bounded in simulation.
+
+Sampled-data implementation, period ``dt`` (1 ms): at ``t_k`` the controller reads
+``x_k``, computes ``z, α, u_k`` (u held over the period) and updates θ̂ (forward Euler for
+C.I; the shared :class:`~arm_clac.adaptive_law.CompositeAdaptiveLaw` for C.II) and ᾱ
+(exact zero-order hold of ``ᾱ̇ = ι((α + c z/ι) − ᾱ)``, the shared
+:class:`~arm_clac.filters.LowPassFilter`); the plant is integrated to ``t_{k+1}`` by
+``plant_substeps`` RK4 steps with ``u_k`` held (``d_j(t)`` evaluated inside RK4); then the
+LRE takes the increment above. The left-rectangle ``x_{j+1,k} dt`` of ``∫x_{j+1}`` biases
+ΔZ by ``≈ dt²/2·ẋ_{j+1}`` per step, small next to the disturbances (0.05).
+
+C.I runs the same LRE as a passive monitor (it does not enter the C.I update), so both
+runs report W's eigenvalues and the excited/unexcited split with one definition.
+
+**θ_true.** The network has no true weights. The metrics' ``theta_true`` is the
+least-squares best fit ``θ_j* = argmin Σ_g (φ_j(s_g)ᵀθ_j − ψ_j(s_g))²`` over a uniform grid
+of ``ideal_weight_grid`` points per axis on the compact set ``Ω = ideal_weight_interval``
+(per state; ``Ω^j`` for ``"leading_states"``), i.e. eq. RBFNN's optimal weights with δ_j
+the residual. The Gaussians overlap heavily, so θ* is large and ill-determined along weak
+directions; the primary estimation metric is therefore ``psi_estimation_rms``: the RMS of
+``ψ̂_j − ψ_j`` along the trajectory over ``t ≥ t_end/2``, per subsystem.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, NamedTuple
+
+import numpy as np
+
+from arm_clac.adaptive_law import AdaptiveLawConfig, CompositeAdaptiveLaw
+from arm_clac.config import (
+    check_finite,
+    check_int_range,
+    check_nonnegative,
+    check_positive,
+    dump_toml,
+    from_mapping,
+    to_mapping,
+)
+from arm_clac.errors import ConfigError
+from arm_clac.estimators import EstimatorConfig, check_variant, make_estimator
+from arm_clac.filters import LowPassFilter, substitution_increment
+from arm_clac.metrics import RunMetrics, summarize_run, write_metrics
+from arm_clac.trace import SignalSpec, Trace, TraceBuffer
+
+N_STATES = 3
+"""n, the order of the plant."""
+
+RUNS: dict[str, str] = {"C.I": "sigma-modification", "C.II": "composite"}
+"""Run name → weight update law, in run order (paper Cases C.I and C.II)."""
+
+RbfInput = Literal["own_state", "leading_states"]
+DscCoupling = Literal["lyapunov", "printed", "standard"]
+
+COUPLINGS: dict[str, tuple[float, float]] = {
+    "lyapunov": (2.0, -1.0),
+    "printed": (1.0, 1.0),
+    "standard": (1.0, 0.0),
+}
+"""``dsc_coupling`` → ``(a, c)``: weight of ``z_{j−1}`` in α_j and of ``z_j`` in the filter."""
+
+THETA_TRUE_DEFINITION = (
+    "least-squares best-fit RBF weights of psi_j on a uniform grid over the compact set "
+    "ideal_weight_interval (per state; its j-th power for rbf_input='leading_states'); "
+    "the network has no true weights, psi_estimation_rms is the primary estimation metric"
+)
+
+
+def _default_law() -> AdaptiveLawConfig:
+    return AdaptiveLawConfig(gamma=0.5, k_theta=20.0, mu=0.01)
+
+
+@dataclass(frozen=True)
+class CaseCConfig:
+    """Every setting of Case C (defaults: the paper's §IV-C values; ``experiments/case_c.toml``).
+
+    Attributes:
+        experiment: Always ``"case_c"`` (lets a generic runner dispatch a TOML file).
+        duration: Simulated time per run [s] (the paper plots 20 s).
+        dt: Control and sampling period [s].
+        plant_substeps: RK4 steps of the plant per control period (u held).
+        variant: LRE variant of C.II (and of C.I's monitor); paper: ``"spectral"``.
+        gains: ``(k1, k2, k3)`` surface gains [1/s].
+        filter_gain: ι, gain of the first-order DSC filters [1/s] (time constant 1/ι).
+        sigma_modification: σ of C.I's update ``θ̂' = γ Φ z − σ θ̂`` [1/s].
+        dsc_coupling: ``"lyapunov"`` (``a = 2, c = −1``, the paper's eq. dot-V-h-1),
+            ``"printed"`` (Table III as printed, ``a = 1, c = 1``) or ``"standard"``
+            (``a = 1, c = 0``); see the module docstring.
+        rbf_input: ``"own_state"`` (``φ_j(x_j)``) or ``"leading_states"`` (``φ_j(x̄_j)``).
+        rbf_centres: Centres μ_l of the Gaussians of every subsystem, strictly increasing.
+        rbf_width: Width η of every Gaussian.
+        initial_state: x(0).
+        theta_hat0: θ̂(0), ``n · len(rbf_centres)`` entries (subsystem-major).
+        disturbance_amplitudes: Amplitudes of ``d1 = A1 sin 2t, d2 = A2 cos 3t,
+            d3 = A3 sin 4t`` (paper: 0.05 each).
+        ideal_weight_interval: Ω = [lo, hi] per state, where θ* is fitted (see module).
+        ideal_weight_grid: Grid points per axis of that fit.
+        divergence_bound: A run is stopped and marked diverged once ``|x|``, ``|u|``,
+            ``|ᾱ|`` or ``|θ̂|`` exceeds this or becomes non-finite.
+        adaptive_law: γ (both runs), k_θ, μ and the C.II discretisation.
+        estimator: σ_min, σ_max, ε and the other variants' parameters.
+    """
+
+    experiment: Literal["case_c"] = "case_c"
+    duration: float = 20.0
+    dt: float = 0.001
+    plant_substeps: int = 1
+    variant: str = "spectral"
+    gains: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    filter_gain: float = 8.0
+    sigma_modification: float = 0.01
+    dsc_coupling: DscCoupling = "lyapunov"
+    rbf_input: RbfInput = "own_state"
+    rbf_centres: tuple[float, ...] = (-4.0, -2.0, 0.0, 2.0, 4.0)
+    rbf_width: float = 4.0
+    initial_state: tuple[float, float, float] = (0.1, 0.9, 0.1)
+    theta_hat0: tuple[float, ...] = (0.0,) * 15
+    disturbance_amplitudes: tuple[float, float, float] = (0.05, 0.05, 0.05)
+    ideal_weight_interval: tuple[float, float] = (-3.0, 3.0)
+    ideal_weight_grid: int = 61
+    divergence_bound: float = 1e6
+    adaptive_law: AdaptiveLawConfig = field(default_factory=_default_law)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+
+    def __post_init__(self) -> None:
+        if self.experiment != "case_c":
+            raise ConfigError(f"experiment must be 'case_c', got {self.experiment!r}")
+        check_positive("duration", self.duration)
+        check_positive("dt", self.dt)
+        if self.duration < self.dt:
+            raise ConfigError(f"duration must be >= dt (= {self.dt!r}), got {self.duration!r}")
+        check_int_range("plant_substeps", self.plant_substeps, 1, 1000)
+        check_variant(self.variant)
+        _check_vector("gains", self.gains, N_STATES, check_positive)
+        check_positive("filter_gain", self.filter_gain)
+        check_positive("sigma_modification", self.sigma_modification)
+        if self.dsc_coupling not in COUPLINGS:
+            raise ConfigError(
+                f"unknown dsc_coupling {self.dsc_coupling!r}; choose one of: "
+                + ", ".join(sorted(COUPLINGS))
+            )
+        if self.rbf_input not in ("own_state", "leading_states"):
+            raise ConfigError(
+                f"unknown rbf_input {self.rbf_input!r}; choose one of: leading_states, own_state"
+            )
+        if not self.rbf_centres:
+            raise ConfigError("rbf_centres must name at least one centre")
+        for i, c in enumerate(self.rbf_centres):
+            check_finite(f"rbf_centres[{i}]", c)
+        if any(b <= a for a, b in zip(self.rbf_centres, self.rbf_centres[1:], strict=False)):
+            raise ConfigError(f"rbf_centres must be strictly increasing, got {self.rbf_centres}")
+        check_positive("rbf_width", self.rbf_width)
+        _check_vector("initial_state", self.initial_state, N_STATES, check_finite)
+        _check_vector("theta_hat0", self.theta_hat0, self.n_params, check_finite)
+        _check_vector(
+            "disturbance_amplitudes", self.disturbance_amplitudes, N_STATES, check_nonnegative
+        )
+        _check_vector("ideal_weight_interval", self.ideal_weight_interval, 2, check_finite)
+        lo, hi = self.ideal_weight_interval
+        if not lo < hi:
+            raise ConfigError(f"ideal_weight_interval must have lo < hi, got [{lo}, {hi}]")
+        high = 100_000 if self.rbf_input == "own_state" else 121
+        check_int_range("ideal_weight_grid", self.ideal_weight_grid, 2, high)
+        check_positive("divergence_bound", self.divergence_bound)
+        if not isinstance(self.adaptive_law, AdaptiveLawConfig):
+            raise ConfigError("adaptive_law must be an AdaptiveLawConfig")
+        if not isinstance(self.estimator, EstimatorConfig):
+            raise ConfigError("estimator must be an EstimatorConfig")
+        # Variant-specific limits that depend on dt (e.g. uniform: β·dt < 1).
+        make_estimator(self.variant, self.n_params, self.estimator, dt=self.dt)
+
+    @property
+    def n_centres(self) -> int:
+        """p_j, Gaussians per subsystem."""
+        return len(self.rbf_centres)
+
+    @property
+    def n_params(self) -> int:
+        """The number of weights p = n · p_j."""
+        return N_STATES * len(self.rbf_centres)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of control periods per run: ``round(duration / dt)``."""
+        return max(1, round(self.duration / self.dt))
+
+
+def _check_vector(name: str, vec: tuple[float, ...], size: int, check: Any) -> None:
+    if len(vec) != size:
+        raise ConfigError(f"{name} must have {size} entries, got {len(vec)}")
+    for i, v in enumerate(vec):
+        check(f"{name}[{i}]", v)
+
+
+def config_from_mapping(data: Mapping[str, Any], where: str = "") -> CaseCConfig:
+    """Build a :class:`CaseCConfig` from a parsed TOML mapping (missing keys: defaults).
+
+    Raises:
+        ConfigError: unknown keys, wrong types or invalid values (naming the key).
+    """
+    return from_mapping(CaseCConfig, data, where)
+
+
+# -- plant ----------------------------------------------------------------------------------
+
+
+def unknown_function(j: int, s: np.ndarray | float) -> np.ndarray:
+    """ψ_j of §IV-C evaluated at ``s = x_j`` (vectorised; ``j`` is 0-based).
+
+    ``ψ1 = 0.1 s² + 0.5 sin s``, ``ψ2 = 0.1 s² + 0.5 cos s``, ``ψ3 = 0.1 s² + 0.5 sin s``.
+    """
+    s = np.asarray(s, dtype=float)
+    trig = np.cos(s) if j == 1 else np.sin(s)
+    return 0.1 * s * s + 0.5 * trig
+
+
+def _rate(
+    x1: float, x2: float, x3: float, u: float, t: float, amp: tuple[float, float, float]
+) -> tuple[float, float, float]:
+    return (
+        x2 + 0.1 * x1 * x1 + 0.5 * math.sin(x1) + amp[0] * math.sin(2.0 * t),
+        x3 + 0.1 * x2 * x2 + 0.5 * math.cos(x2) + amp[1] * math.cos(3.0 * t),
+        u + 0.1 * x3 * x3 + 0.5 * math.sin(x3) + amp[2] * math.sin(4.0 * t),
+    )
+
+
+def plant_rate(
+    x: np.ndarray, u: float, t: float, amplitudes: tuple[float, float, float] = (0.05,) * 3
+) -> np.ndarray:
+    """ẋ of the plant (paper eq. simu_model): ``[x2 + ψ1 + d1, x3 + ψ2 + d2, u + ψ3 + d3]``.
+
+    Args:
+        x: (3,) state.
+        u: Control input.
+        t: Time [s] (for the disturbances d_j(t)).
+        amplitudes: Disturbance amplitudes ``(A1, A2, A3)``.
+
+    Returns:
+        (3,) state derivative.
+    """
+    return np.array(_rate(float(x[0]), float(x[1]), float(x[2]), float(u), t, amplitudes))
+
+
+def _rk4(
+    x: tuple[float, float, float],
+    u: float,
+    t: float,
+    h: float,
+    substeps: int,
+    amp: tuple[float, float, float],
+) -> tuple[float, float, float]:
+    x1, x2, x3 = x
+    for i in range(substeps):
+        s, m, g = t + i * h, 0.5 * h, t + i * h + 0.5 * h
+        a = _rate(x1, x2, x3, u, s, amp)
+        b = _rate(x1 + m * a[0], x2 + m * a[1], x3 + m * a[2], u, g, amp)
+        c = _rate(x1 + m * b[0], x2 + m * b[1], x3 + m * b[2], u, g, amp)
+        d = _rate(x1 + h * c[0], x2 + h * c[1], x3 + h * c[2], u, s + h, amp)
+        x1 += h / 6.0 * (a[0] + 2.0 * b[0] + 2.0 * c[0] + d[0])
+        x2 += h / 6.0 * (a[1] + 2.0 * b[1] + 2.0 * c[1] + d[1])
+        x3 += h / 6.0 * (a[2] + 2.0 * b[2] + 2.0 * c[2] + d[2])
+    return x1, x2, x3
+
+
+# -- RBF regressor --------------------------------------------------------------------------
+
+
+def rbf_features(
+    x: np.ndarray,
+    centres: np.ndarray,
+    width: float,
+    rbf_input: RbfInput = "own_state",
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """The RBF regressors φ_j of every subsystem, as rows (eq. RBFNN).
+
+    ``own_state``: ``φ_{j,l} = exp(−(x_j − μ_l)²/η²)``; ``leading_states``:
+    ``φ_{j,l}(x̄_j) = exp(−‖x̄_j − μ_l 1_j‖²/η²) = Π_{i≤j} exp(−(x_i − μ_l)²/η²)``.
+
+    Args:
+        x: (n,) state, or (..., n) states.
+        centres: (p_j,) centres μ_l.
+        width: η.
+        rbf_input: Argument of φ_j (see the module docstring).
+        out: Optional preallocated (n, p_j) array for a single state (no allocation).
+
+    Returns:
+        (n, p_j) array (``(..., n, p_j)`` for stacked states), row j = φ_j.
+    """
+    d = np.asarray(x, dtype=float)[..., :, None] - centres
+    if out is None:
+        out = np.empty(d.shape)
+    np.multiply(d, d, out=out)
+    out *= -1.0 / (width * width)
+    np.exp(out, out=out)
+    if rbf_input == "leading_states":
+        np.cumprod(out, axis=-2, out=out)
+    return out
+
+
+def block_regressor(features: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``Φ = blockdiag(φ1, …, φn)`` (eq. compactform), (n p_j, n): column j holds φ_j.
+
+    Args:
+        features: (n, p_j) rows φ_j (from :func:`rbf_features`).
+        out: Optional preallocated (n p_j, n) array whose off-block entries are zero.
+
+    Returns:
+        Φ, so that ``Φᵀθ = [φ1ᵀθ1, …, φnᵀθn]`` and ``Φ z = [φ1 z1; …; φn zn]``.
+    """
+    n, pj = features.shape
+    if out is None:
+        out = np.zeros((n * pj, n))
+    np.put(out, _block_index(n, pj), features)
+    return out
+
+
+@functools.cache
+def _block_index(n: int, pj: int) -> np.ndarray:
+    """Flat indices of Φ[j p_j + l, j] in a C-ordered (n p_j, n) array, row-major in (j, l)."""
+    row = np.arange(n * pj)
+    return row * n + row // pj
+
+
+class IdealWeights(NamedTuple):
+    """θ* of the metrics and how well it fits.
+
+    Attributes:
+        theta: (n p_j,) least-squares weights on the grid over Ω.
+        fit_rms: (n,) RMS of ``φ_jᵀθ_j* − ψ_j`` on that grid (the δ_j of eq. RBFNN).
+        fit_max: (n,) max ``|φ_jᵀθ_j* − ψ_j|`` on that grid.
+    """
+
+    theta: np.ndarray
+    fit_rms: np.ndarray
+    fit_max: np.ndarray
+
+
+def ideal_weights(config: CaseCConfig) -> IdealWeights:
+    """θ* = least-squares RBF weights of ψ_j on a uniform grid over Ω (see the module).
+
+    For ``own_state`` the grid is ``ideal_weight_grid`` points on Ω; for ``leading_states``
+    it is their j-fold product (φ_j depends on x̄_j, ψ_j on its last entry).
+    """
+    lo, hi = config.ideal_weight_interval
+    axis = np.linspace(lo, hi, config.ideal_weight_grid)
+    centres = np.asarray(config.rbf_centres, dtype=float)
+    theta, rms, worst = [], [], []
+    for j in range(N_STATES):
+        dims = 1 if config.rbf_input == "own_state" else j + 1
+        grid = np.stack(np.meshgrid(*([axis] * dims), indexing="ij"), axis=-1).reshape(-1, dims)
+        gauss = rbf_features(grid, centres, config.rbf_width)  # (G, dims, p_j)
+        basis = np.prod(gauss, axis=1)
+        target = unknown_function(j, grid[:, -1])
+        th, *_ = np.linalg.lstsq(basis, target, rcond=None)
+        resid = basis @ th - target
+        theta.append(th)
+        rms.append(float(np.sqrt(np.mean(resid * resid))))
+        worst.append(float(np.abs(resid).max()))
+    return IdealWeights(np.concatenate(theta), np.array(rms), np.array(worst))
+
+
+# -- dynamic surface control ----------------------------------------------------------------
+
+
+class SurfaceControl(NamedTuple):
+    """The DSC quantities at one sample (Table III), 0-based subsystem index.
+
+    Attributes:
+        z: (n,) error surfaces z_j.
+        alpha: (n,) virtual controls α_j (α_n is u without the reference term).
+        alpha_tilde: (n − 1,) filter errors ``α̃_j = ᾱ_j − α_j``.
+        u: Control input ``α_n + x_r^{(n)}``.
+        alpha_bar_rate: (n − 1,) filter derivatives ``ᾱ̇_j = ι(α_j − ᾱ_j) + c z_j``.
+    """
+
+    z: tuple[float, ...]
+    alpha: tuple[float, ...]
+    alpha_tilde: tuple[float, ...]
+    u: float
+    alpha_bar_rate: tuple[float, ...]
+
+
+def reference_derivatives(t: float, order: int) -> tuple[float, ...]:
+    """``(x_r, ẋ_r, …, x_r^{(order)})`` of ``x_r = sin t``."""
+    s, c = math.sin(t), math.cos(t)
+    cycle = (s, c, -s, -c)
+    return tuple(cycle[i % 4] for i in range(order + 1))
+
+
+def surface_control(
+    t: float,
+    x: np.ndarray | tuple[float, ...],
+    alpha_bar: np.ndarray | tuple[float, ...],
+    psi_hat: np.ndarray | tuple[float, ...],
+    gains: tuple[float, ...],
+    filter_gain: float,
+    coupling: DscCoupling = "lyapunov",
+) -> SurfaceControl:
+    """Evaluate Table III's surfaces, virtual controls, u and filter rates (f_j = 0).
+
+    ``z1 = x1 − x_r``, ``z_j = x_j − ᾱ_{j−1} − x_r^{(j−1)}``, ``α1 = −k1 z1 − ψ̂1``,
+    ``α_j = −a z_{j−1} − k_j z_j − ψ̂_j − ι α̃_{j−1}``, ``u = α_n + x_r^{(n)}``,
+    ``ᾱ̇_j = ι(α_j − ᾱ_j) + c z_j`` with ``(a, c) = COUPLINGS[coupling]``.
+
+    Args:
+        t: Time [s].
+        x: (n,) state.
+        alpha_bar: (n − 1,) filter states ᾱ_j.
+        psi_hat: (n,) network outputs ``ψ̂_j = Φ_jᵀθ̂ = φ_jᵀθ̂_j``.
+        gains: (n,) k_j.
+        filter_gain: ι [1/s].
+        coupling: Key of :data:`COUPLINGS`.
+
+    Returns:
+        The :class:`SurfaceControl` quantities.
+    """
+    a, c = COUPLINGS[coupling]
+    n = len(x)
+    ref = reference_derivatives(t, n)
+    z = [float(x[0]) - ref[0]]
+    alpha = [-gains[0] * z[0] - float(psi_hat[0])]
+    tilde: list[float] = []
+    for j in range(1, n):
+        tilde.append(float(alpha_bar[j - 1]) - alpha[j - 1])
+        z.append(float(x[j]) - float(alpha_bar[j - 1]) - ref[j])
+        alpha.append(
+            -a * z[j - 1] - gains[j] * z[j] - float(psi_hat[j]) - filter_gain * tilde[j - 1]
+        )
+    rate = tuple(-filter_gain * tilde[j] + c * z[j] for j in range(n - 1))
+    return SurfaceControl(tuple(z), tuple(alpha), tuple(tilde), alpha[-1] + ref[n], rate)
+
+
+def initial_filter_state(
+    t: float,
+    x: np.ndarray | tuple[float, ...],
+    psi_hat: np.ndarray | tuple[float, ...],
+    gains: tuple[float, ...],
+    filter_gain: float,
+    coupling: DscCoupling = "lyapunov",
+) -> np.ndarray:
+    """``ᾱ_j(0) = α_j(0)`` (paper §IV-C), built in order j = 1 … n−1 (α_j needs ᾱ_{j−1}).
+
+    Returns:
+        (n − 1,) filter states with every ``α̃_j(0) = 0``.
+    """
+    n = len(x)
+    alpha_bar = np.zeros(n - 1)
+    for j in range(n - 1):
+        sc = surface_control(t, x, alpha_bar, psi_hat, gains, filter_gain, coupling)
+        alpha_bar[j] = sc.alpha[j]
+    return alpha_bar
+
+
+# -- simulation -----------------------------------------------------------------------------
+
+
+def signal_specs(n_params: int) -> tuple[SignalSpec, ...]:
+    """Signals recorded per run (every control step, t = 0 … duration)."""
+    return (
+        SignalSpec("x", ("x1", "x2", "x3"), "", "plant state x"),
+        SignalSpec("x_ref", ("x_r",), "", "reference x_r = sin t"),
+        SignalSpec("z", ("z1", "z2", "z3"), "", "error surfaces z_j (z1 = x1 − x_r)"),
+        SignalSpec("u", ("u",), "", "control input u (held over the period)"),
+        SignalSpec("alpha_bar", ("ᾱ1", "ᾱ2"), "", "DSC filter states ᾱ_j"),
+        SignalSpec("psi_hat", ("ψ̂1", "ψ̂2", "ψ̂3"), "", "network outputs ψ̂_j = φ_jᵀθ̂_j"),
+        SignalSpec("psi", ("ψ1", "ψ2", "ψ3"), "", "true unknown functions ψ_j(x_j)"),
+        SignalSpec("psi_error", ("ψ̃1", "ψ̃2", "ψ̃3"), "", "ψ̂_j − ψ_j"),
+        SignalSpec("theta_hat", tuple(f"θ̂{i + 1}" for i in range(n_params)), "", "weights θ̂"),
+        SignalSpec(
+            "eigenvalues",
+            tuple(f"λ{i + 1}" for i in range(n_params)),
+            "",
+            "eigenvalues of W, ascending",
+        ),
+        SignalSpec("rank", ("rank W",), "", "number of eigenvalues of W ≥ ε"),
+    )
+
+
+@dataclass(frozen=True)
+class CaseCRun:
+    """The outcome of one Case C run.
+
+    Attributes:
+        name: Run name (``"C.I"`` or ``"C.II"``).
+        law: ``"sigma-modification"`` or ``"composite"``.
+        trace: Recorded signals (see :func:`signal_specs`).
+        excitation_matrix: W at the last sample.
+        lre_vector: Z at the last sample.
+        max_step_growth: ``dt · max_k λ_max(Φ_k Φ_kᵀ)``, the most one sample can add to an
+            eigenvalue of W (the σ_max bound's tolerance).
+        metrics: The common metrics of the run.
+    """
+
+    name: str
+    law: str
+    trace: Trace
+    excitation_matrix: np.ndarray
+    lre_vector: np.ndarray
+    max_step_growth: float
+    metrics: RunMetrics
+
+
+def simulate_run(config: CaseCConfig, name: str, ideal: IdealWeights | None = None) -> CaseCRun:
+    """Simulate one closed-loop run of Case C (pure: depends on its arguments only).
+
+    Args:
+        config: The validated settings.
+        name: ``"C.I"`` (σ-modification) or ``"C.II"`` (composite law with the LRE).
+        ideal: θ* for the metrics (default: :func:`ideal_weights` of ``config``).
+
+    Returns:
+        The run's trace, final LRE state and metrics. A divergence stops the run and is
+        recorded (``metrics.status == "diverged"``), never raised.
+
+    Raises:
+        ConfigError: ``name`` is not a key of :data:`RUNS`.
+    """
+    if name not in RUNS:
+        raise ConfigError(f"unknown run {name!r}; choose one of: {', '.join(RUNS)}")
+    law_name = RUNS[name]
+    composite = law_name == "composite"
+    ideal = ideal if ideal is not None else ideal_weights(config)
+    dt, n_steps, n, pj, p = (
+        config.dt,
+        config.n_steps,
+        N_STATES,
+        config.n_centres,
+        config.n_params,
+    )
+    gains, iota, coupling = config.gains, config.filter_gain, config.dsc_coupling
+    c_filter = COUPLINGS[coupling][1]
+    gamma, sigma = config.adaptive_law.gamma, config.sigma_modification
+    amp = config.disturbance_amplitudes
+    h = dt / config.plant_substeps
+    bound = config.divergence_bound
+    centres = np.asarray(config.rbf_centres, dtype=float)
+
+    lre = make_estimator(config.variant, p, config.estimator, dt=dt)
+    law = CompositeAdaptiveLaw(p, dt, config.adaptive_law, np.array(config.theta_hat0))
+    th = law.theta_hat  # C.I updates the same array with its own law
+    th_blocks = th.reshape(n, pj)
+    feats = np.empty((n, pj))
+    phi = np.zeros((p, n))
+    buf = TraceBuffer(dt, n_steps + 1, signal_specs(p))
+    rec = buf.arrays
+    rec_x, rec_xr, rec_z, rec_u = rec["x"], rec["x_ref"], rec["z"], rec["u"]
+    rec_ab, rec_ph, rec_ps, rec_pe = rec["alpha_bar"], rec["psi_hat"], rec["psi"], rec["psi_error"]
+    rec_th, rec_lam, rec_rank = rec["theta_hat"], rec["eigenvalues"], rec["rank"]
+
+    x = tuple(float(v) for v in config.initial_state)
+    x_arr, x_next_arr = np.array(x), np.empty(n)
+    rbf_features(x_arr, centres, config.rbf_width, config.rbf_input, out=feats)
+    psi_hat = np.einsum("jl,jl->j", feats, th_blocks)
+    alpha_filter = LowPassFilter(
+        iota, dt, n - 1, initial_filter_state(0.0, x, psi_hat, gains, iota, coupling)
+    )
+    alpha_bar = alpha_filter.value
+    z_arr, known, target = np.empty(n), np.empty(n), np.empty(n - 1)
+    psi = np.empty(n)
+    growth = 0.0
+    divergence_time: float | None = None
+    divergence_reason: str | None = None
+    n_samples = n_steps + 1
+    start = time.perf_counter()
+    for k in range(n_steps + 1):
+        t = k * dt
+        x_arr[:] = x
+        rbf_features(x_arr, centres, config.rbf_width, config.rbf_input, out=feats)
+        block_regressor(feats, out=phi)
+        np.einsum("jl,jl->j", feats, th_blocks, out=psi_hat)
+        sc = surface_control(t, x, alpha_bar, psi_hat, gains, iota, coupling)
+        u = sc.u
+        z_arr[:] = sc.z
+        psi[0] = 0.1 * x[0] * x[0] + 0.5 * math.sin(x[0])
+        psi[1] = 0.1 * x[1] * x[1] + 0.5 * math.cos(x[1])
+        psi[2] = 0.1 * x[2] * x[2] + 0.5 * math.sin(x[2])
+        rec_x[k] = x
+        rec_xr[k, 0] = math.sin(t)
+        rec_z[k] = z_arr
+        rec_u[k, 0] = u
+        rec_ab[k] = alpha_bar
+        rec_ph[k] = psi_hat
+        rec_ps[k] = psi
+        np.subtract(psi_hat, psi, out=rec_pe[k])
+        rec_th[k] = th
+        rec_lam[k] = lre.eigenvalues
+        rec_rank[k, 0] = lre.rank
+        if k == n_steps:
+            break
+        # γ Φ z = γ [φ1 z1; φ2 z2; φ3 z3]
+        tracking = (feats * z_arr[:, None]).reshape(p)
+        tracking *= gamma
+        if composite:
+            law.step(tracking, lre)
+        else:  # C.I: θ̂' = γ Φ z − σ θ̂ (forward Euler)
+            tracking -= sigma * th
+            tracking *= dt
+            th += tracking
+        for j in range(n - 1):  # ᾱ̇ = ι((α + c z/ι) − ᾱ), exact ZOH
+            target[j] = sc.alpha[j] + c_filter * sc.z[j] / iota
+        alpha_filter.update(target)
+        x_next = _rk4(x, u, t, h, config.plant_substeps, amp)
+        size = max(
+            abs(x_next[0]),
+            abs(x_next[1]),
+            abs(x_next[2]),
+            abs(u),
+            abs(float(alpha_bar[0])),
+            abs(float(alpha_bar[1])),
+            float(th.max()),
+            -float(th.min()),
+        )
+        # max() skips a NaN that is not its first argument; a sum propagates NaN and inf.
+        total = sum(x_next) + u + float(alpha_bar.sum()) + float(th.sum())
+        if not (size <= bound and math.isfinite(total)):
+            divergence_time = (k + 1) * dt
+            divergence_reason = f"|x|, |u|, |ᾱ| or |θ̂| exceeded {bound:g} (or non-finite)"
+            n_samples = k + 1
+            break
+        # Remark 1: ΔZ = Φ(x_k)[(x_{k+1} − x_k) − F(x_k, u_k) dt], F = [x2, x3, u]
+        known[0], known[1], known[2] = x[1], x[2], u
+        x_next_arr[:] = x_next
+        lre.step_increment(phi, substitution_increment(phi, x_arr, x_next_arr, known, dt))
+        # λ_max(ΦΦᵀ) = max_j ‖φ_j‖² (the columns of Φ are orthogonal)
+        step_growth = dt * float(np.einsum("jl,jl->j", feats, feats).max())
+        if step_growth > growth:
+            growth = step_growth
+        x = x_next
+    wall = time.perf_counter() - start
+    trace = buf.finish(n_samples)
+    return CaseCRun(
+        name=name,
+        law=law_name,
+        trace=trace,
+        excitation_matrix=lre.W.copy(),
+        lre_vector=lre.Z.copy(),
+        max_step_growth=growth,
+        metrics=_metrics(config, trace, lre.W.copy(), ideal, law_name, growth, wall,
+                         divergence_time, divergence_reason),
+    )  # fmt: skip
+
+
+def _metrics(
+    config: CaseCConfig,
+    trace: Trace,
+    w_final: np.ndarray,
+    ideal: IdealWeights,
+    law_name: str,
+    growth: float,
+    wall: float,
+    divergence_time: float | None,
+    divergence_reason: str | None,
+) -> RunMetrics:
+    t = trace.time
+    half = t >= 0.5 * t[-1]
+    psi_err = trace["psi_error"][half]
+    lo, hi = config.ideal_weight_interval
+    x = trace["x"]
+    return summarize_run(
+        time=t,
+        tracking_error=trace["z"][:, :1],
+        eigenvalues=trace["eigenvalues"],
+        excitation_matrix_final=w_final,
+        theta_true=ideal.theta,
+        theta_hat_final=trace["theta_hat"][-1],
+        threshold=config.estimator.rank_threshold,
+        wall_time=wall,
+        divergence_time=divergence_time,
+        divergence_reason=divergence_reason,
+        extra={
+            "law": law_name,
+            "variant": config.variant,
+            "lre_feeds_update": law_name == "composite",
+            "psi_estimation_rms": np.sqrt(np.mean(psi_err * psi_err, axis=0)).tolist(),
+            "max_abs_state": np.abs(x).max(axis=0).tolist(),
+            "max_abs_input": float(np.abs(trace["u"]).max()),
+            "max_abs_weight": float(np.abs(trace["theta_hat"]).max()),
+            "states_within_ideal_interval": bool(np.all((x >= lo) & (x <= hi))),
+            "max_step_growth": growth,
+            "eigenvalues_final": trace["eigenvalues"][-1].tolist(),
+        },
+    )
+
+
+def simulate_case_c(config: CaseCConfig) -> dict[str, CaseCRun]:
+    """Simulate C.I and C.II, in that order (one θ* for both). No I/O."""
+    ideal = ideal_weights(config)
+    return {name: simulate_run(config, name, ideal) for name in RUNS}
+
+
+# -- outputs --------------------------------------------------------------------------------
+
+
+def _panels(n_params: int) -> list[Any]:
+    from arm_clac.figures import Panel
+
+    panels = [
+        Panel(("x",), ("x_ref",), components=(0,), ylabel="x1", title="x1 (dashed: x_r = sin t)"),
+        Panel(("x",), components=(1,), ylabel="x2", title="state x2"),
+        Panel(("x",), components=(2,), ylabel="x3", title="state x3"),
+        Panel(("z",), components=(0,), ylabel="z1", title="tracking error z1 = x1 − x_r"),
+        Panel(("u",), ylabel="u", title="control input u"),
+        Panel(("eigenvalues",), ylabel="λ(W)", title=f"the {n_params} eigenvalues of W",
+              legend=False),
+    ]  # fmt: skip
+    panels += [
+        Panel(("psi_hat",), ("psi",), components=(j,), ylabel=f"ψ{j + 1}",
+              title=f"ψ̂{j + 1} (dashed: ψ{j + 1})")
+        for j in range(N_STATES)
+    ]  # fmt: skip
+    return panels
+
+
+def figure_name(run_name: str) -> str:
+    """File name of a run's PNG figure: ``case_c_<run>.png`` with ``.`` → ``_``."""
+    from arm_clac.recorder import entity_name
+
+    return f"case_c_{entity_name(run_name)}.png"
+
+
+COMPARISON_FIGURES: tuple[str, ...] = ("case_c_tracking.png", "case_c_psi_error.png")
+"""The overlay PNGs of C.I and C.II: z1, and ψ̂_j − ψ_j per subsystem."""
+
+
+def run_case_c(config: CaseCConfig, out_dir: Path) -> dict[str, Any]:
+    """Run Case C and write its outputs into the existing folder ``out_dir``.
+
+    Writes ``metrics.json`` (common schema, experiment ``"case_c"``, runs ``C.I`` and
+    ``C.II``, plus ``psi_estimation_rms`` per subsystem), ``case_c.rrd`` (x, z, u, ψ̂_j and
+    ψ_j, θ̂, eigenvalues of W), one PNG per run (the paper's Figs. 12–13 layout), the two
+    overlays :data:`COMPARISON_FIGURES` and ``config.toml`` (the resolved config).
+
+    Args:
+        config: The validated settings.
+        out_dir: Existing, writable folder (e.g. the staging folder of
+            :func:`arm_clac.outputs.staged_output`).
+
+    Returns:
+        The object written to ``metrics.json``.
+    """
+    from arm_clac.figures import plot_comparison, plot_run
+    from arm_clac.recorder import write_recording
+
+    out_dir = Path(out_dir)
+    ideal = ideal_weights(config)
+    runs = {name: simulate_run(config, name, ideal) for name in RUNS}
+    (out_dir / "config.toml").write_text(dump_toml(to_mapping(config)))
+    traces = {name: run.trace for name, run in runs.items()}
+    write_recording(
+        out_dir / "case_c.rrd",
+        "arm_clac.case_c",
+        traces,
+        overlay=[("x", "x_ref"), "z", "u", ("psi_hat", "psi"), "psi_error", "eigenvalues",
+                 "rank", "theta_hat", "alpha_bar"],
+    )  # fmt: skip
+    panels = _panels(config.n_params)
+    for name, run in runs.items():
+        title = f"Case {name}: {run.law} update, {config.dsc_coupling} DSC coupling"
+        plot_run(out_dir / figure_name(name), run.trace, panels, title, columns=3)
+    plot_comparison(out_dir / COMPARISON_FIGURES[0], traces, "z", components=(0,),
+                    title="tracking error z1 = x1 − x_r")  # fmt: skip
+    plot_comparison(out_dir / COMPARISON_FIGURES[1], traces, "psi_error",
+                    title="estimation error ψ̂_j − ψ_j")  # fmt: skip
+    return write_metrics(
+        out_dir / "metrics.json",
+        experiment="case_c",
+        dt=config.dt,
+        duration=config.n_steps * config.dt,
+        runs={name: run.metrics for name, run in runs.items()},
+        extra={
+            "theta_true_definition": THETA_TRUE_DEFINITION,
+            "ideal_weight_fit_rms": ideal.fit_rms.tolist(),
+            "ideal_weight_fit_max": ideal.fit_max.tolist(),
+            "rbf_input": config.rbf_input,
+            "dsc_coupling": config.dsc_coupling,
+        },
+    )
