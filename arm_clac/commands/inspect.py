@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from typing import Any
 
 import numpy as np
 
@@ -63,7 +64,7 @@ def regressor_cost_us(regressor: Regressor, *, full: bool = False, seed: int = 0
     return float(np.median(batches) * 1e6)
 
 
-def inspect_model(model: str) -> dict[str, object]:
+def inspect_model(model: str) -> dict[str, Any]:
     """Everything ``arm-clac inspect`` reports, as a JSON-ready mapping.
 
     Raises:
