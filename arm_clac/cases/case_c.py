@@ -96,7 +96,12 @@ from arm_clac.config import (
     to_mapping,
 )
 from arm_clac.errors import ConfigError
-from arm_clac.estimators import EstimatorConfig, check_variant, make_estimator
+from arm_clac.estimators import (
+    EstimatorConfig,
+    LinearRegressionEquation,
+    check_variant,
+    make_estimator,
+)
 from arm_clac.filters import LowPassFilter, substitution_increment
 from arm_clac.metrics import RunMetrics, summarize_run, write_metrics
 from arm_clac.trace import SignalSpec, Trace, TraceBuffer
@@ -548,6 +553,8 @@ class CaseCRun:
         max_step_growth: ``dt · max_k λ_max(Φ_k Φ_kᵀ)``, the most one sample can add to an
             eigenvalue of W (the σ_max bound's tolerance).
         metrics: The common metrics of the run.
+        estimator: The LRE object of the run (built by
+            :func:`~arm_clac.estimators.make_estimator`, in its final state).
     """
 
     name: str
@@ -557,6 +564,7 @@ class CaseCRun:
     lre_vector: np.ndarray
     max_step_growth: float
     metrics: RunMetrics
+    estimator: LinearRegressionEquation
 
 
 def simulate_run(config: CaseCConfig, name: str, ideal: IdealWeights | None = None) -> CaseCRun:
@@ -696,6 +704,7 @@ def simulate_run(config: CaseCConfig, name: str, ideal: IdealWeights | None = No
         max_step_growth=growth,
         metrics=_metrics(config, trace, lre.W.copy(), ideal, law_name, growth, wall,
                          divergence_time, divergence_reason),
+        estimator=lre,
     )  # fmt: skip
 
 

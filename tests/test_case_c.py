@@ -1,0 +1,388 @@
+"""Case C (paper §III, §IV-C): C.II beats C.I, boundedness, the DSC Lyapunov identity, CLI.
+
+The paper's 20 s comparison runs once through the CLI (module fixture, read back from the
+written files); the 60 s no-divergence check simulates each law once more.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import arm_clac.cases.case_c as case_c
+from arm_clac.adaptive_law import AdaptiveLawConfig
+from arm_clac.cases.case_c import (
+    COMPARISON_FIGURES,
+    COUPLINGS,
+    RUNS,
+    CaseCConfig,
+    CaseCRun,
+    block_regressor,
+    config_from_mapping,
+    figure_name,
+    ideal_weights,
+    initial_filter_state,
+    plant_rate,
+    rbf_features,
+    reference_derivatives,
+    simulate_case_c,
+    simulate_run,
+    surface_control,
+    unknown_function,
+)
+from arm_clac.cli import main
+from arm_clac.config import load_toml
+from arm_clac.errors import ConfigError
+from arm_clac.estimators import ESTIMATORS, LinearRegressionEquation
+from arm_clac.metrics import WALL_CLOCK_FIELDS
+from arm_clac.paths import experiment
+from arm_clac.recorder import has_blueprint, read_recording
+
+# Acceptance margins: C.II's figure is at most this fraction of C.I's.
+TRACKING_RATIO = 0.5
+"""C.II / C.I rms_tracking_error_last_half (measured: 0.36 at 20 s, 0.46 at 60 s)."""
+PSI_RATIO = 0.25
+"""C.II / C.I psi_estimation_rms, every subsystem (measured: ≤ 0.17 at 20 s, ≤ 0.08 at 60 s)."""
+STATE_BOUND = 3.0
+"""max |x_j| over a run (the fit interval Ω; measured ≤ 2.44)."""
+INPUT_BOUND = 10.0
+"""max |u| over a run (measured ≤ 4.8)."""
+WEIGHT_BOUND = 10.0
+"""max |θ̂_i| over a run (measured ≤ 3)."""
+IDENTITY_RTOL = 1e-12
+"""Relative round-off of the Lyapunov identity at random states."""
+SIGMA_MAX = 10.0
+LONG = 60.0
+"""Duration [s] of the no-divergence runs."""
+SHORT = 0.2
+"""Duration [s] of the CLI smoke runs."""
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp("paper") / "run"
+    assert main(["case-c", "--out", str(out), "--quiet"]) == 0
+    return out, json.loads((out / "metrics.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def long_runs() -> dict[str, CaseCRun]:
+    return simulate_case_c(CaseCConfig(duration=LONG))
+
+
+# -- the paper's comparison -----------------------------------------------------------------
+
+
+def test_outputs_are_complete(paper_run: tuple[Path, dict]) -> None:
+    out, metrics = paper_run
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["case_c.rrd", "config.toml", "metrics.json", *COMPARISON_FIGURES]
+        + [figure_name(name) for name in RUNS]
+    )
+    assert metrics["experiment"] == "case_c"
+    assert metrics["duration"] == 20.0 and metrics["dt"] == 0.001
+    assert metrics["rbf_input"] == "own_state" and metrics["dsc_coupling"] == "lyapunov"
+    assert list(metrics["runs"]) == ["C.I", "C.II"]
+    for run in metrics["runs"].values():
+        assert run["status"] == "ok"
+        assert len(run["theta_true"]) == len(run["theta_hat_final"]) == 15
+        assert len(run["psi_estimation_rms"]) == 3
+        assert run["states_within_ideal_interval"] is True
+        for key in (
+            "rms_tracking_error_last_half",
+            "eigenvalue_max",
+            "parameter_error_final",
+            "excited_parameter_error_final",
+            "unexcited_parameter_error_final",
+        ):
+            assert math.isfinite(run[key]), key  # fmt: skip
+    assert metrics["runs"]["C.I"]["lre_feeds_update"] is False
+    assert metrics["runs"]["C.II"]["lre_feeds_update"] is True
+    recorded = read_recording(out / "case_c.rrd")
+    assert list(recorded) == ["C.I", "C.II"]
+    for name in ("x", "z", "u", "psi_hat", "psi", "eigenvalues"):
+        assert len(recorded["C.II"][name]) == 20001
+    np.testing.assert_array_equal(
+        recorded["C.II"]["psi_hat"].values[:, 0] - recorded["C.II"]["psi"].values[:, 0],
+        recorded["C.II"]["psi_error"].values[:, 0],
+    )
+    assert has_blueprint(out / "case_c.rrd")
+    for png in [*COMPARISON_FIGURES, *(figure_name(n) for n in RUNS)]:
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_c2_beats_c1_as_the_paper_reports(paper_run: tuple[Path, dict]) -> None:
+    c1, c2 = (paper_run[1]["runs"][n] for n in ("C.I", "C.II"))
+    assert c2["rms_tracking_error_last_half"] <= TRACKING_RATIO * c1["rms_tracking_error_last_half"]
+    for j in range(3):
+        assert c2["psi_estimation_rms"][j] <= PSI_RATIO * c1["psi_estimation_rms"][j], j
+    assert c2["excited_parameter_error_final"] < c1["excited_parameter_error_final"]
+
+
+def test_no_divergence_over_60s(long_runs: dict[str, CaseCRun]) -> None:
+    for name, run in long_runs.items():
+        assert run.metrics.status == "ok", name
+        assert len(run.trace) == round(LONG / 1e-3) + 1
+        for signal in run.trace.signals:
+            assert np.all(np.isfinite(run.trace[signal])), (name, signal)
+        assert np.abs(run.trace["x"]).max() <= STATE_BOUND
+        assert np.abs(run.trace["u"]).max() <= INPUT_BOUND
+        assert np.abs(run.trace["theta_hat"]).max() <= WEIGHT_BOUND
+        assert np.abs(run.trace["alpha_bar"]).max() <= INPUT_BOUND
+        # bounded *and* not drifting: the last 20 s are no larger than the first 40 s
+        t = run.trace.time
+        z = np.abs(run.trace["z"])
+        assert z[t >= 40.0].max() <= z[t < 40.0].max()
+    c1, c2 = long_runs["C.I"].metrics, long_runs["C.II"].metrics
+    assert c2.rms_tracking_error_last_half <= TRACKING_RATIO * c1.rms_tracking_error_last_half
+    for j in range(3):
+        assert c2.extra["psi_estimation_rms"][j] <= PSI_RATIO * c1.extra["psi_estimation_rms"][j]
+
+
+def test_c2_eigenvalues_stay_below_sigma_max(long_runs: dict[str, CaseCRun]) -> None:
+    run = long_runs["C.II"]
+    lam = run.trace["eigenvalues"]
+    assert run.metrics.eigenvalue_max <= SIGMA_MAX + run.max_step_growth
+    # per sample: λ_max(W_k) ≤ σ_max + dt · max_{i<k} λ_max(Φ_i Φ_iᵀ), Φᵀ Φ = diag(‖φ_j‖²)
+    cfg = CaseCConfig()
+    feats = rbf_features(run.trace["x"], np.array(cfg.rbf_centres), cfg.rbf_width)
+    gram = np.sum(feats * feats, axis=-1).max(axis=1)
+    bound = SIGMA_MAX + 1e-3 * np.maximum.accumulate(np.concatenate([[0.0], gram[:-1]]))
+    assert np.all(lam[:, -1] <= bound * (1.0 + 1e-12))
+    assert lam[:, -1].max() > 0.9 * SIGMA_MAX  # forgetting was needed and active
+    assert np.all(lam[:, 0] >= -1e-12 * SIGMA_MAX)
+    assert np.all(np.diff(run.trace["rank"][:, 0]) >= 0)
+    assert run.metrics.rank_final < 15  # partial excitation: part of the 15 weights unexcited
+
+
+def test_the_estimator_is_the_registered_spectral_class(long_runs: dict[str, CaseCRun]) -> None:
+    for run in long_runs.values():
+        assert type(run.estimator) is ESTIMATORS["spectral"]
+        np.testing.assert_array_equal(run.estimator.W, run.excitation_matrix)
+    local = [
+        obj
+        for _, obj in inspect.getmembers(case_c, inspect.isclass)
+        if issubclass(obj, LinearRegressionEquation) and obj.__module__ == case_c.__name__
+    ]
+    assert local == []
+
+
+# -- model pieces against independent formulas ----------------------------------------------
+
+
+def test_rbf_regressor_matches_the_formulas() -> None:
+    rng = np.random.default_rng(3)
+    centres = np.array([-4.0, -2.0, 0.0, 2.0, 4.0])
+    x = rng.uniform(-3.0, 3.0, 3)
+    own = rbf_features(x, centres, 4.0)
+    lead = rbf_features(x, centres, 4.0, "leading_states")
+    for j in range(3):
+        for m, mu in enumerate(centres):
+            assert own[j, m] == pytest.approx(math.exp(-((x[j] - mu) ** 2) / 16.0), rel=1e-14)
+            dist = sum((x[i] - mu) ** 2 for i in range(j + 1))
+            assert lead[j, m] == pytest.approx(math.exp(-dist / 16.0), rel=1e-13)
+    phi = block_regressor(own)
+    theta, z = rng.normal(size=15), rng.normal(size=3)
+    expected = np.zeros((15, 3))
+    for j in range(3):
+        expected[5 * j : 5 * j + 5, j] = own[j]
+    np.testing.assert_array_equal(phi, expected)
+    np.testing.assert_allclose(phi.T @ theta, [own[j] @ theta[5 * j : 5 * j + 5] for j in range(3)])
+    np.testing.assert_allclose(phi @ z, np.concatenate([own[j] * z[j] for j in range(3)]))
+
+
+def test_ideal_weights_fit_psi_on_omega() -> None:
+    cfg = CaseCConfig()
+    ideal = ideal_weights(cfg)
+    s = np.linspace(-3.0, 3.0, 7)
+    feats = rbf_features(s[:, None].repeat(3, axis=1), np.array(cfg.rbf_centres), cfg.rbf_width)
+    for j in range(3):
+        fit = feats[:, j] @ ideal.theta[5 * j : 5 * j + 5]
+        assert np.max(np.abs(fit - unknown_function(j, s))) <= ideal.fit_max[j] * (1 + 1e-9)
+    assert np.all(ideal.fit_rms < 0.01)  # well below the disturbances' 0.05
+
+
+@pytest.mark.parametrize("coupling", sorted(COUPLINGS))
+def test_dsc_lyapunov_identity(coupling: str) -> None:
+    """V = ½Σz² + ½Σα̃² + ½γ⁻¹θ̃ᵀθ̃ along the C.I tracking term (σ = 0), at random states.
+
+    ``Σ z_j ż_j + Σ α̃_j ᾱ̇_j − γ⁻¹θ̃ᵀ(γΦz) = −Σk_j z_j² − ιΣα̃_j² + Σz_j(δ_j + d_j)
+    + (1 − a − c)Σz_{j−1}z_j + (1 + c)Σz_jα̃_j`` (= V̇ + Σα̃_jα̇_j), with ż from the plant.
+    """
+    a, c = COUPLINGS[coupling]
+    rng = np.random.default_rng(7)
+    cfg = CaseCConfig()
+    centres, k, iota, gamma = np.array(cfg.rbf_centres), cfg.gains, cfg.filter_gain, 0.5
+    amp = cfg.disturbance_amplitudes
+    for _ in range(50):
+        t = float(rng.uniform(0.0, 20.0))
+        x, alpha_bar = rng.uniform(-2.0, 2.0, 3), rng.uniform(-2.0, 2.0, 2)
+        theta_hat, theta_star = rng.normal(size=15), rng.normal(size=15)
+        feats = rbf_features(x, centres, cfg.rbf_width)
+        psi_hat = np.array([feats[j] @ theta_hat[5 * j : 5 * j + 5] for j in range(3)])
+        sc = surface_control(t, x, alpha_bar, psi_hat, k, iota, coupling)
+        s, co = math.sin(t), math.cos(t)
+        z = np.array([x[0] - s, x[1] - alpha_bar[0] - co, x[2] - alpha_bar[1] + s])
+        np.testing.assert_allclose(sc.z, z, rtol=0, atol=1e-15)
+        assert sc.u == pytest.approx(sc.alpha[2] - co, abs=1e-15)
+        tilde = alpha_bar - np.array(sc.alpha[:2])
+        xdot = plant_rate(x, sc.u, t, amp)
+        bar_rate = np.array(sc.alpha_bar_rate)
+        np.testing.assert_allclose(
+            bar_rate, iota * (np.array(sc.alpha[:2]) - alpha_bar) + c * z[:2]
+        )
+        zdot = np.array([xdot[0] - co, xdot[1] - bar_rate[0] + s, xdot[2] - bar_rate[1] + co])
+        theta_tilde = theta_star - theta_hat
+        tracking = gamma * block_regressor(feats) @ z
+        lhs = z @ zdot + tilde @ bar_rate - theta_tilde @ tracking / gamma
+        delta = [unknown_function(j, x[j]) - feats[j] @ theta_star[5 * j : 5 * j + 5]
+                 for j in range(3)]  # fmt: skip
+        dist = np.array(
+            [amp[0] * math.sin(2 * t), amp[1] * math.cos(3 * t), amp[2] * math.sin(4 * t)]
+        )
+        paper = -np.dot(k, z * z) - iota * tilde @ tilde + z @ (np.array(delta) + dist)
+        cross = (1 - a - c) * (z[0] * z[1] + z[1] * z[2]) + (1 + c) * (z[:2] @ tilde)
+        scale = np.abs(z).max() * (np.abs(zdot).max() + np.abs(tracking).max() + 1.0) + 1.0
+        assert abs(lhs - (paper + cross)) <= IDENTITY_RTOL * 100 * scale
+        if coupling == "lyapunov":  # exactly the paper's eq. dot-V-h-1: no cross terms
+            assert abs(lhs - paper) <= IDENTITY_RTOL * 100 * scale
+
+
+def test_printed_table_iii_leaves_cross_terms() -> None:
+    a, c = COUPLINGS["printed"]
+    assert (1 - a - c, 1 + c) == (-1.0, 2.0)
+    assert COUPLINGS["lyapunov"] == (2.0, -1.0)
+
+
+def test_filters_start_at_the_virtual_controls() -> None:
+    cfg = CaseCConfig()
+    x0, psi0 = np.array(cfg.initial_state), np.zeros(3)
+    for coupling in COUPLINGS:
+        ab = initial_filter_state(0.0, x0, psi0, cfg.gains, cfg.filter_gain, coupling)
+        sc = surface_control(0.0, x0, ab, psi0, cfg.gains, cfg.filter_gain, coupling)
+        np.testing.assert_array_equal(sc.alpha_tilde, [0.0, 0.0])
+        np.testing.assert_array_equal(ab, sc.alpha[:2])
+    assert reference_derivatives(0.3, 4) == pytest.approx(
+        (math.sin(0.3), math.cos(0.3), -math.sin(0.3), -math.cos(0.3), math.sin(0.3))
+    )
+
+
+# -- runs: determinism, divergence ----------------------------------------------------------
+
+
+def test_same_config_same_trajectory() -> None:
+    cfg = CaseCConfig(duration=0.5)
+    for name in RUNS:
+        a, b = simulate_run(cfg, name), simulate_run(cfg, name)
+        for signal in a.trace.signals:
+            np.testing.assert_array_equal(a.trace[signal], b.trace[signal])
+        ma, mb = a.metrics.to_dict(), b.metrics.to_dict()
+        for key in WALL_CLOCK_FIELDS:
+            ma.pop(key), mb.pop(key)
+        assert ma == mb
+
+
+def test_divergence_is_recorded_not_raised() -> None:
+    # dt γ k_θ λ_max(W) ≫ 2: the explicit θ̂ update is unstable once W has grown.
+    law = AdaptiveLawConfig(gamma=0.5, k_theta=1e5, mu=0.01)
+    run = simulate_run(CaseCConfig(duration=5.0, adaptive_law=law), "C.II")
+    assert run.metrics.status == "diverged"
+    assert run.metrics.divergence_time is not None and 0 < run.metrics.divergence_time < 5.0
+    assert len(run.trace) == round(run.metrics.divergence_time / 1e-3)
+    for name in run.trace.signals:
+        assert np.all(np.isfinite(run.trace[name])), name
+
+
+# -- configuration and CLI ------------------------------------------------------------------
+
+
+def test_shipped_toml_is_the_default_config() -> None:
+    assert config_from_mapping(load_toml(experiment("case_c.toml"))) == CaseCConfig()
+
+
+@pytest.mark.parametrize(
+    ("data", "fragment"),
+    [
+        ({"estimator": {"sigma_min": 10.0, "sigma_max": 10.0}}, "estimator.sigma_min must be <"),
+        ({"gains": [1.0, -1.0, 1.0]}, "gains[1] must be a finite number > 0"),
+        ({"filter_gain": -8.0}, "filter_gain must be a finite number > 0"),
+        ({"adaptive_law": {"gamma": -0.5}}, "adaptive_law.gamma must be a finite number > 0"),
+        ({"sigma_modification": 0.0}, "sigma_modification must be a finite number > 0"),
+        ({"theta_hat0": [0.0] * 14}, "theta_hat0 must have 15 entries"),
+        ({"rbf_centres": [0.0, -2.0]}, "rbf_centres must be strictly increasing"),
+        ({"dsc_coupling": "paper"}, "unknown dsc_coupling 'paper'; choose one of:"),
+        ({"rbf_input": "x"}, "unknown rbf_input 'x'"),
+        ({"ideal_weight_interval": [3.0, -3.0]}, "ideal_weight_interval must have lo < hi"),
+        ({"variant": "spectal"}, "unknown variant 'spectal'"),
+        ({"k1": 1.0}, "unknown key 'k1'"),
+        ({"estimator": {"sigmamax": 1.0}}, "unknown key 'estimator.sigmamax'"),
+    ],
+)
+def test_bad_config_is_refused_naming_the_field(data: dict, fragment: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        config_from_mapping(data)
+    assert fragment in str(info.value)
+
+
+def test_cli_short_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    assert main(["case-c", "--out", str(out), "--duration", str(SHORT)]) == 0
+    stdout = capsys.readouterr().out
+    assert "C.I" in stdout and "C.II" in stdout and "RMS(ψ̂_j − ψ_j)" in stdout
+    assert stdout.strip().endswith(f"wrote {out}")
+    resolved = config_from_mapping(tomllib.loads((out / "config.toml").read_text()))
+    assert resolved == CaseCConfig(duration=SHORT)
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["duration"] == pytest.approx(SHORT)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--set", "estimator.sigma_min=10"],
+        ["--set", "gains=[1.0, -1.0, 1.0]"],
+        ["--set", "filter_gain=-8"],
+        ["--set", "bogus=1"],
+        ["--set", "nonsense"],
+        ["--duration", "0"],
+    ],
+)
+def test_cli_bad_config_exits_2_and_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str]
+) -> None:
+    out = tmp_path / "run"
+    assert main(["case-c", "--out", str(out), *argv]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and err.startswith("arm-clac case-c: error: ")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_bad_config_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text('experiment = "case_c"\nk_1 = 1.0\n')
+    out = tmp_path / "run"
+    assert main(["case-c", "--config", str(cfg), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "unknown key 'bad.toml.k_1'" in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_cli_refuses_a_non_empty_out_unless_overwrite(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    assert main(["case-c", "--out", str(out), "--duration", str(SHORT)]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    argv = ["case-c", "--out", str(out), "--duration", str(SHORT), "--overwrite", "--quiet"]
+    assert main(argv) == 0
+    assert capsys.readouterr().out.strip() == f"wrote {out}"
+    assert (out / "metrics.json").is_file() and not (out / "keep.txt").exists()
