@@ -23,6 +23,7 @@ from arm_clac.cases.case_c import (
     RUNS,
     CaseCConfig,
     CaseCRun,
+    DscCoupling,
     block_regressor,
     config_from_mapping,
     figure_name,
@@ -209,7 +210,7 @@ def test_ideal_weights_fit_psi_on_omega() -> None:
 
 
 @pytest.mark.parametrize("coupling", sorted(COUPLINGS))
-def test_dsc_lyapunov_identity(coupling: str) -> None:
+def test_dsc_lyapunov_identity(coupling: DscCoupling) -> None:
     """V = ½Σz² + ½Σα̃² + ½γ⁻¹θ̃ᵀθ̃ along the C.I tracking term (σ = 0), at random states.
 
     ``Σ z_j ż_j + Σ α̃_j ᾱ̇_j − γ⁻¹θ̃ᵀ(γΦz) = −Σk_j z_j² − ιΣα̃_j² + Σz_j(δ_j + d_j)

@@ -115,7 +115,7 @@ RUNS: dict[str, str] = {"C.I": "sigma-modification", "C.II": "composite"}
 RbfInput = Literal["own_state", "leading_states"]
 DscCoupling = Literal["lyapunov", "printed", "standard"]
 
-COUPLINGS: dict[str, tuple[float, float]] = {
+COUPLINGS: dict[DscCoupling, tuple[float, float]] = {
     "lyapunov": (2.0, -1.0),
     "printed": (1.0, 1.0),
     "standard": (1.0, 0.0),
@@ -614,7 +614,8 @@ def simulate_run(config: CaseCConfig, name: str, ideal: IdealWeights | None = No
     rec_ab, rec_ph, rec_ps, rec_pe = rec["alpha_bar"], rec["psi_hat"], rec["psi"], rec["psi_error"]
     rec_th, rec_lam, rec_rank = rec["theta_hat"], rec["eigenvalues"], rec["rank"]
 
-    x = tuple(float(v) for v in config.initial_state)
+    x0, x1, x2 = (float(v) for v in config.initial_state)
+    x: tuple[float, float, float] = (x0, x1, x2)
     x_arr, x_next_arr = np.array(x), np.empty(n)
     rbf_features(x_arr, centres, config.rbf_width, config.rbf_input, out=feats)
     psi_hat = np.einsum("jl,jl->j", feats, th_blocks)
