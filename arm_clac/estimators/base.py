@@ -144,6 +144,7 @@ class LinearRegressionEquation(abc.ABC):
         self.eigenvectors = np.eye(n_params)
         self._unexcited_mask = np.ones(n_params)
         self.rank = 0
+        self._scratch = np.empty((n_params, n_params))
 
     def _check_config(self) -> None:  # noqa: B027 - optional hook, most variants need none
         """Refuse parameters this variant cannot use with ``dt`` (raise ConfigError)."""
@@ -251,15 +252,17 @@ class LinearRegressionEquation(abc.ABC):
         if dz.shape != (p,):
             raise ValueError(f"Z increment must have shape ({p},), got {dz.shape}")
         self._forget(phi)
-        w, z = self._W, self._Z
+        w, z, tmp = self._W, self._Z, self._scratch
         if phi.ndim == 1:
-            w += self.dt * np.outer(phi, phi)
+            np.outer(phi, phi, out=tmp)
         else:
-            w += self.dt * (phi @ phi.T)
+            np.matmul(phi, phi.T, out=tmp)
+        tmp *= self.dt
+        w += tmp
         z += dz
         # Exact symmetry: (a + b)/2 is the same float as (b + a)/2.
-        np.add(w, w.T, out=w)
-        w *= 0.5
+        np.add(w, w.T, out=tmp)
+        np.multiply(tmp, 0.5, out=w)
         self.steps += 1
         self._decompose()
         self._after_decomposition()
@@ -270,9 +273,13 @@ class LinearRegressionEquation(abc.ABC):
         self._update_masks()
 
     def _update_masks(self) -> None:
-        unexcited = self.eigenvalues < self.config.rank_threshold
-        self._unexcited_mask = unexcited.astype(float)
-        self.rank = self.n_params - int(np.count_nonzero(unexcited))
+        # eigh returns ascending eigenvalues: the unexcited ones (λ < ε) come first.
+        n_unexcited = int(np.searchsorted(self.eigenvalues, self.config.rank_threshold))
+        if n_unexcited != self.n_params - self.rank:  # the mask changes with the rank only
+            mask = np.zeros(self.n_params)
+            mask[:n_unexcited] = 1.0
+            self._unexcited_mask = mask
+        self.rank = self.n_params - n_unexcited
 
     @abc.abstractmethod
     def _forget(self, regressor: np.ndarray) -> None:
