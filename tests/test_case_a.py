@@ -302,3 +302,16 @@ def test_run_command_runs_case_b(tmp_path: Path) -> None:
     assert main(["run", str(cfg), "--out", str(out), "--quiet"]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["experiment"] == "case_b" and set(metrics["runs"]) == {"B.I", "B.II"}
+
+
+def test_run_command_runs_case_c(tmp_path: Path) -> None:
+    from arm_clac.paths import experiment
+
+    cfg = tmp_path / "c.toml"
+    text = experiment("case_c.toml").read_text()
+    cfg.write_text(text.replace("duration = 20.0", "duration = 0.5"))
+    out = tmp_path / "out"
+    assert main(["run", str(cfg), "--out", str(out), "--quiet"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["experiment"] == "case_c" and set(metrics["runs"]) == {"C.I", "C.II"}
+    assert metrics["duration"] == 0.5

@@ -14,7 +14,10 @@ from pathlib import Path
 from arm_clac.config import load_toml
 from arm_clac.outputs import check_output_dir, default_run_dir, staged_output
 
-ODE_EXPERIMENTS: dict[str, str] = {"case_b": "arm_clac.cases.case_b"}
+ODE_EXPERIMENTS: dict[str, str] = {
+    "case_b": "arm_clac.cases.case_b",
+    "case_c": "arm_clac.cases.case_c",
+}
 """``experiment`` name → module with ``config_from_mapping(data, where)`` and
 ``run_<name>(config, out_dir)``."""
 
