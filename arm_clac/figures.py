@@ -151,7 +151,7 @@ def _grid(n: int, columns: int | None, title: str) -> tuple[Figure, list[Axes]]:
     if cols < 1:
         raise ConfigError(f"columns must be >= 1, got {cols}")
     rows = math.ceil(n / cols)
-    width, height = 6.0 * cols, 0.8 + 2.1 * rows
+    width, height = 6.0 * cols, 1.0 + 2.1 * rows
     # Fixed margins [in] instead of a layout engine: constrained/tight layout measure every
     # tick label and cost as much as drawing the figure.
     fig = Figure(figsize=(width, height))
@@ -159,8 +159,8 @@ def _grid(n: int, columns: int | None, title: str) -> tuple[Figure, list[Axes]]:
         left=0.8 / width,
         right=1.0 - 0.15 / width,
         bottom=0.5 / height,
-        top=1.0 - 0.45 / height,
-        hspace=0.35,
+        top=1.0 - 0.75 / height,
+        hspace=0.4,
         wspace=0.9 / 6.0 * cols / max(1, cols - 1) if cols > 1 else 0.2,
     )
     FigureCanvasAgg(fig)
@@ -172,7 +172,7 @@ def _grid(n: int, columns: int | None, title: str) -> tuple[Figure, list[Axes]]:
     for ax in axes[max(0, n - cols) : n]:
         ax.set_xlabel("t [s]")
         ax.xaxis.set_tick_params(labelbottom=True)
-    fig.suptitle(title)
+    fig.suptitle(title, y=1.0 - 0.12 / height, va="top")
     return fig, axes[:n]
 
 
