@@ -1,0 +1,216 @@
+"""Speed of the 1 kHz closed loop, measured against the floor of its unavoidable work.
+
+Three figures per arm, each a real-time factor ``RTF = simulated seconds / wall seconds``:
+
+* **bare loop** — per step only what any implementation must do: one ``mj_step``, three
+  ``pinocchio.computeJointTorqueRegressor`` calls (two for ``Y(q, q̇, v, v̇)``, one for
+  the regression sample) and one ``numpy.linalg.eigh`` of a p×p symmetric matrix;
+* **closed loop** — :func:`arm_clac.cases.case_a.run_variant` for each variant, recording
+  into the preallocated trace but writing nothing;
+* **recorded** — the closed loop plus the common metrics and the Rerun recording of the
+  run (as ``arm-clac case-a`` writes it, figures excluded).
+
+``overhead_ratio = bare_rtf / rtf`` is the cost of a step relative to the floor. Every
+figure is the median of ``repeat`` runs (with min and max). Timings live here, never in
+a test.
+"""
+
+from __future__ import annotations
+
+import statistics
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from arm_clac.cases.case_a import ArmExperimentConfig, prepare, run_variant
+from arm_clac.config import check_int_range, check_positive
+from arm_clac.metrics import write_metrics
+from arm_clac.recorder import ArmGeometry, write_recording
+from arm_clac.robot import RobotModel
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Median, min and max of repeated real-time factors."""
+
+    median: float
+    minimum: float
+    maximum: float
+
+    @classmethod
+    def of(cls, values: list[float]) -> Timing:
+        """Summarise a list of real-time factors."""
+        return cls(statistics.median(values), min(values), max(values))
+
+
+@dataclass(frozen=True)
+class VariantBench:
+    """Speed of one variant's loop.
+
+    Attributes:
+        loop: RTF of the closed loop without writing anything.
+        recorded: RTF including metrics and the Rerun recording.
+        recording_share: Share of the recorded run's wall time spent writing outputs.
+        reached: Simulated seconds actually reached (a diverged run stops early).
+        status: ``"ok"`` or ``"diverged"``.
+    """
+
+    loop: Timing
+    recorded: Timing
+    recording_share: float
+    reached: float
+    status: str
+
+
+@dataclass(frozen=True)
+class BenchResult:
+    """Everything ``arm-clac bench`` measured."""
+
+    robot: str
+    regressor: str
+    n_params: int
+    duration: float
+    repeat: int
+    bare: Timing
+    variants: dict[str, VariantBench] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``--json`` object."""
+        return {
+            "robot": self.robot,
+            "regressor": self.regressor,
+            "n_params": self.n_params,
+            "duration": self.duration,
+            "repeat": self.repeat,
+            "bare_rtf": self.bare.median,
+            "bare_rtf_min": self.bare.minimum,
+            "bare_rtf_max": self.bare.maximum,
+            "runs": {
+                name: {
+                    "rtf": v.loop.median,
+                    "rtf_min": v.loop.minimum,
+                    "rtf_max": v.loop.maximum,
+                    "rtf_recorded": v.recorded.median,
+                    "overhead_ratio": self.bare.median / v.loop.median,
+                    "recording_share": v.recording_share,
+                    "reached": v.reached,
+                    "status": v.status,
+                }
+                for name, v in self.variants.items()
+            },
+        }
+
+
+def bare_loop_rtf(robot: RobotModel, n_params: int, duration: float, dt: float) -> float:
+    """RTF of the floor: mj_step, three Pinocchio regressor calls, one p×p ``eigh`` per step.
+
+    The arm is driven by a zero torque from a mid-range posture; the eigendecomposition is
+    of a fixed symmetric positive definite p×p matrix.
+    """
+    m = robot.mj_model  # only stepped, never modified
+    d = mujoco.MjData(m)
+    model = robot.pin_model
+    data = model.createData()
+    rng = np.random.default_rng(0)
+    a = rng.standard_normal((n_params, n_params))
+    w = a @ a.T
+    q_index, v_index = robot.mj_qpos_index, robot.mj_dof_index
+    regressor = pin.computeJointTorqueRegressor
+    convert = robot.pin_configuration
+    n_steps = max(1, round(duration / dt))
+    start = time.perf_counter()
+    for _ in range(n_steps):
+        mujoco.mj_step(m, d)
+        q = convert(d.qpos[q_index])
+        qd = d.qvel[v_index]
+        qdd = d.qacc[v_index]
+        regressor(model, data, q, qd, qdd)
+        regressor(model, data, q, qd, qdd)
+        regressor(model, data, q, qd, qdd)
+        np.linalg.eigh(w)
+    return n_steps * dt / (time.perf_counter() - start)
+
+
+def run_bench(config: ArmExperimentConfig, repeat: int) -> BenchResult:
+    """Measure the bare loop and every variant of ``config`` ``repeat`` times each."""
+    check_int_range("--repeat", repeat, 1, 100)
+    check_positive("--duration", config.simulation.duration)
+    setup = prepare(config)
+    dt, duration = config.simulation.dt, config.simulation.duration
+    p = len(setup.theta_true)
+    bare = Timing.of([bare_loop_rtf(setup.robot, p, duration, dt) for _ in range(repeat)])
+    result = BenchResult(
+        robot=str(config.robot.model),
+        regressor=config.robot.regressor,
+        n_params=p,
+        duration=duration,
+        repeat=repeat,
+        bare=bare,
+    )
+    with tempfile.TemporaryDirectory(prefix="arm_clac_bench_") as tmp:
+        folder = Path(tmp)
+        for variant in config.variants:
+            loop, recorded, shares = [], [], []
+            reached, status = 0.0, "ok"
+            for _ in range(repeat):
+                res = run_variant(setup, variant)
+                trace = res.result.trace
+                reached = float(trace.time[-1])
+                status = res.metrics.status
+                start = time.perf_counter()
+                write_metrics(
+                    folder / "metrics.json",
+                    experiment="bench",
+                    dt=dt,
+                    duration=duration,
+                    runs={variant: res.metrics},
+                )
+                write_recording(
+                    folder / "bench.rrd",
+                    "arm_clac_bench",
+                    {variant: trace},
+                    arm=ArmGeometry(points={variant: res.result.arm_points}),
+                    static={"theta_true": setup.theta_true},
+                    pose_rate=config.output.pose_rate,
+                )
+                writing = time.perf_counter() - start
+                total = res.result.wall_time + writing
+                loop.append(reached / res.result.wall_time)
+                recorded.append(reached / total)
+                shares.append(writing / total)
+            result.variants[variant] = VariantBench(
+                loop=Timing.of(loop),
+                recorded=Timing.of(recorded),
+                recording_share=statistics.median(shares),
+                reached=reached,
+                status=status,
+            )
+    return result
+
+
+def format_bench(result: BenchResult) -> str:
+    """A plain-text table of a :class:`BenchResult`."""
+    lines = [
+        f"robot {result.robot}, regressor {result.regressor} (p = {result.n_params}), "
+        f"{result.duration:g} s simulated, median of {result.repeat}",
+        f"bare loop (mj_step + 3 Pinocchio regressors + eigh {result.n_params}x"
+        f"{result.n_params}): RTF {result.bare.median:.1f} "
+        f"[{result.bare.minimum:.1f}, {result.bare.maximum:.1f}]",
+        "",
+        f"{'variant':<10} {'status':<9} {'RTF':>7} {'[min, max]':>15} {'RTF rec.':>9} "
+        f"{'loop/bare':>9} {'rec. share':>10}",
+    ]
+    for name, v in result.variants.items():
+        status = v.status if v.status == "ok" else f"div@{v.reached:.2f}s"
+        lines.append(
+            f"{name:<10} {status:<9} {v.loop.median:>7.1f} "
+            f"{f'[{v.loop.minimum:.1f}, {v.loop.maximum:.1f}]':>15} {v.recorded.median:>9.1f} "
+            f"{result.bare.median / v.loop.median:>9.2f} {100 * v.recording_share:>9.1f}%"
+        )
+    return "\n".join(lines)

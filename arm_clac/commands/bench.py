@@ -1,0 +1,45 @@
+"""``arm-clac bench``: real-time factors of the closed loop against its bare floor."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from arm_clac.bench import format_bench, run_bench
+from arm_clac.cases.case_a import load_config, with_overrides
+from arm_clac.errors import ConfigError
+from arm_clac.paths import experiment
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Register ``bench``."""
+    p = sub.add_parser(
+        "bench",
+        help="measure loop speed (real-time factors) against the bare-loop floor",
+        description="Time each variant's 1 kHz loop, with and without recording, and the "
+        "bare loop of unavoidable work (mj_step, 3 Pinocchio regressor calls, one eigh).",
+    )
+    p.add_argument("--robot", default=None, help="MJCF/URDF arm (default: the Case A arm)")
+    p.add_argument("--regressor", default=None, help="paper, base or standard")
+    p.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    p.add_argument("--repeat", type=int, default=3, help="repeats per figure (default 3)")
+    p.add_argument("--variants", default=None, help="comma-separated variants")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the benchmark and print its table (or JSON)."""
+    if not args.duration > 0:
+        raise ConfigError(f"--duration must be > 0 seconds, got {args.duration}")
+    changes: dict[str, object] = {"simulation.duration": args.duration}
+    if args.robot is not None:
+        changes["robot.model"] = args.robot
+    if args.regressor is not None:
+        changes["robot.regressor"] = args.regressor
+    if args.variants is not None:
+        changes["variants"] = [v.strip() for v in args.variants.split(",") if v.strip()]
+    config = with_overrides(load_config(experiment("case_a.toml")), **changes)
+    result = run_bench(config, args.repeat)
+    print(json.dumps(result.to_dict(), indent=2) if args.json else format_bench(result))
+    return 0
