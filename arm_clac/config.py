@@ -11,12 +11,13 @@ types are refused with the dotted path of the offending key.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import tomllib
 import types
 import typing
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -211,3 +212,33 @@ def _dump_table(data: Mapping[str, Any], prefix: list[str], lines: list[str]) ->
         lines.append(f"# {k} = (unset)" if v is None else f"{k} = {_toml_value(v)}")
     for k, v in tables.items():
         _dump_table(v, [*prefix, k], lines)
+
+
+def _parse_toml_value(text: str) -> Any:
+    """A ``--set`` value: a TOML literal (number, bool, array, quoted string) or a bare string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(data: dict[str, Any], assignments: Sequence[str]) -> dict[str, Any]:
+    """Return a copy of ``data`` with each ``KEY=VALUE`` (dotted KEY) applied.
+
+    Raises:
+        ConfigError: an assignment without ``=`` or with an empty key part.
+    """
+    out = copy.deepcopy(data)
+    for item in assignments:
+        key, sep, value = item.partition("=")
+        parts = key.strip().split(".")
+        if not sep or not all(parts):
+            raise ConfigError(f"--set expects KEY=VALUE with a dotted KEY, got {item!r}")
+        table = out
+        for part in parts[:-1]:
+            nxt = table.setdefault(part, {})
+            if not isinstance(nxt, dict):
+                raise ConfigError(f"--set {key}: {part!r} is not a table")
+            table = nxt
+        table[parts[-1]] = _parse_toml_value(value.strip())
+    return out

@@ -10,16 +10,13 @@ stderr and exit status 2.
 from __future__ import annotations
 
 import argparse
-import copy
 import time
-import tomllib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from arm_clac.cases.case_b import CaseBConfig, config_from_mapping, run_case_b
-from arm_clac.config import load_toml
-from arm_clac.errors import ConfigError
+from arm_clac.config import apply_overrides, load_toml
 from arm_clac.metrics import RunMetrics, format_table
 from arm_clac.outputs import check_output_dir, default_run_dir, staged_output
 from arm_clac.paths import experiment
@@ -45,36 +42,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
     p.add_argument("--quiet", action="store_true", help="print only the output folder")
     p.set_defaults(func=run)
-
-
-def _toml_value(text: str) -> Any:
-    """A ``--set`` value: a TOML literal (number, bool, array, quoted string) or a bare string."""
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
-
-
-def apply_overrides(data: dict[str, Any], assignments: Sequence[str]) -> dict[str, Any]:
-    """Return a copy of ``data`` with each ``KEY=VALUE`` (dotted KEY) applied.
-
-    Raises:
-        ConfigError: an assignment without ``=`` or with an empty key part.
-    """
-    out = copy.deepcopy(data)
-    for item in assignments:
-        key, sep, value = item.partition("=")
-        parts = key.strip().split(".")
-        if not sep or not all(parts):
-            raise ConfigError(f"--set expects KEY=VALUE with a dotted KEY, got {item!r}")
-        table = out
-        for part in parts[:-1]:
-            nxt = table.setdefault(part, {})
-            if not isinstance(nxt, dict):
-                raise ConfigError(f"--set {key}: {part!r} is not a table")
-            table = nxt
-        table[parts[-1]] = _toml_value(value.strip())
-    return out
 
 
 def resolve_config(

@@ -15,8 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from arm_clac.cases.case_c import CaseCConfig, config_from_mapping, run_case_c
-from arm_clac.commands.case_b import apply_overrides
-from arm_clac.config import load_toml
+from arm_clac.config import apply_overrides, load_toml
 from arm_clac.metrics import RunMetrics, format_table
 from arm_clac.outputs import check_output_dir, default_run_dir, staged_output
 from arm_clac.paths import experiment
