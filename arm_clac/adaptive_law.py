@@ -21,6 +21,16 @@ its eigendecomposition:
   solved as ``V diag(1/(1 + dt γ k_θ λ)) Vᵀ (…)`` with the LRE's eigendecomposition
   (:meth:`~arm_clac.estimators.LinearRegressionEquation.solve_shifted`), no factorisation.
   Unconditionally stable for the composite term.
+
+**Per-direction weights (paper Remark 7).** With ``W = Σ_k λ_k E_k`` the reconstructed LRE
+``Z_s = Σ_k s_k E_k Z``, ``W_s = Σ_k s_k λ_k E_k`` replaces ``(Z, W)`` in the composite
+term, which becomes ``γ k_θ V diag(s) Vᵀ (Z − W θ̂)`` (explicit) and
+``(I + dt γ k_θ W_s) θ̂⁺ = θ̂ + dt (tracking + γ k_θ Z_s − μ W⊥ θ̂)`` (semi-implicit, solved
+as ``V diag(1/(1 + dt γ k_θ s λ)) Vᵀ (…)``). With a ``noise_floor`` > 0, ``s_k = 0`` for
+``λ_k <`` the floor and 1 otherwise: the paper's remedy for weak directions "overpowered"
+by noise — their (impure) information no longer drives θ̂, only the tracking term does.
+The μ-modification still acts on N[W] (``λ < ε``) only. ``noise_floor = 0`` (default)
+takes the unweighted code path, bit for bit.
 """
 
 from __future__ import annotations
@@ -30,7 +40,7 @@ from typing import Literal
 
 import numpy as np
 
-from arm_clac.config import check_choice, check_int_range, check_positive
+from arm_clac.config import check_choice, check_int_range, check_nonnegative, check_positive
 from arm_clac.errors import ConfigError
 from arm_clac.estimators.base import LinearRegressionEquation
 
@@ -69,6 +79,7 @@ class CompositeAdaptiveLaw:
         dt: Control period [s].
         config: Gains and discretisation.
         theta_hat0: (p,) initial estimate θ̂(0) (default 0).
+        noise_floor: Remark 7's floor on λ_k (units of W): ``s_k = 0`` below it; 0: off.
 
     Attributes:
         config: The :class:`AdaptiveLawConfig`.
@@ -82,6 +93,7 @@ class CompositeAdaptiveLaw:
         dt: float,
         config: AdaptiveLawConfig | None = None,
         theta_hat0: np.ndarray | None = None,
+        noise_floor: float = 0.0,
     ) -> None:
         check_int_range("n_params", n_params, 1)
         check_positive("dt", dt)
@@ -99,11 +111,20 @@ class CompositeAdaptiveLaw:
             self.theta_hat[:] = theta0
         self._composite_gain = self.config.gamma * self.config.k_theta
         self._semi_implicit = self.config.discretisation == "semi-implicit"
+        check_nonnegative("noise_floor", noise_floor)
+        self.noise_floor = float(noise_floor)
+
+    def direction_weights(self, lre: LinearRegressionEquation) -> np.ndarray:
+        """(p,) Remark 7's ``s_k`` per eigenvector of W: 0 where ``λ_k < noise_floor``, else 1."""
+        return (lre.eigenvalues >= self.noise_floor).astype(float)
 
     def rate(self, tracking_term: np.ndarray, lre: LinearRegressionEquation) -> np.ndarray:
         """θ̂' = tracking + γ k_θ (Z − W θ̂) − μ W⊥ θ̂ at the current θ̂ (units of θ per s)."""
         th = self.theta_hat
         r = lre.Z - lre.W @ th
+        if self.noise_floor > 0:
+            v = lre.eigenvectors
+            r = v @ (self.direction_weights(lre) * (v.T @ r))
         r *= self._composite_gain
         r += tracking_term
         if lre.rank < lre.n_params:  # W⊥ = 0 at full rank
@@ -121,6 +142,8 @@ class CompositeAdaptiveLaw:
         if not self._semi_implicit:
             th += self.dt * self.rate(tracking_term, lre)
             return th
+        if self.noise_floor > 0:
+            return self._weighted_semi_implicit_step(tracking_term, lre)
         rhs = self._composite_gain * lre.Z
         rhs += tracking_term
         if lre.rank < lre.n_params:
@@ -128,4 +151,21 @@ class CompositeAdaptiveLaw:
         rhs *= self.dt
         rhs += th
         th[:] = lre.solve_shifted(self.dt * self._composite_gain, rhs)
+        return th
+
+    def _weighted_semi_implicit_step(
+        self, tracking_term: np.ndarray, lre: LinearRegressionEquation
+    ) -> np.ndarray:
+        """Semi-implicit step with Remark 7's reconstructed LRE ``(Z_s, W_s)``."""
+        th = self.theta_hat
+        v, s = lre.eigenvectors, self.direction_weights(lre)
+        rhs = v @ (s * (v.T @ lre.Z))
+        rhs *= self._composite_gain
+        rhs += tracking_term
+        if lre.rank < lre.n_params:
+            rhs -= self.config.mu * lre.project_unexcited(th)
+        rhs *= self.dt
+        rhs += th
+        shift = self.dt * self._composite_gain * s * lre.eigenvalues
+        th[:] = v @ ((v.T @ rhs) / (1.0 + shift))
         return th

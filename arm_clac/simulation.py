@@ -13,6 +13,15 @@ one substep and the ``Euler``/``implicit``/``implicitfast`` integrators it is re
 ``mj_step`` for free; with ``RK4`` or several substeps (where ``mj_step`` leaves a later
 stage's acceleration in ``qacc``) one ``mj_forward`` per period computes it first.
 
+Scenarios (:mod:`arm_clac.scenarios`, via ``scenario=``) hook into this loop and nowhere
+else: a plant switch replaces MuJoCo's model and data at the start of step ``k_s`` (state,
+controls and warm start copied; the true θ switches with it); sensor noise is added to
+the ``q, q̇`` the controller sees and to the measured ``q̈`` (the recorded ``q`` and ``e``
+stay the plant's, the measured ``q`` is recorded as ``q_measured``); a disturbance torque
+``d_k`` is held over the period as ``qfrc_applied`` (``ctrl`` stays the controller's τ;
+``d_k`` is recorded as ``disturbance``). Without a scenario the loop's arithmetic is the
+plain loop's, bit for bit.
+
 A divergence — a non-finite state, torque or estimate, a MuJoCo instability warning, or a
 value beyond the bounds of :class:`DivergenceConfig` — stops the run cleanly: everything up
 to the last good sample stays recorded, with the time and the reason. It is a result, not
@@ -34,6 +43,7 @@ import numpy as np
 from arm_clac.config import check_choice, check_int_range, check_positive
 from arm_clac.controller import CompositeLearningController
 from arm_clac.errors import ConfigError
+from arm_clac.scenarios import PlantSwitch, ScenarioHooks
 from arm_clac.trace import SignalSpec, Trace, TraceBuffer
 
 Integrator = Literal["Euler", "implicit", "implicitfast", "RK4"]
@@ -159,6 +169,44 @@ def _arm_point_sources(model: mujoco.MjModel, joint_ids: np.ndarray) -> tuple[np
     return joint_ids, site
 
 
+def _switched_plant(
+    m: mujoco.MjModel,
+    d: mujoco.MjData,
+    switch: PlantSwitch,
+    sim: SimulationConfig,
+    site: int,
+    body: int,
+) -> tuple[mujoco.MjModel, mujoco.MjData, int, int]:
+    """The composed plant's model and data in the state of ``d``, and its tool point ids.
+
+    Same joints and qpos/qvel layout (the payload has no joint), so ``qpos``, ``qvel``,
+    ``act``, ``ctrl`` and the warm start are copied entry for entry and ``mj_forward``
+    recomputes everything derived. The tool point's site or body is found by name (ids
+    of unnamed ones are kept).
+    """
+    m2 = copy.copy(switch.model)
+    m2.opt.timestep = m.opt.timestep
+    m2.opt.integrator = m.opt.integrator
+    if (m2.nq, m2.nv, m2.nu, m2.na) != (m.nq, m.nv, m.nu, m.na):
+        raise ConfigError("the switched plant must have the same joints and actuators")
+    d2 = mujoco.MjData(m2)
+    d2.time = d.time
+    d2.qpos[:] = d.qpos
+    d2.qvel[:] = d.qvel
+    d2.act[:] = d.act
+    d2.ctrl[:] = d.ctrl
+    d2.qacc_warmstart[:] = d.qacc_warmstart
+    mujoco.mj_forward(m2, d2)
+
+    def same(kind: mujoco.mjtObj, i: int) -> int:
+        name = mujoco.mj_id2name(m, kind, i)
+        j = mujoco.mj_name2id(m2, kind, name) if name else -1
+        return j if j >= 0 else i
+
+    site2 = same(mujoco.mjtObj.mjOBJ_SITE, site) if site >= 0 else -1
+    return m2, d2, site2, same(mujoco.mjtObj.mjOBJ_BODY, body)
+
+
 def run_closed_loop(
     model: mujoco.MjModel,
     qpos_index: np.ndarray,
@@ -173,6 +221,7 @@ def run_closed_loop(
     specs: list[SignalSpec],
     progress: Callable[[float], None] | None = None,
     events: dict[str, float] | None = None,
+    scenario: ScenarioHooks | None = None,
 ) -> ClosedLoopResult:
     """Simulate one closed-loop run of an arm and record it.
 
@@ -190,6 +239,9 @@ def run_closed_loop(
         specs: The recorded signals (:func:`arm_signal_specs`).
         progress: Called now and then with the fraction of the run done.
         events: Named instants [s] to mark in the recording and figures.
+        scenario: Payload switch, sensor noise and disturbance to apply (see the module
+            docstring); ``specs`` must then include ``theta_true`` / ``q_measured`` /
+            ``disturbance`` for the ones that are set.
 
     Returns:
         The trace, the arm points, the divergence (if any) and the wall time.
@@ -205,6 +257,7 @@ def run_closed_loop(
     n_steps = sim.n_steps
     buf = TraceBuffer(sim.dt, n_steps + 1, specs)
     anchors, site = _arm_point_sources(m, joint_ids)
+    tool_body = m.nbody - 1
     points = np.full((n_steps + 1, len(anchors) + 1, 3), np.nan)
     lre, theta_hat, err = controller.estimator, controller.theta_hat, controller.errors
     n, p = len(q0), len(theta_true)
@@ -215,6 +268,15 @@ def run_closed_loop(
     rec_q, rec_qr, rec_e, rec_tau = buf["q"], buf["q_ref"], buf["error"], buf["tau"]
     rec_hh, rec_h, rec_th = buf["H_hat"], buf["H"], buf["theta_hat"]
     rec_eig, rec_rank, rec_perr = buf["eigenvalues"], buf["rank"], buf["param_error"]
+    switch = scenario.plant_switch if scenario is not None else None
+    noise = scenario.sensor_noise if scenario is not None else None
+    disturbance = scenario.disturbance if scenario is not None else None
+    switch_step = switch.step if switch is not None else -1
+    rec_theta = buf["theta_true"] if switch is not None else None
+    rec_qm = buf["q_measured"] if noise is not None else rec_q
+    rec_dist = buf["disturbance"] if disturbance is not None else None
+    if rec_theta is not None:
+        theta_true = np.array(theta_true, dtype=float)
     warnings = d.warning
     bad = (
         int(mujoco.mjtWarning.mjWARN_BADQPOS),
@@ -231,15 +293,30 @@ def run_closed_loop(
     start = time.perf_counter()
     k = 0
     for k in range(n_steps + 1):
+        if k == switch_step and switch is not None:
+            m, d, site, tool_body = _switched_plant(m, d, switch, sim, site, tool_body)
+            warnings, xanchor, site_xpos, xpos = d.warning, d.xanchor, d.site_xpos, d.xpos
+            theta_true = np.array(switch.theta_true, dtype=float)
         t = round(k * sim.dt, 12)
         q[:] = d.qpos[qpos_index]
         qd[:] = d.qvel[qvel_index]
+        if noise is not None:
+            rec_q[k] = q
+            noise.measure(k, q, qd)
+            rec_qm[k] = q
         tau = controller.command(t, q, qd)
         # -- record sample k ---------------------------------------------------------------
-        rec_q[k] = q
         rec_qr[k] = controller.q_r
-        rec_e[k] = err.e
+        if noise is None:
+            rec_q[k] = q
+            rec_e[k] = err.e
+        else:
+            np.subtract(rec_q[k], controller.q_r, out=rec_e[k])
         rec_tau[k] = tau
+        if rec_theta is not None:
+            rec_theta[k] = theta_true
+        if rec_dist is not None and disturbance is not None:
+            rec_dist[k] = disturbance.at(k)
         np.multiply(err.ef, k_q, out=rec_hh[k])
         rec_hh[k] += tau
         np.matmul(controller.Y, theta_true, out=rec_h[k])
@@ -255,7 +332,7 @@ def run_closed_loop(
             u2 = float(unexcited @ unexcited)
             rec_perr[k, 0], rec_perr[k, 1] = math.sqrt(max(total - u2, 0.0)), math.sqrt(u2)
         points[k, :-1] = xanchor[anchors]
-        points[k, -1] = site_xpos[site] if site >= 0 else xpos[-1]
+        points[k, -1] = site_xpos[site] if site >= 0 else xpos[tool_body]
         if k == n_steps:
             break
         if not float(tau @ tau) <= tau_bound2:
@@ -263,6 +340,8 @@ def run_closed_loop(
             break
         # -- plant: hold τ_k for one control period ------------------------------------------
         d.ctrl[:] = tau
+        if rec_dist is not None:
+            d.qfrc_applied[qvel_index] = rec_dist[k]
         if forward_first:
             mujoco.mj_forward(m, d)
             qdd[:] = d.qacc[qvel_index]
@@ -271,6 +350,8 @@ def run_closed_loop(
         else:
             mujoco.mj_step(m, d)
             qdd[:] = d.qacc[qvel_index]
+        if noise is not None:
+            noise.measure_acceleration(k, qdd)
         t_next = round((k + 1) * sim.dt, 12)
         counts = warnings.number
         if counts[bad[0]] or counts[bad[1]] or counts[bad[2]] or not math.isfinite(qdd @ qdd):

@@ -43,7 +43,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from arm_clac.config import check_int_range, check_positive
+from arm_clac.config import check_int_range, check_nonnegative, check_positive
 from arm_clac.errors import ConfigError
 
 
@@ -66,6 +66,10 @@ class EstimatorConfig:
             ``T_i = i Δt``. Not set by the paper; default 1 s.
         rank_threshold: ε, the "threshold of effective excitation richness": eigenvalues
             ``λ < ε`` span the unexcited subspace N[W] (paper eq. proj-unexcited).
+        noise_floor: Spectral variant only (paper Remark 7): the composite term of the
+            adaptive law uses the weights ``s_k = 0`` for directions with ``λ_k`` below
+            this floor and ``s_k = 1`` otherwise (:mod:`arm_clac.adaptive_law`). Units
+            of W; 0 (default): off, every direction used.
     """
 
     sigma_min: float = 5.0
@@ -74,6 +78,7 @@ class EstimatorConfig:
     eta: float = 10.0
     attenuation_period: float = 1.0
     rank_threshold: float = 0.01
+    noise_floor: float = 0.0
 
     def __post_init__(self) -> None:
         check_positive("estimator.sigma_min", self.sigma_min)
@@ -91,6 +96,12 @@ class EstimatorConfig:
             raise ConfigError(
                 f"estimator.rank_threshold must be < estimator.sigma_min (= {self.sigma_min!r}) "
                 f"so that forgetting never lowers the rank, got {self.rank_threshold!r}"
+            )
+        check_nonnegative("estimator.noise_floor", self.noise_floor)
+        if self.noise_floor >= self.sigma_max:
+            raise ConfigError(
+                f"estimator.noise_floor must be < estimator.sigma_max (= {self.sigma_max!r}) "
+                f"so that some direction is used, got {self.noise_floor!r}"
             )
         if self.rank_threshold >= self.eta:
             raise ConfigError(
