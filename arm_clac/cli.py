@@ -16,7 +16,16 @@ from typing import NoReturn
 from arm_clac import __version__
 from arm_clac.errors import ArmClacError
 
-COMMANDS: tuple[str, ...] = ("bench", "case-a", "case-b", "case-c", "inspect", "run", "view")
+COMMANDS: tuple[str, ...] = (
+    "bench",
+    "case-a",
+    "case-b",
+    "case-c",
+    "compare",
+    "inspect",
+    "run",
+    "view",
+)
 """Subcommand modules under ``arm_clac.commands``, in the order ``--help`` lists them."""
 
 

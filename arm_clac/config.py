@@ -136,6 +136,13 @@ def _convert(tp: Any, value: Any, path: str) -> Any:
                 f"unknown {path} {value!r}; choose one of: {', '.join(map(str, args))}"
             )
         return value
+    if origin is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{path} must be a table, got {type(value).__name__}")
+        return {
+            _convert(args[0], k, path): _convert(args[1], v, f"{path}.{k}")
+            for k, v in value.items()
+        }
     if origin in (tuple, list):
         if not isinstance(value, list | tuple):
             raise ConfigError(f"{path} must be an array, got {type(value).__name__}")
@@ -176,6 +183,8 @@ def to_mapping(obj: Any) -> Any:
         return {f.name: to_mapping(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
     if isinstance(obj, tuple | list):
         return [to_mapping(v) for v in obj]
+    if isinstance(obj, Mapping):
+        return {k: to_mapping(v) for k, v in obj.items()}
     if isinstance(obj, Path):
         return str(obj)
     return obj

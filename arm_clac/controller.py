@@ -31,6 +31,7 @@ import numpy as np
 
 from arm_clac.adaptive_law import CompositeAdaptiveLaw
 from arm_clac.config import check_choice, check_positive
+from arm_clac.errors import ConfigError
 from arm_clac.estimators import LinearRegressionEquation
 from arm_clac.filters import LowPassFilter
 from arm_clac.reference import Reference
@@ -48,20 +49,30 @@ class ControllerConfig:
     :class:`~arm_clac.estimators.EstimatorConfig`.
 
     Attributes:
-        k_q: Feedback gain on the filtered error e_f [N·m·s/rad].
+        k_q: Feedback gain on the filtered error e_f [N·m·s/rad]: one number, or one per
+            joint (the diagonal of K_q in ``τ = −K_q e_f + Y θ̂``; the Lyapunov argument
+            holds for any positive diagonal K_q).
         k_f: Error filter gain in e_f = ė + k_f e [1/s].
         a: Bandwidth a of the regression low-pass filters a/(s+a) [rad/s].
         tracking_sign: ``"stable"`` (−γ Yᵀ e_f, from the Lyapunov derivation) or
             ``"printed"`` (+γ Yᵀ e_f as printed in the paper's Table IV; diverges).
     """
 
-    k_q: float = 10.0
+    k_q: float | tuple[float, ...] = 10.0
     k_f: float = 3.0
     a: float = 5.0
     tracking_sign: Literal["stable", "printed"] = "stable"
 
     def __post_init__(self) -> None:
-        for name in ("k_q", "k_f", "a"):
+        if isinstance(self.k_q, tuple | list):
+            if not self.k_q:
+                raise ConfigError("controller.k_q must not be empty")
+            for i, value in enumerate(self.k_q):
+                check_positive(f"controller.k_q[{i}]", value)
+            object.__setattr__(self, "k_q", tuple(float(v) for v in self.k_q))
+        else:
+            check_positive("controller.k_q", self.k_q)
+        for name in ("k_f", "a"):
             check_positive(f"controller.{name}", getattr(self, name))
         check_choice("controller.tracking_sign", self.tracking_sign, ("printed", "stable"))
 

@@ -22,9 +22,18 @@ What the plant is:
   where the file states an effort limit: the joint's ``actuatorfrcrange`` (MJCF) or
   ``<limit effort>`` (URDF, mapped to it by MuJoCo), reported in ``effort_limits``;
 * contacts disabled (``mjDSBL_CONTACT``); joint limits the file states are kept;
-* viscous friction is joint damping; armature, dry friction (``frictionloss``),
+* viscous friction is joint damping; armature, MJCF dry friction (``frictionloss``),
   springs, gravity compensation and fluid forces are refused, since the regressor has
-  no column for them.
+  no column for them. A URDF's ``<dynamics friction>`` (which MuJoCo would map to
+  ``frictionloss``, a soft constraint that no ``f·sign(q̇)`` column reproduces) is
+  dropped from the plant and reported in :attr:`RobotModel.notes`;
+* the controlled joints are chosen by name; every other joint is *locked* at a posture
+  (removed from both engines: the child body is re-placed at the locked angle in
+  MuJoCo, ``buildReducedModel`` in Pinocchio). By default mimic joints (URDF
+  ``<mimic>``, MJCF joint equalities: gripper fingers) are locked and all others
+  controlled. Any remaining equality constraint (a closed chain or a joint coupling)
+  is refused, as are floating bases and joints that are not 1-DoF, and a model whose
+  mass matrix is singular (movable links without ``<inertial>``).
 """
 
 from __future__ import annotations
@@ -33,7 +42,7 @@ import copy
 import dataclasses
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import mujoco
@@ -76,6 +85,24 @@ _PRISMATIC = frozenset(
 JOINT_TYPES = ("revolute", "continuous", "prismatic")
 """Joint types arm_clac handles (1 DoF each); continuous = revolute without limits."""
 
+MASS_MATRIX_TOLERANCE = 1e-12
+"""``λ_min(M) ≤ MASS_MATRIX_TOLERANCE · λ_max(M)`` counts as a singular mass matrix."""
+
+MASS_MATRIX_STATES = 20
+"""Random configurations at which the mass matrix is checked at load."""
+
+_UNSUPPORTED_JOINTS = {
+    "JointModelFreeFlyer": "a floating base (free-flyer, 6 DoF): fix the root link to the "
+    "world (URDF: no floating joint; MJCF: no <freejoint>)",
+    "JointModelPlanar": "a planar joint (3 DoF)",
+    "JointModelSpherical": "a ball joint (3 DoF)",
+    "JointModelSphericalZYX": "a ball joint (3 DoF)",
+    "JointModelTranslation": "a translation joint (3 DoF)",
+    "JointModelMimic": "a mimic joint (coupled to another joint): leave it out of joints",
+    "JointModelComposite": "a composite joint (several DoF in one body)",
+}
+"""Why a Pinocchio joint model is refused, for the messages."""
+
 
 @dataclasses.dataclass(frozen=True, slots=True, eq=False)
 class RobotModel:
@@ -105,6 +132,12 @@ class RobotModel:
         tolerance: Relative tolerance of the agreement check.
         torque_scale: Largest |τ| [N·m] over the check states (scale of the tolerance).
         max_torque_mismatch: Measured max |τ_Pinocchio − τ_MuJoCo| [N·m] at load.
+        velocity_limits: Largest speed (nv,) [rad/s or m/s] the file states (URDF
+            ``<limit velocity>``); ``inf`` where it states none (or 0).
+        locked_joints: Movable joints of the file that are locked (not controlled).
+        locked_posture: Position of each locked joint [rad or m], same order.
+        notes: What the loader changed in the description to make it usable (e.g. a
+            URDF's dry friction dropped), one sentence each.
     """
 
     path: Path | None
@@ -126,6 +159,10 @@ class RobotModel:
     torque_scale: float
     max_torque_mismatch: float
     _continuous: np.ndarray = dataclasses.field(repr=False)
+    velocity_limits: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    locked_joints: tuple[str, ...] = ()
+    locked_posture: tuple[float, ...] = ()
+    notes: tuple[str, ...] = ()
 
     @classmethod
     def from_models(
@@ -164,6 +201,7 @@ class RobotModel:
         names, types, pin_q, mj_qpos, mj_dof = _match_joints(mj_model, pin_model, where)
         _check_actuators(mj_model, names, where)
         _refuse_unsupported(mj_model, pin_model, names, mj_dof, where)
+        _check_mass_matrix(pin_model, names, where)
         mj_model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
 
         nv = len(names)
@@ -200,6 +238,7 @@ class RobotModel:
             torque_scale=math.nan,
             max_torque_mismatch=math.nan,
             _continuous=_readonly(np.array([t == "continuous" for t in types])),
+            velocity_limits=_readonly(_velocity_limits(pin_model, nv)),
         )
         mismatch, scale, worst = robot._measure_agreement(n_check)
         if not mismatch <= tolerance * scale:
@@ -356,6 +395,7 @@ def load_robot(
     path: str | Path,
     *,
     joints: Sequence[str] | None = None,
+    locked_posture: Mapping[str, float] | None = None,
     tolerance: float = DEFAULT_TOLERANCE,
     n_check: int = DEFAULT_CHECK_STATES,
 ) -> RobotModel:
@@ -366,9 +406,10 @@ def load_robot(
 
     * URDF: Pinocchio reads the file (``buildModelFromUrdf``); MuJoCo parses it with
       ``MjSpec.from_file`` and its mesh geoms and mesh assets are deleted before
-      compiling (masses and inertias come from ``<inertial>``), so missing meshes or
-      ``package://`` paths do not matter. Gravity may be given in a ``<mujoco><option
-      gravity>`` extension (MuJoCo's default is 9.81 m/s²).
+      compiling (masses and inertias come from ``<inertial>``), so missing, DAE or
+      ``package://`` meshes do not matter. Gravity may be given in a ``<mujoco><option
+      gravity>`` extension (MuJoCo's default is 9.81 m/s²). ``<dynamics friction>`` is
+      dropped (see :attr:`RobotModel.notes`); a root link named ``world`` is the world.
     * MJCF: MuJoCo reads the file; Pinocchio via ``buildModelFromMJCF``.
 
     In both cases the file's actuators are replaced by one unit-gear motor per joint
@@ -376,9 +417,13 @@ def load_robot(
 
     Args:
         path: The robot description (MJCF ``.xml`` or URDF).
-        joints: Names of the joints to control; the others are locked at 0 (removed
-            from MuJoCo's tree, ``buildReducedModel`` in Pinocchio). ``None``: all
-            movable joints. The order is always the model's tree order.
+        joints: Names of the joints to control; the others are locked at
+            ``locked_posture`` (removed from MuJoCo's tree, ``buildReducedModel`` in
+            Pinocchio). ``None``: every movable joint that is not a mimic joint. The
+            order is always the model's tree order.
+        locked_posture: Position [rad or m] of locked joints, by name. A locked joint
+            not named here is locked at 0, or at the middle of its range when 0 is
+            outside it.
         tolerance: Relative agreement required: ``max|Δτ| ≤ tolerance · torque_scale``.
         n_check: Number of random states of the agreement check.
 
@@ -386,25 +431,34 @@ def load_robot(
         The checked robot model.
 
     Raises:
-        ModelError: missing, malformed or unknown file; no movable joint; unknown or
-            unsupported joints and features; the engines disagree.
+        ModelError: missing, malformed or unknown file; no movable joint; unknown,
+            mimic or unsupported joints; a closed chain or coupling; movable links
+            without inertia; the engines disagree.
     """
     p = Path(path)
     if not p.is_file():
         raise ModelError(f"{p}: no such robot description file")
-    kind = _file_kind(p)
+    kind, root = _file_kind(p)
     try:
         spec = mujoco.MjSpec.from_file(str(p))
     except Exception as exc:  # MuJoCo raises ValueError; keep any parser failure one line
         raise ModelError(f"{p}: MuJoCo cannot parse the {kind}: {_one_line(exc)}") from None
     if not [j for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE]:
         raise ModelError(f"{p}: the model has no movable joint")
+    notes: list[str] = []
     if kind == "URDF":
         for geom in list(spec.geoms):
             if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
                 spec.delete(geom)
         for mesh in list(spec.meshes):
             spec.delete(mesh)
+        for joint in spec.joints:
+            if joint.frictionloss != 0:
+                notes.append(
+                    f"joint {joint.name!r}: dry friction {joint.frictionloss:g} (URDF <dynamics "
+                    "friction>) dropped: the regressor has no Coulomb-friction column"
+                )
+                joint.frictionloss = 0.0
     try:
         pin_model = (
             pin.buildModelFromUrdf(str(p)) if kind == "URDF" else pin.buildModelFromMJCF(str(p))
@@ -415,9 +469,17 @@ def load_robot(
     movable = [pin_model.names[i] for i in range(1, pin_model.njoints)]
     if not movable:
         raise ModelError(f"{p}: the model has no movable joint")
-    if joints is not None:
-        pin_model = _lock_joints(spec, pin_model, tuple(joints), movable, p)
+    for i in range(1, pin_model.njoints):
+        _joint_kind(pin_model, i, str(p))
+    mimic = _urdf_mimic_joints(root) if kind == "URDF" else _mjcf_mimic_joints(spec)
+    selected = _select_joints(joints, movable, mimic, p)
+    locked = [name for name in movable if name not in selected]
+    posture = _locked_posture(pin_model, locked, locked_posture or {}, p)
+    if locked:
+        pin_model = _lock_joints(spec, pin_model, posture, p)
     names = [pin_model.names[i] for i in range(1, pin_model.njoints)]
+    _refuse_equalities(spec, p)
+    _check_mass_matrix(pin_model, tuple(names), str(p))  # before MuJoCo's terser refusal
 
     for actuator in list(spec.actuators):
         spec.delete(actuator)
@@ -431,19 +493,23 @@ def load_robot(
         motor.gear[0] = 1.0
         motor.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
         motor.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
-    try:
-        mj_model = spec.compile()
-    except Exception as exc:
-        raise ModelError(f"{p}: MuJoCo cannot compile the {kind}: {_one_line(exc)}") from None
-
+    mj_model = _compile(spec, kind, p)
     pin_model.gravity = pin.Motion(np.concatenate([_mj_gravity(mj_model), np.zeros(3)]))
-    return RobotModel.from_models(mj_model, pin_model, path=p, tolerance=tolerance, n_check=n_check)
+    robot = RobotModel.from_models(
+        mj_model, pin_model, path=p, tolerance=tolerance, n_check=n_check
+    )
+    return dataclasses.replace(
+        robot,
+        locked_joints=tuple(posture),
+        locked_posture=tuple(float(v) for v in posture.values()),
+        notes=tuple(notes),
+    )
 
 
 # -- helpers ---------------------------------------------------------------------------
 
 
-def _file_kind(p: Path) -> str:
+def _file_kind(p: Path) -> tuple[str, ET.Element]:
     try:
         root = ET.parse(p).getroot()
     except ET.ParseError as exc:
@@ -451,29 +517,201 @@ def _file_kind(p: Path) -> str:
     except OSError as exc:
         raise ModelError(f"{p}: cannot read: {exc.strerror}") from None
     if root.tag == "robot":
-        return "URDF"
+        return "URDF", root
     if root.tag == "mujoco":
-        return "MJCF"
+        return "MJCF", root
     raise ModelError(
         f"{p}: neither URDF (<robot>) nor MJCF (<mujoco>): the root element is <{root.tag}>"
     )
 
 
-def _lock_joints(
-    spec: mujoco.MjSpec, pin_model: pin.Model, joints: tuple[str, ...], movable: list[str], p: Path
-) -> pin.Model:
+def _compile(spec: mujoco.MjSpec, kind: str, p: Path) -> mujoco.MjModel:
+    try:
+        return spec.compile()
+    except Exception as exc:
+        text = _one_line(exc)
+        if "mass and inertia of moving bodies" in text:
+            raise ModelError(
+                f"{p}: a movable link has no mass or inertia ({text}); give every link "
+                "below a joint an <inertial> with mass > 0"
+            ) from None
+        raise ModelError(f"{p}: MuJoCo cannot compile the {kind}: {text}") from None
+
+
+def _urdf_mimic_joints(root: ET.Element) -> dict[str, str]:
+    """``{mimic joint: the joint it follows}`` from a URDF's ``<mimic>`` elements."""
+    out = {}
+    for joint in root.iter("joint"):
+        m = joint.find("mimic")
+        if m is not None and joint.get("name"):
+            out[str(joint.get("name"))] = str(m.get("joint", ""))
+    return out
+
+
+def _mjcf_mimic_joints(spec: mujoco.MjSpec) -> dict[str, str]:
+    """``{joint1: joint2}`` of an MJCF's joint equalities (joint1 follows joint2)."""
+    return {
+        e.name1: e.name2
+        for e in spec.equalities
+        if e.type == mujoco.mjtEq.mjEQ_JOINT and e.name1 and e.name2
+    }
+
+
+def _select_joints(
+    joints: Sequence[str] | None, movable: list[str], mimic: dict[str, str], p: Path
+) -> list[str]:
+    """The controlled joints: the requested ones (checked), else every non-mimic joint."""
+    if joints is None:
+        chosen = [name for name in movable if name not in mimic]
+        if not chosen:
+            raise ModelError(f"{p}: every movable joint is a mimic joint")
+        return chosen
+    joints = tuple(joints)
     unknown = [j for j in joints if j not in movable]
     if unknown:
         raise ModelError(f"{p}: unknown joint {unknown[0]!r}; movable joints: {', '.join(movable)}")
     if not joints:
         raise ModelError(f"{p}: joints selects no joint; movable joints: {', '.join(movable)}")
-    locked = [name for name in movable if name not in joints]
-    if not locked:
-        return pin_model
+    coupled = [j for j in joints if j in mimic]
+    if coupled:
+        j = coupled[0]
+        raise ModelError(
+            f"{p}: joint {j!r} mimics {mimic[j]!r} (a coupled joint, e.g. a gripper finger) and "
+            "cannot be controlled on its own; leave it out of joints (it is then locked)"
+        )
+    return [name for name in movable if name in joints]
+
+
+def _locked_posture(
+    pin_model: pin.Model, locked: list[str], given: Mapping[str, float], p: Path
+) -> dict[str, float]:
+    """Position of every locked joint: as given, else 0, else the middle of its range."""
+    unknown = sorted(set(given) - set(locked))
+    if unknown:
+        raise ModelError(
+            f"{p}: locked_posture names {unknown[0]!r}, which is not a locked joint; locked "
+            f"joints: {', '.join(locked) or '(none)'}"
+        )
+    out = {}
     for name in locked:
-        spec.delete(spec.joint(name))
-    ids = [pin_model.getJointId(name) for name in locked]
-    return pin.buildReducedModel(pin_model, ids, pin.neutral(pin_model))
+        i = pin_model.getJointId(name)
+        idx = pin_model.idx_qs[i]
+        low, high = pin_model.lowerPositionLimit[idx], pin_model.upperPositionLimit[idx]
+        bounded = pin_model.nqs[i] == 1 and np.isfinite(low) and np.isfinite(high) and low < high
+        if name in given:
+            value = float(given[name])
+            if not math.isfinite(value) or (bounded and not low <= value <= high):
+                raise ModelError(
+                    f"{p}: locked_posture of joint {name!r} is {value!r}, outside its range "
+                    f"[{low:g}, {high:g}]"
+                )
+        elif bounded and not low <= 0.0 <= high:
+            value = 0.5 * (low + high)
+        else:
+            value = 0.0
+        out[name] = value
+    return out
+
+
+def _lock_joints(
+    spec: mujoco.MjSpec, pin_model: pin.Model, posture: dict[str, float], p: Path
+) -> pin.Model:
+    """Remove the locked joints from both engines at their posture; return Pinocchio's."""
+    probe = _compile(spec, "model", p)  # resolved body frames, joint anchors and axes
+    q_ref = pin.neutral(pin_model)
+    for name, value in posture.items():
+        i = pin_model.getJointId(name)
+        idx = pin_model.idx_qs[i]
+        if pin_model.nqs[i] == 2:  # continuous: (cos, sin)
+            q_ref[idx], q_ref[idx + 1] = math.cos(value), math.sin(value)
+        else:
+            q_ref[idx] = value
+        _place_locked_body(spec, probe, name, value, p)
+    for eq in list(spec.equalities):
+        if eq.type == mujoco.mjtEq.mjEQ_JOINT and (eq.name1 in posture or eq.name2 in posture):
+            spec.delete(eq)  # a mimic coupling of a locked joint
+    ids = [pin_model.getJointId(name) for name in posture]
+    return pin.buildReducedModel(pin_model, ids, q_ref)
+
+
+def _place_locked_body(
+    spec: mujoco.MjSpec, probe: mujoco.MjModel, name: str, value: float, p: Path
+) -> None:
+    """Delete joint ``name`` from ``spec`` and move its body to where ``value`` put it.
+
+    A hinge at anchor ``c`` with axis ``a`` (body frame) turned by ``θ = value − ref``
+    moves the body frame by ``T(c) R(a, θ) T(−c)``; a slide by ``(value − ref) a``:
+    ``pos ← pos + R_b (c − R c)`` (hinge) or ``pos + R_b a d`` (slide), ``quat ← quat ⊗ q``.
+    """
+    joint = spec.joint(name)
+    body = joint.parent
+    jid = mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_JOINT, name)
+    bid = int(probe.jnt_bodyid[jid])
+    if int(probe.body_jntadr[bid]) != jid and value != 0.0:
+        raise ModelError(
+            f"{p}: cannot lock joint {name!r} at {value:g}: it is not the first joint of its "
+            "body; lock it at 0 or control it"
+        )
+    if body.frame is not None and value != 0.0:
+        raise ModelError(
+            f"{p}: cannot lock joint {name!r} at {value:g}: its body sits in a <frame>"
+        )
+    pos = np.array(probe.body_pos[bid], dtype=float)
+    quat = np.array(probe.body_quat[bid], dtype=float)
+    anchor = np.array(probe.jnt_pos[jid], dtype=float)
+    axis = np.array(probe.jnt_axis[jid], dtype=float)
+    shift = value - float(probe.qpos0[probe.jnt_qposadr[jid]])
+    rot_b = np.zeros(9)
+    mujoco.mju_quat2Mat(rot_b, quat)
+    rot_b = rot_b.reshape(3, 3)
+    if probe.jnt_type[jid] == mujoco.mjtJoint.mjJNT_SLIDE:
+        pos = pos + rot_b @ (axis * shift)
+    else:
+        dq = np.zeros(4)
+        mujoco.mju_axisAngle2Quat(dq, axis, shift)
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, dq)
+        pos = pos + rot_b @ (anchor - rot.reshape(3, 3) @ anchor)
+        new = np.zeros(4)
+        mujoco.mju_mulQuat(new, quat, dq)
+        quat = new
+    if value != 0.0:
+        body.pos = pos
+        body.quat = quat
+        body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
+    spec.delete(joint)
+
+
+def _refuse_equalities(spec: mujoco.MjSpec, p: Path) -> None:
+    """Refuse the equality constraints left: closed chains and couplings of controlled joints."""
+    for k, eq in enumerate(spec.equalities):
+        label = repr(eq.name) if eq.name else f"#{k}"
+        what = mujoco.mjtEq(eq.type).name.removeprefix("mjEQ_").lower()
+        if eq.type == mujoco.mjtEq.mjEQ_JOINT:
+            raise ModelError(
+                f"{p}: equality {label} ({what}) couples joint {eq.name1!r} to {eq.name2!r}: "
+                "arm_clac controls independent joints; leave the coupled one out of joints"
+            )
+        raise ModelError(
+            f"{p}: equality {label} ({what}, between {eq.name1!r} and {eq.name2!r}) closes a "
+            "kinematic loop: arm_clac handles open serial chains only"
+        )
+
+
+def _joint_kind(pin_model: pin.Model, i: int, where: str) -> str:
+    """``"revolute"``, ``"continuous"`` or ``"prismatic"`` of Pinocchio joint ``i``, or refuse."""
+    short = pin_model.joints[i].shortname()
+    if short in _REVOLUTE:
+        return "revolute"
+    if short in _CONTINUOUS:
+        return "continuous"
+    if short in _PRISMATIC:
+        return "prismatic"
+    why = _UNSUPPORTED_JOINTS.get(short, "not a 1-DoF joint")
+    raise ModelError(
+        f"{where}: joint {pin_model.names[i]!r} is a {short}; supported: "
+        f"{', '.join(JOINT_TYPES)} joints of a fixed-base serial arm, and this is {why}"
+    )
 
 
 def _match_joints(
@@ -485,18 +723,10 @@ def _match_joints(
     names, types, pin_q, mj_qpos, mj_dof = [], [], [], [], []
     for i in range(1, pin_model.njoints):
         name = pin_model.names[i]
-        short = pin_model.joints[i].shortname()
-        if short in _REVOLUTE:
-            kind, mj_type = "revolute", mujoco.mjtJoint.mjJNT_HINGE
-        elif short in _CONTINUOUS:
-            kind, mj_type = "continuous", mujoco.mjtJoint.mjJNT_HINGE
-        elif short in _PRISMATIC:
-            kind, mj_type = "prismatic", mujoco.mjtJoint.mjJNT_SLIDE
-        else:
-            raise ModelError(
-                f"{where}: joint {name!r} is a {short}; supported: {', '.join(JOINT_TYPES)} "
-                "(floating bases, ball, planar and mimic joints are not)"
-            )
+        kind = _joint_kind(pin_model, i, where)
+        mj_type = (
+            mujoco.mjtJoint.mjJNT_SLIDE if kind == "prismatic" else mujoco.mjtJoint.mjJNT_HINGE
+        )
         jid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, name)
         if jid < 0:
             raise ModelError(f"{where}: joint {name!r} is in Pinocchio's model but not in MuJoCo's")
@@ -573,6 +803,55 @@ def _refuse_unsupported(
         raise ModelError(f"{where}: gravity compensation (gravcomp) is not supported")
     if mj_model.opt.density != 0 or mj_model.opt.viscosity != 0:
         raise ModelError(f"{where}: fluid forces (option density/viscosity) are not supported")
+
+
+def _check_mass_matrix(pin_model: pin.Model, names: tuple[str, ...], where: str) -> None:
+    """Refuse a singular mass matrix M(q) (links below a joint with no mass or inertia).
+
+    ``M`` (Pinocchio's ``crba``, upper triangle mirrored) is checked at the neutral
+    configuration and :data:`MASS_MATRIX_STATES` random ones; the joint named is the
+    largest component of the eigenvector of ``λ_min(M)``.
+    """
+    data = pin_model.createData()
+    rng = np.random.default_rng(CHECK_SEED)
+    configs = [pin.neutral(pin_model)]
+    for _ in range(MASS_MATRIX_STATES):
+        q = pin.neutral(pin_model)
+        for i in range(1, pin_model.njoints):
+            idx, nq = pin_model.idx_qs[i], pin_model.nqs[i]
+            low, high = pin_model.lowerPositionLimit[idx], pin_model.upperPositionLimit[idx]
+            if nq == 2:  # continuous: (cos, sin) of a random angle
+                angle = rng.uniform(-math.pi, math.pi)
+                q[idx], q[idx + 1] = math.cos(angle), math.sin(angle)
+            elif nq == 1:
+                finite = math.isfinite(low) and math.isfinite(high) and low < high
+                q[idx] = rng.uniform(low, high) if finite else rng.uniform(-math.pi, math.pi)
+        configs.append(q)
+    for q in configs:
+        m = pin.crba(pin_model, data, q)
+        m = np.triu(m) + np.triu(m, 1).T
+        values, vectors = np.linalg.eigh(m)
+        if values[0] > MASS_MATRIX_TOLERANCE * max(values[-1], float(np.finfo(float).tiny)):
+            continue
+        j = int(np.argmax(np.abs(vectors[:, 0])))
+        joint_id = pin_model.getJointId(names[j])
+        links = [
+            f.name for f in pin_model.frames if f.type == pin.BODY and f.parentJoint == joint_id
+        ]
+        link = f" (link {links[0]!r} and those below it)" if links else ""
+        raise ModelError(
+            f"{where}: the mass matrix is singular (λ_min(M) = {values[0]:.3g}): joint "
+            f"{names[j]!r} moves no mass or inertia{link}; give every movable link an "
+            "<inertial> with mass > 0 and a positive-definite inertia"
+        )
+
+
+def _velocity_limits(pin_model: pin.Model, nv: int) -> np.ndarray:
+    """Pinocchio's velocity limits (nv,), ``inf`` where the file states none or 0."""
+    limits = np.array(pin_model.velocityLimit, dtype=float).reshape(-1)
+    if limits.size != nv:
+        return np.full(nv, np.inf)
+    return np.where((limits > 0) & np.isfinite(limits), limits, np.inf)
 
 
 def _mj_gravity(mj_model: mujoco.MjModel) -> np.ndarray:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -41,6 +41,7 @@ from arm_clac.simulation import (
     arm_signal_specs,
     run_closed_loop,
 )
+from arm_clac.tuning import Tuning, TuningConfig, joint_limits, tune
 
 RegressorKind = Literal["paper", "base", "standard"]
 
@@ -53,10 +54,15 @@ class RobotConfig:
         model: MJCF or URDF path, or the name of a shipped asset (``two_link_arm.xml``).
         regressor: ``paper`` (the paper's 7 parameters, two-link arm only), ``base``
             (identifiable combinations) or ``standard`` (10 per body + friction).
+        joints: Joints to control; None: every non-mimic joint (the rest are locked).
+        locked_posture: Position [rad or m] of locked joints by name; others at 0 (or
+            mid-range when 0 is outside the range).
     """
 
     model: str = "two_link_arm.xml"
     regressor: RegressorKind = "paper"
+    joints: tuple[str, ...] | None = None
+    locked_posture: dict[str, float] | None = None
 
     def __post_init__(self) -> None:
         if self.regressor not in ("paper", "base", "standard"):
@@ -111,6 +117,7 @@ class ArmExperimentConfig:
         initial: Initial state and estimate.
         divergence: Bounds that stop a diverging run.
         output: Recording and figures.
+        tuning: Derive gains and σ bounds from the arm (:mod:`arm_clac.tuning`).
     """
 
     experiment: str = "case_a"
@@ -124,6 +131,7 @@ class ArmExperimentConfig:
     initial: InitialConfig = field(default_factory=InitialConfig)
     divergence: DivergenceConfig = field(default_factory=DivergenceConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
+    tuning: TuningConfig = field(default_factory=TuningConfig)
 
     def __post_init__(self) -> None:
         if not self.variants:
@@ -188,10 +196,11 @@ class ArmSetup:
     regressor_factory: Callable[[], Any] = field(repr=False, default=lambda: None)
     theta_true: np.ndarray = field(default_factory=lambda: np.zeros(0))
     param_names: tuple[str, ...] = ()
+    tuning: Tuning | None = None
 
     def reference(self) -> Reference:
         """A fresh reference object for the arm."""
-        return self.config.reference.build(len(self.robot.joint_names))
+        return self.config.reference.build(len(self.robot.joint_names), joint_limits(self.robot))
 
 
 def _vector(name: str, value: tuple[float, ...] | None, n: int, default: np.ndarray) -> np.ndarray:
@@ -209,10 +218,28 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
         ConfigError: a setting does not fit the arm (e.g. wrong length of ``initial.q0``).
         ModelError: the arm cannot be loaded or its engines disagree.
     """
-    robot = load_robot(resolve_model_path(config.robot.model))
+    robot = load_robot(
+        resolve_model_path(config.robot.model),
+        joints=config.robot.joints,
+        locked_posture=config.robot.locked_posture,
+    )
     regressor = make_regressor(robot, config.robot.regressor)
     n, p = len(robot.joint_names), regressor.n_params
-    reference = config.reference.build(n)
+    reference = config.reference.build(n, joint_limits(robot))
+    tuning = None
+    if config.tuning.auto:
+        tuning = tune(
+            robot,
+            regressor,
+            reference,
+            config.tuning,
+            dt=config.simulation.dt,
+            filter_bandwidth=config.controller.a,
+            gamma=config.adaptive_law.gamma,
+        )
+        config = _apply_tuning(config, tuning)
+    if isinstance(config.controller.k_q, tuple) and len(config.controller.k_q) != n:
+        raise ConfigError(f"controller.k_q must have {n} entries, got {len(config.controller.k_q)}")
     q_r, qd_r, qdd_r = np.zeros(n), np.zeros(n), np.zeros(n)
     reference.evaluate(0.0, q_r, qd_r, qdd_r)
     init = config.initial
@@ -225,6 +252,24 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
         regressor_factory=lambda: make_regressor(robot, config.robot.regressor),
         theta_true=np.array(regressor.theta_true, dtype=float),
         param_names=tuple(regressor.param_names),
+        tuning=tuning,
+    )
+
+
+def _apply_tuning(config: ArmExperimentConfig, tuning: Tuning) -> ArmExperimentConfig:
+    """``config`` with the derived gains and σ bounds, and ``tuning.auto`` off."""
+    return replace(
+        config,
+        controller=replace(config.controller, k_q=tuning.k_q),
+        adaptive_law=replace(config.adaptive_law, k_theta=tuning.k_theta),
+        estimator=replace(
+            config.estimator,
+            sigma_min=tuning.sigma_min,
+            sigma_max=tuning.sigma_max,
+            rank_threshold=tuning.rank_threshold,
+            eta=tuning.eta,
+        ),
+        tuning=replace(config.tuning, auto=False),
     )
 
 
@@ -263,7 +308,7 @@ def run_variant(
         cfg.divergence,
         arm_signal_specs(robot.joint_names, setup.param_names),
         progress,
-        events={"reference switch": cfg.reference.switch_time},
+        events=cfg.reference.events,
     )
     trace = result.trace
     div = result.divergence
@@ -282,6 +327,9 @@ def run_variant(
             "variant": variant,
             "max_step_growth": controller.max_step_growth,
             "steps": len(trace) - 1,
+            "saturated_samples": int(
+                np.sum(np.any(np.abs(trace["tau"]) > robot.effort_limits, axis=1))
+            ),
         },
     )
     return VariantResult(variant, result, metrics)
@@ -329,6 +377,11 @@ def write_outputs(out: Path, setup: ArmSetup, results: dict[str, VariantResult])
             "regressor": cfg.robot.regressor,
             "param_names": list(setup.param_names),
             "sigma_max": cfg.estimator.sigma_max,
+            "locked_joints": dict(
+                zip(setup.robot.locked_joints, setup.robot.locked_posture, strict=True)
+            ),
+            "model_notes": list(setup.robot.notes),
+            "tuning": None if setup.tuning is None else setup.tuning.as_dict(),
         },
     )
     (out / "config.toml").write_text(dump_toml(to_mapping(cfg)))

@@ -1,0 +1,245 @@
+"""Gains and σ_min/σ_max for any arm, from its mass matrix and an open-loop excitation probe.
+
+The paper's Case A values (``k_q = 10``, ``k_θ = 10``, ``σ_min = 5``, ``σ_max = 10``) were
+tuned for its two-link arm and its 7-parameter regressor; on another arm (or another
+parameterisation) the scales of ``M(q)`` and of the filtered regressor ``Φ_f`` differ by
+orders of magnitude. :func:`tune` derives them from the arm instead, in three steps, all
+deterministic (no randomness, no wall clock):
+
+1. **Open-loop probe.** The reference is sampled at the control period ``dt`` for
+   ``probe_duration`` seconds; at each sample the true regressor
+   ``Y(q_r, q̇_r, q̇_r, q̈_r)`` (what the plant produces when it tracks perfectly) is passed
+   through the controller's own filter ``a/(s+a)`` to give ``Φ_f`` (paper eq. LPFs), and
+   ``M(q_r)`` (Pinocchio ``crba``) and the feed-forward torque ``Y θ`` are evaluated.
+
+2. **Feedback gain, per joint.** With ``τ = −K_q e_f + Y θ̂`` the filtered error obeys
+   ``M ė_f = −(C + K_q) e_f − Y θ̃``: joint ``i`` settles at the rate ``k_q,i / M_ii``.
+   The same bandwidth ``ω_c`` on every joint is ``k_q,i = ω_c · max_t M_ii(q_r(t))``
+   [N·m·s/rad] (the paper's ``k_q = 10`` is ``ω_c ≈ 3.4`` on its shoulder,
+   ``≈ 31`` on its elbow). Sampled at ``dt`` with the torque held, the fastest mode
+   ``ė_f = −M⁻¹K_q e_f`` is stable while ``dt λ_max(M⁻¹K_q) < 2``; ``ω_c`` is lowered
+   until ``dt · max_t λ_max(M⁻¹K_q) ≤ feedback_margin`` (default 0.2, well inside).
+
+3. **σ_max, σ_min and k_θ.** Without forgetting ``W`` gains ``Φ_fΦ_fᵀ dt`` per step; the
+   probe's mean Gram matrix ``Ḡ = (1/T) Σ Φ_fΦ_fᵀ dt`` says how fast. σ_max is what the
+   strongest direction collects in ``window`` seconds: ``σ_max = window · λ_max(Ḡ)``
+   [units of W], so the spectral variant caps it after about that time (with the
+   paper's arm, regressor and reference this gives σ_max of the paper's order).
+   ``σ_min = sigma_ratio · σ_max`` (paper: 5/10). The explicit θ̂ update is stable only
+   while ``dt γ k_θ λ_max(W) < 2`` (DESIGN §2); the spectral variant keeps
+   ``λ_max(W) ≤ σ_max``, so ``k_θ = composite_margin / (dt γ σ_max)`` puts it at
+   ``dt γ k_θ σ_max = composite_margin`` (default 0.5, the paper's own value:
+   0.001 · 5 · 10 · 10). γ is kept from the config. The rank threshold is
+   ``ε = 0.002 σ_min`` and the periodic variant's cap ``η = σ_max`` (the paper's ratios,
+   0.01/5 and 10/10).
+
+The probe also checks the reference against the file's effort limits: a feed-forward
+torque beyond a limit cannot be applied (MuJoCo clamps it, which breaks ``τ = Y θ``) and
+is refused, naming the joint.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from arm_clac.config import check_positive
+from arm_clac.errors import ConfigError
+from arm_clac.filters import LowPassFilter
+from arm_clac.reference import JointLimits, Reference
+from arm_clac.regressor import Regressor
+from arm_clac.robot import RobotModel
+
+
+@dataclass(frozen=True)
+class TuningConfig:
+    """Whether and how gains and σ_min/σ_max are derived from the arm (:func:`tune`).
+
+    Attributes:
+        auto: Derive ``controller.k_q`` (per joint), ``adaptive_law.k_theta`` and
+            ``estimator.sigma_min/sigma_max/rank_threshold/eta`` with :func:`tune`;
+            the configured values of those keys are then replaced (the resolved config
+            written with the results holds the derived numbers and ``auto = false``).
+        bandwidth: ω_c [rad/s], the filtered-error bandwidth of every joint.
+        feedback_margin: Largest ``dt λ_max(M⁻¹K_q)`` allowed (stability limit 2).
+        window: Seconds of excitation the strongest direction collects before it
+            reaches σ_max [s].
+        sigma_ratio: σ_min/σ_max, in (0, 1).
+        composite_margin: ``dt γ k_θ σ_max`` (stability limit 2).
+        probe_duration: Length of the open-loop probe of the reference [s].
+    """
+
+    auto: bool = False
+    bandwidth: float = 10.0
+    feedback_margin: float = 0.2
+    window: float = 1.0
+    sigma_ratio: float = 0.5
+    composite_margin: float = 0.5
+    probe_duration: float = 10.0
+
+    def __post_init__(self) -> None:
+        for name in ("bandwidth", "feedback_margin", "window", "composite_margin"):
+            check_positive(f"tuning.{name}", getattr(self, name))
+        check_positive("tuning.probe_duration", self.probe_duration)
+        if not 0.0 < self.sigma_ratio < 1.0:
+            raise ConfigError(f"tuning.sigma_ratio must be in (0, 1), got {self.sigma_ratio!r}")
+        for name in ("feedback_margin", "composite_margin"):
+            if getattr(self, name) >= 2.0:
+                raise ConfigError(
+                    f"tuning.{name} must be < 2 (the explicit stability limit), got "
+                    f"{getattr(self, name)!r}"
+                )
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """The derived values and what they were derived from (see the module docstring).
+
+    Attributes:
+        k_q: (n,) feedback gain per joint [N·m·s/rad or N·s/m].
+        bandwidth: ω_c actually used [rad/s] (≤ the configured one).
+        k_theta: Weight of the composite term.
+        sigma_min: σ_min [units of W].
+        sigma_max: σ_max [units of W].
+        rank_threshold: ε [units of W].
+        eta: η of the periodic variant [units of W].
+        mass_diagonal: (n,) ``max_t M_ii(q_r(t))`` [kg·m² or kg].
+        fastest_mode: ``dt · max_t λ_max(M⁻¹K_q)`` (dimensionless).
+        gram_max: ``λ_max(Ḡ)`` [units of W per s].
+        gram_min: ``λ_min(Ḡ)`` [units of W per s].
+        peak_torque: (n,) ``max_t |Y θ|`` along the reference [N·m or N].
+    """
+
+    k_q: tuple[float, ...]
+    bandwidth: float
+    k_theta: float
+    sigma_min: float
+    sigma_max: float
+    rank_threshold: float
+    eta: float
+    mass_diagonal: tuple[float, ...]
+    fastest_mode: float
+    gram_max: float
+    gram_min: float
+    peak_torque: tuple[float, ...]
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready mapping (for ``metrics.json``)."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in self.__dict__.items()}
+
+
+def joint_limits(robot: RobotModel) -> JointLimits:
+    """The bounds a generic reference must respect on ``robot``'s controlled joints."""
+    limited = np.array(
+        [bool(robot.mj_model.jnt_limited[robot.mj_model.joint(n).id]) for n in robot.joint_names]
+    )
+    velocity = robot.velocity_limits if robot.velocity_limits.size else np.full(robot.nv, np.inf)
+    return JointLimits(
+        low=np.array(robot.joint_ranges[:, 0]),
+        high=np.array(robot.joint_ranges[:, 1]),
+        velocity=np.array(velocity),
+        prismatic=np.array([t == "prismatic" for t in robot.joint_types]),
+        limited=limited,
+    )
+
+
+def tune(
+    robot: RobotModel,
+    regressor: Regressor,
+    reference: Reference,
+    config: TuningConfig,
+    *,
+    dt: float,
+    filter_bandwidth: float,
+    gamma: float,
+) -> Tuning:
+    """Derive gains and σ bounds for ``robot`` following ``reference`` (module docstring).
+
+    Args:
+        robot: The arm.
+        regressor: Its regressor in the parameterisation of the run (θ = ``theta_true``).
+        reference: The joint reference of the run.
+        config: Tuning settings.
+        dt: Control period [s].
+        filter_bandwidth: ``a`` of the regression filter ``a/(s+a)`` [rad/s].
+        gamma: γ of the adaptive law.
+
+    Returns:
+        The derived values.
+
+    Raises:
+        ConfigError: the reference needs more torque than an effort limit allows, or
+            excites nothing.
+    """
+    n, p = robot.nv, regressor.n_params
+    steps = max(1, round(config.probe_duration / dt))
+    crba_every = max(1, round(0.01 / dt))  # M(q) every 10 ms is plenty for its maximum
+    q, qd, qdd = np.zeros(n), np.zeros(n), np.zeros(n)
+    lpf = LowPassFilter(filter_bandwidth, dt, (p, n))
+    gram = np.zeros((p, p))
+    peak = np.zeros(n)
+    mass_diag = np.zeros(n)
+    masses = []
+    data = robot.pin_model.createData()
+    theta = np.asarray(regressor.theta_true, dtype=float)
+    for k in range(steps):
+        reference.evaluate(k * dt, q, qd, qdd)
+        y = regressor.full(q, qd, qdd)
+        np.maximum(peak, np.abs(y @ theta), out=peak)
+        phi_f = lpf.update(y.T)
+        gram += phi_f @ phi_f.T
+        if k % crba_every == 0:
+            m = pin.crba(robot.pin_model, data, robot.pin_configuration(q))
+            m = np.triu(m) + np.triu(m, 1).T
+            masses.append(m)
+            np.maximum(mass_diag, np.diag(m), out=mass_diag)
+    gram /= steps  # Ḡ = (1/T) Σ Φ_f Φ_fᵀ dt with T = steps · dt
+    _check_effort(robot, peak)
+
+    bandwidth = config.bandwidth
+    k_q = bandwidth * mass_diag
+    fastest = dt * max(
+        float(np.max(np.linalg.eigvals(np.linalg.solve(m, np.diag(k_q))).real)) for m in masses
+    )
+    if fastest > config.feedback_margin:
+        shrink = config.feedback_margin / fastest
+        bandwidth *= shrink
+        k_q = k_q * shrink
+        fastest *= shrink
+
+    eig = np.linalg.eigvalsh(0.5 * (gram + gram.T))
+    gram_max, gram_min = float(eig[-1]), float(max(eig[0], 0.0))
+    if not gram_max > 0 or not math.isfinite(gram_max):
+        raise ConfigError("the reference excites no parameter (λ_max of the probe's Gram is 0)")
+    sigma_max = config.window * gram_max
+    sigma_min = config.sigma_ratio * sigma_max
+    k_theta = config.composite_margin / (dt * gamma * sigma_max)
+    return Tuning(
+        k_q=tuple(float(v) for v in k_q),
+        bandwidth=float(bandwidth),
+        k_theta=float(k_theta),
+        sigma_min=float(sigma_min),
+        sigma_max=float(sigma_max),
+        rank_threshold=float(0.002 * sigma_min),
+        eta=float(sigma_max),
+        mass_diagonal=tuple(float(v) for v in mass_diag),
+        fastest_mode=float(fastest),
+        gram_max=gram_max,
+        gram_min=gram_min,
+        peak_torque=tuple(float(v) for v in peak),
+    )
+
+
+def _check_effort(robot: RobotModel, peak: np.ndarray) -> None:
+    over = np.flatnonzero(peak > robot.effort_limits)
+    if over.size:
+        j = int(over[0])
+        raise ConfigError(
+            f"the reference needs {peak[j]:.3g} N·m at joint {robot.joint_names[j]!r}, beyond "
+            f"its effort limit {robot.effort_limits[j]:.3g}; lower reference.max_acceleration "
+            "or reference.max_amplitude, or move reference.centre"
+        )
