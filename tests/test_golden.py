@@ -4,7 +4,8 @@
 --variants none,uniform,spectral,periodic --regressor KIND [--update semi-implicit]`` at
 commit 084e87e (before the hot-loop optimisations of the performance issue), with the
 wall-clock fields and the machine-specific model path removed. Every later speed-up must
-leave them unchanged; a change of results must regenerate them deliberately.
+leave every one of those figures unchanged (keys added since are ignored); a change of
+results must regenerate them deliberately.
 """
 
 from __future__ import annotations
@@ -37,8 +38,11 @@ def test_metrics_equal_the_golden_file(regressor: str, update: str, tmp_path: Pa
     flags += ["--variants", "none,uniform,spectral,periodic"]
     assert main(["case-a", "--out", str(out), "--quiet", *flags]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
-    metrics.pop("robot")
-    for run in metrics["runs"].values():
-        for key in WALL_CLOCK_FIELDS:
-            run.pop(key)
-    assert metrics == golden
+    # Every recorded figure must be unchanged; keys added later (new metadata) are allowed.
+    assert set(metrics["runs"]) == set(golden["runs"])
+    for key, value in golden.items():
+        if key != "runs":
+            assert metrics[key] == value, key
+    for name, run in golden["runs"].items():
+        assert not set(run) & set(WALL_CLOCK_FIELDS)
+        assert {k: metrics["runs"][name][k] for k in run} == run, name
