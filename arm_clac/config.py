@@ -209,6 +209,9 @@ def _toml_value(v: Any) -> str:
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, list | tuple):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, Mapping):  # a table inside an array (e.g. scenario.disturbance.sinusoids)
+        items = (f"{k} = {_toml_value(x)}" for k, x in v.items() if x is not None)
+        return "{" + ", ".join(items) + "}"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 

@@ -34,6 +34,7 @@ from arm_clac.recorder import ArmGeometry, write_recording
 from arm_clac.reference import Reference, ReferenceConfig
 from arm_clac.regressor import make_regressor
 from arm_clac.robot import RobotModel, load_robot
+from arm_clac.scenarios import ScenarioConfig, ScenarioPlan, prepare_scenario
 from arm_clac.simulation import (
     ClosedLoopResult,
     DivergenceConfig,
@@ -117,6 +118,8 @@ class ArmExperimentConfig:
         initial: Initial state and estimate.
         divergence: Bounds that stop a diverging run.
         output: Recording and figures.
+        scenario: Payload change, sensor noise, torque disturbance (:mod:`arm_clac.scenarios`);
+            default none: the plain comparison.
         tuning: Derive gains and σ bounds from the arm (:mod:`arm_clac.tuning`).
     """
 
@@ -131,6 +134,7 @@ class ArmExperimentConfig:
     initial: InitialConfig = field(default_factory=InitialConfig)
     divergence: DivergenceConfig = field(default_factory=DivergenceConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
+    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
     tuning: TuningConfig = field(default_factory=TuningConfig)
 
     def __post_init__(self) -> None:
@@ -138,6 +142,7 @@ class ArmExperimentConfig:
             raise ConfigError("variants must name at least one LRE variant")
         for v in self.variants:
             check_variant(v, "variant")
+        self.scenario.check_against(self.simulation.duration, self.simulation.dt)
         if len(set(self.variants)) != len(self.variants):
             raise ConfigError(f"variants must not repeat, got {list(self.variants)}")
         if not self.experiment.replace("_", "").replace("-", "").isalnum():
@@ -197,6 +202,7 @@ class ArmSetup:
     theta_true: np.ndarray = field(default_factory=lambda: np.zeros(0))
     param_names: tuple[str, ...] = ()
     tuning: Tuning | None = None
+    scenario: ScenarioPlan | None = None
 
     def reference(self) -> Reference:
         """A fresh reference object for the arm."""
@@ -253,6 +259,11 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
         theta_true=np.array(regressor.theta_true, dtype=float),
         param_names=tuple(regressor.param_names),
         tuning=tuning,
+        scenario=prepare_scenario(
+            config.scenario, robot, regressor, config.robot.regressor, config.simulation.dt
+        )
+        if config.scenario.active
+        else None,
     )
 
 
@@ -290,7 +301,9 @@ def run_variant(
     dt = cfg.simulation.dt
     p = len(setup.theta_true)
     estimator = make_estimator(variant, p, cfg.estimator, dt=dt)
-    law = CompositeAdaptiveLaw(p, dt, cfg.adaptive_law, setup.theta_hat0)
+    plan = setup.scenario
+    floor = cfg.estimator.noise_floor if variant == "spectral" else 0.0  # Remark 7: spectral
+    law = CompositeAdaptiveLaw(p, dt, cfg.adaptive_law, setup.theta_hat0, noise_floor=floor)
     controller = CompositeLearningController(
         setup.regressor_factory(), setup.reference(), estimator, law, cfg.controller, dt
     )
@@ -306,9 +319,11 @@ def run_variant(
         setup.qd0,
         cfg.simulation,
         cfg.divergence,
-        arm_signal_specs(robot.joint_names, setup.param_names),
+        arm_signal_specs(robot.joint_names, setup.param_names)
+        + (plan.signal_specs(robot.joint_names, setup.param_names) if plan else []),
         progress,
-        events=cfg.reference.events,
+        events={**cfg.reference.events, **(plan.events() if plan else {})},
+        scenario=plan.hooks() if plan else None,
     )
     trace = result.trace
     div = result.divergence
@@ -317,7 +332,7 @@ def run_variant(
         tracking_error=trace["error"],
         eigenvalues=trace["eigenvalues"],
         excitation_matrix_final=np.array(estimator.W),
-        theta_true=setup.theta_true,
+        theta_true=setup.theta_true if plan is None else plan.theta_after,
         theta_hat_final=trace["theta_hat"][-1],
         threshold=cfg.estimator.rank_threshold,
         wall_time=result.wall_time,
@@ -332,6 +347,8 @@ def run_variant(
             ),
         },
     )
+    if plan is not None:
+        metrics.extra["scenario"] = plan.run_metrics(trace, diverged=div is not None)
     return VariantResult(variant, result, metrics)
 
 
@@ -382,6 +399,7 @@ def write_outputs(out: Path, setup: ArmSetup, results: dict[str, VariantResult])
             ),
             "model_notes": list(setup.robot.notes),
             "tuning": None if setup.tuning is None else setup.tuning.as_dict(),
+            **({"scenario": setup.scenario.summary()} if setup.scenario else {}),
         },
     )
     (out / "config.toml").write_text(dump_toml(to_mapping(cfg)))
@@ -392,14 +410,17 @@ def write_outputs(out: Path, setup: ArmSetup, results: dict[str, VariantResult])
             f"arm_clac_{name}",
             traces,
             arm=ArmGeometry(points={v: r.result.arm_points for v, r in results.items()}),
-            overlay=RECORDING_VIEWS,
-            static={"theta_true": setup.theta_true},
+            overlay=RECORDING_VIEWS + (setup.scenario.views() if setup.scenario else ()),
+            static={}
+            if setup.scenario and setup.scenario.config.payload
+            else {"theta_true": setup.theta_true},
             pose_rate=cfg.output.pose_rate,
         )
     if cfg.output.figures:
         p = len(setup.theta_true)
+        panels = figure_panels(p) + (setup.scenario.figure_panels() if setup.scenario else [])
         for v, trace in traces.items():
-            plot_run(out / f"{name}_{v}.png", trace, figure_panels(p), f"{name}: {v}")
+            plot_run(out / f"{name}_{v}.png", trace, panels, f"{name}: {v}")
         plot_comparison(out / f"{name}_eigenvalues.png", traces, "eigenvalues")
     return data
 

@@ -7,9 +7,13 @@ from pathlib import Path
 from typing import Any
 
 from arm_clac.cases.case_a import ArmExperimentConfig, load_config, run_comparison, with_overrides
+from arm_clac.config import check_choice, load_toml
 from arm_clac.errors import ConfigError
 from arm_clac.outputs import default_run_dir
 from arm_clac.paths import experiment
+
+SCENARIOS: tuple[str, ...] = ("disturbance", "noise", "payload")
+"""``--scenario`` names: the ``[scenario.NAME]`` table of ``experiments/case_a_NAME.toml``."""
 
 
 def add_common_arguments(p: argparse.ArgumentParser) -> None:
@@ -22,6 +26,11 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--regressor", help="parameterisation: paper, base or standard")
     p.add_argument("--update", help="θ̂ update discretisation: explicit (default) or semi-implicit")
+    p.add_argument(
+        "--scenario",
+        help="comma-separated scenarios (payload, noise, disturbance): add the [scenario] "
+        "table of experiments/case_a_<name>.toml",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
 
 
@@ -53,7 +62,30 @@ def overrides(args: argparse.Namespace) -> dict[str, Any]:
         changes["robot.regressor"] = args.regressor
     if args.update is not None:
         changes["adaptive_law.discretisation"] = args.update
+    for name in scenario_names(args):
+        changes[f"scenario.{name}"] = shipped_scenario(name)
     return changes
+
+
+def scenario_names(args: argparse.Namespace) -> list[str]:
+    """The validated names of ``--scenario`` (empty without the flag)."""
+    if getattr(args, "scenario", None) is None:
+        return []
+    names = [s.strip() for s in args.scenario.split(",") if s.strip()]
+    if not names:
+        raise ConfigError(f"--scenario must name one of: {', '.join(SCENARIOS)}")
+    for name in names:
+        check_choice("--scenario", name, SCENARIOS)
+    return names
+
+
+def shipped_scenario(name: str) -> dict[str, Any]:
+    """The ``[scenario.NAME]`` table of the shipped ``experiments/case_a_NAME.toml``."""
+    path = experiment(f"case_a_{name}.toml")
+    table = load_toml(path).get("scenario", {}).get(name)
+    if not isinstance(table, dict):
+        raise ConfigError(f"{path.name}: has no [scenario.{name}] table")
+    return table
 
 
 def execute(config: ArmExperimentConfig, args: argparse.Namespace) -> int:
@@ -67,6 +99,18 @@ def execute(config: ArmExperimentConfig, args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run Case A from the shipped (or given) config with the flags' overrides."""
-    config = load_config(args.config if args.config is not None else experiment("case_a.toml"))
+    """Run Case A from the shipped (or given) config with the flags' overrides.
+
+    ``--scenario NAME`` alone runs the shipped ``experiments/case_a_NAME.toml`` (its
+    duration and experiment name included); with ``--config`` or several names, the
+    scenario tables are added to that config (default ``experiments/case_a.toml``).
+    """
+    names = scenario_names(args)
+    if args.config is not None:
+        path = args.config
+    elif len(names) == 1:
+        path = experiment(f"case_a_{names[0]}.toml")
+    else:
+        path = experiment("case_a.toml")
+    config = load_config(path)
     return execute(with_overrides(config, **overrides(args)), args)
