@@ -67,6 +67,13 @@ class RunMetrics:
     real_time_factor: float
     extra: dict[str, Any] = field(default_factory=dict)
 
+    @classmethod
+    def from_dict(cls, run: dict[str, Any]) -> RunMetrics:
+        """A run's JSON object back as RunMetrics (keys that are not fields go to ``extra``)."""
+        names = {f.name for f in dataclasses.fields(cls)} - {"extra"}
+        fields = {k: v for k, v in run.items() if k in names}
+        return cls(**fields, extra={k: v for k, v in run.items() if k not in names})
+
     def to_dict(self) -> dict[str, Any]:
         """The run's JSON object (``extra`` merged in at the top level)."""
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "extra"}

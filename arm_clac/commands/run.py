@@ -12,14 +12,13 @@ import importlib
 from pathlib import Path
 
 from arm_clac.config import load_toml
-from arm_clac.outputs import check_output_dir, default_run_dir, staged_output
 
 ODE_EXPERIMENTS: dict[str, str] = {
-    "case_b": "arm_clac.cases.case_b",
-    "case_c": "arm_clac.cases.case_c",
+    "case_b": "arm_clac.commands.case_b",
+    "case_c": "arm_clac.commands.case_c",
 }
-"""``experiment`` name → module with ``config_from_mapping(data, where)`` and
-``run_<name>(config, out_dir)``."""
+"""``experiment`` name → command module with ``config_from_mapping(data, where)`` and
+``run_config(config, args)``."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -42,14 +41,8 @@ def run(args: argparse.Namespace) -> int:
     name = data.get("experiment", "")
     where = args.file.name
     if name in ODE_EXPERIMENTS:
-        module = importlib.import_module(ODE_EXPERIMENTS[name])
-        config = module.config_from_mapping(data, where=where)
-        out = args.out if args.out is not None else default_run_dir(name)
-        check_output_dir(out, args.overwrite)
-        with staged_output(out, args.overwrite) as stage:
-            getattr(module, f"run_{name}")(config, stage)
-        print(f"wrote {out}")
-        return 0
+        command = importlib.import_module(ODE_EXPERIMENTS[name])
+        return int(command.run_config(command.config_from_mapping(data, where=where), args))
     from arm_clac.cases.case_a import load_config
     from arm_clac.commands.case_a import execute
 
