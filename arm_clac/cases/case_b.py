@@ -49,6 +49,7 @@ from arm_clac.config import (
 from arm_clac.errors import ConfigError
 from arm_clac.estimators import EstimatorConfig, check_variant, make_estimator
 from arm_clac.metrics import RunMetrics, summarize_run, write_metrics
+from arm_clac.ode import rk4
 from arm_clac.trace import SignalSpec, Trace, TraceBuffer
 
 N_STATES = 3
@@ -207,25 +208,6 @@ def _plant_rate(
     )
 
 
-def _rk4(
-    x: tuple[float, float, float],
-    u: tuple[float, float, float],
-    th: tuple[float, ...],
-    h: float,
-    substeps: int,
-) -> tuple[float, float, float]:
-    x1, x2, x3 = x
-    for _ in range(substeps):
-        a = _plant_rate(x1, x2, x3, u, th)
-        b = _plant_rate(x1 + 0.5 * h * a[0], x2 + 0.5 * h * a[1], x3 + 0.5 * h * a[2], u, th)
-        c = _plant_rate(x1 + 0.5 * h * b[0], x2 + 0.5 * h * b[1], x3 + 0.5 * h * b[2], u, th)
-        d = _plant_rate(x1 + h * c[0], x2 + h * c[1], x3 + h * c[2], u, th)
-        x1 += h / 6.0 * (a[0] + 2.0 * b[0] + 2.0 * c[0] + d[0])
-        x2 += h / 6.0 * (a[1] + 2.0 * b[1] + 2.0 * c[1] + d[1])
-        x3 += h / 6.0 * (a[2] + 2.0 * b[2] + 2.0 * c[2] + d[2])
-    return x1, x2, x3
-
-
 def regressor(x: np.ndarray) -> np.ndarray:
     """φ(x) of Case B, (p, n) = (3, 3), rows: parameters (paper eq. simu_1)."""
     x1, x2, x3 = (float(v) for v in x)
@@ -262,6 +244,7 @@ def simulate_run(config: CaseBConfig, name: str, initial_state: tuple[float, ...
         rec["lyapunov"],
     )
     k_e, gamma, h = config.k_e, law_cfg.gamma, dt / config.plant_substeps
+    n_sub = config.plant_substeps
     bound = config.divergence_bound
     x = tuple(float(v) for v in initial_state)
     e = np.empty(N_STATES)
@@ -304,7 +287,7 @@ def simulate_run(config: CaseBConfig, name: str, initial_state: tuple[float, ...
         if k == n_steps:
             break
         law.step(gamma * (phi @ e), lre)
-        x_next = _rk4(x, u, theta, h, config.plant_substeps)
+        x_next = rk4(lambda a, b, c, _t, u=u: _plant_rate(a, b, c, u, theta), x, 0.0, h, n_sub)
         size = max(abs(x_next[0]), abs(x_next[1]), abs(x_next[2]), float(np.abs(th_hat).max()))
         if not size <= bound:  # also catches NaN
             divergence_time = (k + 1) * dt

@@ -104,6 +104,7 @@ from arm_clac.estimators import (
 )
 from arm_clac.filters import LowPassFilter, substitution_increment
 from arm_clac.metrics import RunMetrics, summarize_run, write_metrics
+from arm_clac.ode import rk4
 from arm_clac.trace import SignalSpec, Trace, TraceBuffer
 
 N_STATES = 3
@@ -302,27 +303,6 @@ def plant_rate(
         (3,) state derivative.
     """
     return np.array(_rate(float(x[0]), float(x[1]), float(x[2]), float(u), t, amplitudes))
-
-
-def _rk4(
-    x: tuple[float, float, float],
-    u: float,
-    t: float,
-    h: float,
-    substeps: int,
-    amp: tuple[float, float, float],
-) -> tuple[float, float, float]:
-    x1, x2, x3 = x
-    for i in range(substeps):
-        s, m, g = t + i * h, 0.5 * h, t + i * h + 0.5 * h
-        a = _rate(x1, x2, x3, u, s, amp)
-        b = _rate(x1 + m * a[0], x2 + m * a[1], x3 + m * a[2], u, g, amp)
-        c = _rate(x1 + m * b[0], x2 + m * b[1], x3 + m * b[2], u, g, amp)
-        d = _rate(x1 + h * c[0], x2 + h * c[1], x3 + h * c[2], u, s + h, amp)
-        x1 += h / 6.0 * (a[0] + 2.0 * b[0] + 2.0 * c[0] + d[0])
-        x2 += h / 6.0 * (a[1] + 2.0 * b[1] + 2.0 * c[1] + d[1])
-        x3 += h / 6.0 * (a[2] + 2.0 * b[2] + 2.0 * c[2] + d[2])
-    return x1, x2, x3
 
 
 # -- RBF regressor --------------------------------------------------------------------------
@@ -599,6 +579,7 @@ def simulate_run(config: CaseCConfig, name: str, ideal: IdealWeights | None = No
     gamma, sigma = config.adaptive_law.gamma, config.sigma_modification
     amp = config.disturbance_amplitudes
     h = dt / config.plant_substeps
+    n_sub = config.plant_substeps
     bound = config.divergence_bound
     centres = np.asarray(config.rbf_centres, dtype=float)
 
@@ -667,7 +648,7 @@ def simulate_run(config: CaseCConfig, name: str, ideal: IdealWeights | None = No
         for j in range(n - 1):  # ᾱ̇ = ι((α + c z/ι) − ᾱ), exact ZOH
             target[j] = sc.alpha[j] + c_filter * sc.z[j] / iota
         alpha_filter.update(target)
-        x_next = _rk4(x, u, t, h, config.plant_substeps, amp)
+        x_next = rk4(lambda a, b, c, s, u=u: _rate(a, b, c, u, s, amp), x, t, h, n_sub)
         size = max(
             abs(x_next[0]),
             abs(x_next[1]),
