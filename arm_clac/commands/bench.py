@@ -19,7 +19,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         description="Time each variant's 1 kHz loop, with and without recording, and the "
         "bare loop of unavoidable work (mj_step, 3 Pinocchio regressor calls, one eigh).",
     )
-    p.add_argument("--robot", default=None, help="MJCF/URDF arm (default: the Case A arm)")
+    p.add_argument(
+        "--robot",
+        default=None,
+        help="MJCF/URDF arm, run with the settings of `arm-clac compare` "
+        "(default: Case A, experiments/case_a.toml)",
+    )
+    p.add_argument("--joints", default=None, help="comma-separated joints to control")
     p.add_argument("--regressor", default=None, help="paper, base or standard")
     p.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
     p.add_argument("--repeat", type=int, default=3, help="repeats per figure (default 3)")
@@ -33,13 +39,19 @@ def run(args: argparse.Namespace) -> int:
     if not args.duration > 0:
         raise ConfigError(f"--duration must be > 0 seconds, got {args.duration}")
     changes: dict[str, object] = {"simulation.duration": args.duration}
-    if args.robot is not None:
-        changes["robot.model"] = args.robot
+    if args.joints is not None:
+        changes["robot.joints"] = [j.strip() for j in args.joints.split(",") if j.strip()]
     if args.regressor is not None:
         changes["robot.regressor"] = args.regressor
     if args.variants is not None:
         changes["variants"] = [v.strip() for v in args.variants.split(",") if v.strip()]
-    config = with_overrides(load_config(experiment("case_a.toml")), **changes)
+    if args.robot is None:
+        base = load_config(experiment("case_a.toml"))
+    else:
+        from arm_clac.commands.compare import default_config
+
+        base = default_config(args.robot)
+    config = with_overrides(base, **changes)
     result = run_bench(config, args.repeat)
     print(json.dumps(result.to_dict(), indent=2) if args.json else format_bench(result))
     return 0
