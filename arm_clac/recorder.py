@@ -24,7 +24,9 @@ would truncate and put some stamps 1 ns early). All data are sent with
 sample instead of ≈ 40 µs per entity and step for ``rr.log``.
 
 The default blueprint (:func:`build_blueprint`) is stored in the file: one time-series
-view per quantity overlaying every run, a 3-D view of the arms, and the event log.
+view per quantity overlaying every run, a 3-D view of the arms, and the event log; when
+the traces carry events (e.g. a payload switch) the time panel's selection spans from the
+first event to the end, so every plot shades the time after it.
 """
 
 from __future__ import annotations
@@ -216,6 +218,7 @@ def build_blueprint(
     arm: bool = False,
     events: bool = False,
     columns: int = 3,
+    mark: tuple[float, float] | None = None,
 ) -> rrb.Blueprint:
     """The default viewer layout of a comparison.
 
@@ -233,6 +236,8 @@ def build_blueprint(
         arm: Add the 3-D view of ``/{run}/arm``.
         events: Add the event log view of ``/{run}/events``.
         columns: Number of grid columns of the time-series views.
+        mark: ``(start, end)`` [s]: a time selection of the time panel, shaded in every
+            time-series view (the recording marks from its first event to its end).
 
     Raises:
         ConfigError: ``overlay`` names a signal not in ``signal_specs``, or two run names
@@ -256,7 +261,12 @@ def build_blueprint(
             origin="/", contents=["+ /"] + [f"+ /{e}/arm/**" for e in ents], name="arm"
         )
         main = rrb.Horizontal(space, main, column_shares=[1, 2])
-    return rrb.Blueprint(main, rrb.TimePanel(timeline="time"), collapse_panels=False)
+    selection = None
+    if mark is not None:
+        start_ns, end_ns = (round(t * 1e9) for t in mark)
+        selection = rr.encodings.AbsoluteTimeRange(min=start_ns, max=max(start_ns, end_ns))
+    panel = rrb.TimePanel(timeline="time", time_selection=selection)
+    return rrb.Blueprint(main, panel, collapse_panels=False)
 
 
 def _time_indexes(step: np.ndarray, dt_ns: int) -> list[rr.TimeColumn]:
@@ -369,7 +379,13 @@ def write_recording(
         _check_signal_name(name)
     has_arm = arm is not None and any(r in arm.points for r in runs)
     has_events = any(t.events for t in runs.values())
-    blueprint = build_blueprint(list(runs), specs, overlay, arm=has_arm, events=has_events)
+    mark = None
+    if has_events:
+        first = min(v for t in runs.values() for v in t.events.values())
+        mark = (first, max(float(t.time[-1]) for t in runs.values() if len(t)))
+    blueprint = build_blueprint(
+        list(runs), specs, overlay, arm=has_arm, events=has_events, mark=mark
+    )
 
     # Rerun 0.41 renames (with a warning) application ids that are not entry names, e.g.
     # "arm_clac.case_b" -> "arm_clac-case_b<hash>"; sanitise them the way run names are.

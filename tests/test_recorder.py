@@ -240,3 +240,17 @@ def test_empty_run_reads_back_empty(tmp_path: Path) -> None:
 def test_read_refuses_a_missing_file(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="no such recording"):
         read_recording(tmp_path / "none.rrd")
+
+
+def test_time_selection_marks_the_first_event(recording: Path, runs: dict[str, Trace]) -> None:
+    reader = rr.chunk.RrdReader(recording)
+    (store,) = reader.blueprints()
+    selections = []
+    for chunk in reader.stream(store=store):
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if name.endswith("time_selection"):
+                selections += [v for v in batch.column(name).to_pylist() if v]
+    first = min(v for t in runs.values() for v in t.events.values())
+    end = max(float(t.time[-1]) for t in runs.values())
+    assert selections == [[{"min": round(first * 1e9), "max": round(end * 1e9)}]]
