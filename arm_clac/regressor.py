@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-import scipy.linalg
 
 from arm_clac.config import check_choice
 from arm_clac.errors import ConfigError, ModelError
@@ -278,6 +277,8 @@ class Regressor:
         scale = np.linalg.norm(w, axis=0)
         live = np.flatnonzero(scale > RANK_TOLERANCE * scale.max())
         ws = w[:, live] / scale[live]
+        import scipy.linalg  # here: importing scipy.linalg costs ~0.3 s at start-up
+
         _, r, perm = scipy.linalg.qr(ws, mode="economic", pivoting=True)
         pivots = np.abs(np.diag(r))
         rank = int(np.sum(pivots > RANK_TOLERANCE * pivots[0]))

@@ -36,7 +36,6 @@ from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
-import scipy.signal
 
 from arm_clac.config import check_finite, check_int_range, check_nonnegative, check_positive
 from arm_clac.errors import ConfigError, ModelError
@@ -462,6 +461,8 @@ class TorqueDisturbance:
             # x_k for the block: x_k = a x_{k−1} + b w_{k−1}, starting from the carried x.
             w = self._rng.standard_normal(buf.shape)
             drive = np.vstack([self._x[None, :], self._b * w[:-1]])
+            import scipy.signal  # here: scipy.signal costs ~0.7 s to import
+
             x = scipy.signal.lfilter([1.0], [1.0, -self._a], drive, axis=0)
             buf += x
             self._x = self._a * x[-1] + self._b * w[-1]
