@@ -315,3 +315,23 @@ def test_run_command_runs_case_c(tmp_path: Path) -> None:
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["experiment"] == "case_c" and set(metrics["runs"]) == {"C.I", "C.II"}
     assert metrics["duration"] == 0.5
+
+
+def test_parallel_variants_give_the_same_results(tmp_path: Path) -> None:
+    results = []
+    for jobs in ("1", "2"):
+        out = tmp_path / f"j{jobs}"
+        flags = ["--duration", "1", "--jobs", jobs, "--variants", "none,uniform,spectral"]
+        assert main(["case-a", "--out", str(out), "--quiet", *flags]) == 0
+        data = json.loads((out / "metrics.json").read_text())
+        for run in data["runs"].values():
+            for key in WALL_CLOCK_FIELDS:
+                run.pop(key)
+        results.append(data)
+    assert results[0] == results[1]
+    assert list(results[1]["runs"]) == ["none", "uniform", "spectral"]
+
+
+def test_bad_jobs_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["case-a", "--out", str(tmp_path / "o"), "--jobs", "0", "--quiet"]) == 2
+    assert "--jobs" in capsys.readouterr().err

@@ -13,8 +13,11 @@ paper's 7-parameter regressor (computed from Pinocchio), variants ``none`` (A.I)
 
 from __future__ import annotations
 
+import multiprocessing as mp
+import os
 import sys
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
@@ -447,13 +450,74 @@ class Progress:
         sys.stderr.flush()
 
 
+_WORKER_SETUP: ArmSetup | None = None
+"""The comparison a worker process of :func:`run_variants` runs (set once per worker)."""
+
+
+def _init_worker(setup: ArmSetup) -> None:
+    global _WORKER_SETUP
+    _WORKER_SETUP = setup
+
+
+def _run_in_worker(variant: str) -> VariantResult:
+    if _WORKER_SETUP is None:  # pragma: no cover - the initializer always runs first
+        raise RuntimeError("worker has no comparison to run")
+    return run_variant(_WORKER_SETUP, variant)
+
+
+def default_jobs(n_variants: int) -> int:
+    """Worker processes used by default: one per variant, at most one per CPU core."""
+    return max(1, min(n_variants, os.cpu_count() or 1))
+
+
+def run_variants(
+    setup: ArmSetup, *, jobs: int = 1, progress: bool = False
+) -> dict[str, VariantResult]:
+    """Run every variant of ``setup``, in ``jobs`` worker processes when ``jobs > 1``.
+
+    Each variant is a pure function of the setup, so the results do not depend on
+    ``jobs`` (only the wall-clock fields do: parallel runs share the machine). Workers
+    are forked, inheriting the loaded arm; on platforms without ``fork`` the variants run
+    one after the other.
+    """
+    variants = setup.config.variants
+    if jobs <= 1 or len(variants) <= 1 or "fork" not in mp.get_all_start_methods():
+        return {v: run_variant(setup, v, Progress(v, progress)) for v in variants}
+    results: dict[str, VariantResult] = {}
+    with ProcessPoolExecutor(
+        max_workers=min(jobs, len(variants)),
+        mp_context=mp.get_context("fork"),
+        initializer=_init_worker,
+        initargs=(setup,),
+    ) as pool:
+        futures = {pool.submit(_run_in_worker, v): v for v in variants}
+        for future in as_completed(futures):
+            result = future.result()
+            results[result.variant] = result
+            if progress and sys.stderr.isatty():
+                sys.stderr.write(f"{result.variant:<12} done ({result.metrics.status})\n")
+    return {v: results[v] for v in variants}
+
+
 def run_comparison(
-    config: ArmExperimentConfig, out: Path, *, overwrite: bool = False, progress: bool = False
+    config: ArmExperimentConfig,
+    out: Path,
+    *,
+    overwrite: bool = False,
+    progress: bool = False,
+    jobs: int = 1,
 ) -> tuple[dict[str, Any], str]:
     """Run every variant of ``config`` and write the outputs into the folder ``out``.
 
     Everything is validated (config, arm, output folder) before the first run; the outputs
     are staged and moved into ``out`` only when complete.
+
+    Args:
+        config: The comparison.
+        out: Output folder (must be absent or empty unless ``overwrite``).
+        overwrite: Replace a non-empty ``out``.
+        progress: Show progress on stderr (when it is a terminal).
+        jobs: Worker processes for the variants (:func:`run_variants`).
 
     Returns:
         The metrics object written to ``metrics.json`` and the summary table.
@@ -461,7 +525,7 @@ def run_comparison(
     setup = prepare(config)
     check_output_dir(out, overwrite)
     with staged_output(out, overwrite) as stage:
-        results = {v: run_variant(setup, v, Progress(v, progress)) for v in config.variants}
+        results = run_variants(setup, jobs=jobs, progress=progress)
         data = write_outputs(stage, setup, results)
     return data, format_table({v: r.metrics for v, r in results.items()})
 
@@ -477,6 +541,7 @@ __all__ = [
     "prepare",
     "run_comparison",
     "run_variant",
+    "run_variants",
     "with_overrides",
     "write_outputs",
 ]

@@ -6,8 +6,14 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from arm_clac.cases.case_a import ArmExperimentConfig, load_config, run_comparison, with_overrides
-from arm_clac.config import check_choice, load_toml
+from arm_clac.cases.case_a import (
+    ArmExperimentConfig,
+    default_jobs,
+    load_config,
+    run_comparison,
+    with_overrides,
+)
+from arm_clac.config import check_choice, check_int_range, load_toml
 from arm_clac.errors import ConfigError
 from arm_clac.outputs import default_run_dir
 from arm_clac.paths import experiment
@@ -31,7 +37,18 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
         help="comma-separated scenarios (payload, noise, disturbance): add the [scenario] "
         "table of experiments/case_a_<name>.toml",
     )
+    add_jobs_argument(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+
+
+def add_jobs_argument(p: argparse.ArgumentParser) -> None:
+    """``--jobs N``: worker processes for the variants (results do not depend on it)."""
+    p.add_argument(
+        "--jobs",
+        type=int,
+        help="worker processes for the variants (default: one per variant, at most one "
+        "per CPU core; 1 runs them one after the other)",
+    )
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -90,8 +107,14 @@ def shipped_scenario(name: str) -> dict[str, Any]:
 
 def execute(config: ArmExperimentConfig, args: argparse.Namespace) -> int:
     """Run a validated comparison into ``--out`` and print the table."""
+    jobs = getattr(args, "jobs", None)
+    if jobs is None:
+        jobs = default_jobs(len(config.variants))
+    check_int_range("--jobs", jobs, 1, 64)
     out = args.out if args.out is not None else default_run_dir(config.experiment)
-    _, table = run_comparison(config, out, overwrite=args.overwrite, progress=not args.quiet)
+    _, table = run_comparison(
+        config, out, overwrite=args.overwrite, progress=not args.quiet, jobs=jobs
+    )
     if not args.quiet:
         print(table)
     print(f"wrote {out}")

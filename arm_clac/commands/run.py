@@ -11,6 +11,7 @@ import argparse
 import importlib
 from pathlib import Path
 
+from arm_clac.commands.case_a import add_jobs_argument
 from arm_clac.config import load_toml
 
 ODE_EXPERIMENTS: dict[str, str] = {
@@ -32,6 +33,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--out", type=Path, help="output folder (default: runs/<experiment>-<time>)")
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    add_jobs_argument(p)
     p.set_defaults(func=run)
 
 
