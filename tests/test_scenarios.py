@@ -2,7 +2,7 @@
 
 The acceptance runs of issue 8 use the shipped configs with recording and figures off; each
 check reads the comparison's ``metrics.json`` or the traces, as a user would. The 600 s run
-is ``slow`` (run with ``pytest --runslow``).
+takes about a minute and runs in CI too.
 """
 
 from __future__ import annotations
@@ -488,7 +488,6 @@ def test_shipped_scenario_configs_run(tmp_path: Path) -> None:
 # -- long run -------------------------------------------------------------------------------
 
 
-@pytest.mark.slow
 def test_600_s_spectral_run_with_noise_is_bounded(tmp_path: Path) -> None:
     cfg = _config(
         "case_a_noise.toml",
@@ -511,3 +510,27 @@ def test_600_s_spectral_run_with_noise_is_bounded(tmp_path: Path) -> None:
         f"600 s spectral with noise: wall {wall:.1f} s, peak RSS {peak_mb:.0f} MB, "
         f"recorded arrays {recorded_mb:.0f} MB"
     )
+
+
+def test_memory_beyond_the_recorded_arrays_does_not_grow_with_run_length() -> None:
+    """Traced peak memory minus the recorded arrays is the same for a 5 s and a 25 s run.
+
+    20 000 more steps may add at most 512 KiB (a leak of ≥ 27 bytes per step fails); the
+    600 s run above is the long version of this check.
+    """
+    import tracemalloc
+
+    setup = prepare(_config("case_a_noise.toml", **{"variants": ["spectral"]}))
+    extra = []
+    for duration in (5.0, 25.0):
+        setup.config = with_overrides(setup.config, **{"simulation.duration": duration})
+        tracemalloc.start()
+        result = run_variant(setup, "spectral")
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        trace = result.result.trace
+        recorded = sum(v.nbytes for v in trace.signals.values()) + result.result.arm_points.nbytes
+        # The loop holds the preallocated buffer and the finished copy: twice the arrays.
+        extra.append(peak - 2 * recorded)
+        assert result.metrics.status == "ok"
+    assert abs(extra[1] - extra[0]) < 512 * 2**10, extra
