@@ -264,7 +264,7 @@ def build_blueprint(
     selection = None
     if mark is not None:
         start_ns, end_ns = (round(t * 1e9) for t in mark)
-        selection = rr.encodings.AbsoluteTimeRange(min=start_ns, max=max(start_ns, end_ns))
+        selection = rrb.components.AbsoluteTimeRange(min=start_ns, max=max(start_ns, end_ns))
     panel = rrb.TimePanel(timeline="time", time_selection=selection)
     return rrb.Blueprint(main, panel, collapse_panels=False)
 

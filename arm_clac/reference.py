@@ -26,7 +26,10 @@ ReferenceKind = Literal["paper", "sinusoids"]
 class Reference(Protocol):
     """A joint reference: ``evaluate(t, q, qd, qdd)`` fills q_r, q̇_r, q̈_r at time t [s]."""
 
-    n: int
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        ...
 
     def evaluate(self, t: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> None:
         """Write q_r(t) [rad], q̇_r(t) [rad/s], q̈_r(t) [rad/s²] into the given arrays."""

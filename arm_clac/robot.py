@@ -661,9 +661,9 @@ def _place_locked_body(
     anchor = np.array(probe.jnt_pos[jid], dtype=float)
     axis = np.array(probe.jnt_axis[jid], dtype=float)
     shift = value - float(probe.qpos0[probe.jnt_qposadr[jid]])
-    rot_b = np.zeros(9)
-    mujoco.mju_quat2Mat(rot_b, quat)
-    rot_b = rot_b.reshape(3, 3)
+    rot_flat = np.zeros(9)
+    mujoco.mju_quat2Mat(rot_flat, quat)
+    rot_b = rot_flat.reshape(3, 3)
     if probe.jnt_type[jid] == mujoco.mjtJoint.mjJNT_SLIDE:
         pos = pos + rot_b @ (axis * shift)
     else:

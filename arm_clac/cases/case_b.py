@@ -197,7 +197,12 @@ def _reference(t: float) -> tuple[float, float, float, float, float, float]:
 
 
 def _plant_rate(
-    x1: float, x2: float, x3: float, u: tuple[float, float, float], th: tuple[float, ...]
+    x1: float,
+    x2: float,
+    x3: float,
+    _t: float,
+    u: tuple[float, float, float],
+    th: tuple[float, ...],
 ) -> tuple[float, float, float]:
     """ẋ = f(x) + u + φ(x)ᵀθ."""
     s1, s2 = math.sin(x1), math.sin(x2)
@@ -246,7 +251,11 @@ def simulate_run(config: CaseBConfig, name: str, initial_state: tuple[float, ...
     k_e, gamma, h = config.k_e, law_cfg.gamma, dt / config.plant_substeps
     n_sub = config.plant_substeps
     bound = config.divergence_bound
-    x = tuple(float(v) for v in initial_state)
+    x: tuple[float, float, float] = (
+        float(initial_state[0]),
+        float(initial_state[1]),
+        float(initial_state[2]),
+    )
     e = np.empty(N_STATES)
     u_vec = np.empty(N_STATES)
     phi = np.empty((N_PARAMS, N_STATES))
@@ -287,7 +296,7 @@ def simulate_run(config: CaseBConfig, name: str, initial_state: tuple[float, ...
         if k == n_steps:
             break
         law.step(gamma * (phi @ e), lre)
-        x_next = rk4(lambda a, b, c, _t, u=u: _plant_rate(a, b, c, u, theta), x, 0.0, h, n_sub)
+        x_next = rk4(_plant_rate, x, 0.0, h, n_sub, u, theta)
         size = max(abs(x_next[0]), abs(x_next[1]), abs(x_next[2]), float(np.abs(th_hat).max()))
         if not size <= bound:  # also catches NaN
             divergence_time = (k + 1) * dt

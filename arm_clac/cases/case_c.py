@@ -288,6 +288,13 @@ def _rate(
     )
 
 
+def _rate_at(
+    x1: float, x2: float, x3: float, t: float, u: float, amp: tuple[float, float, float]
+) -> tuple[float, float, float]:
+    """:func:`_rate` in the argument order of :func:`arm_clac.ode.rk4`."""
+    return _rate(x1, x2, x3, u, t, amp)
+
+
 def plant_rate(
     x: np.ndarray, u: float, t: float, amplitudes: tuple[float, float, float] = (0.05,) * 3
 ) -> np.ndarray:
@@ -648,7 +655,7 @@ def simulate_run(config: CaseCConfig, name: str, ideal: IdealWeights | None = No
         for j in range(n - 1):  # ᾱ̇ = ι((α + c z/ι) − ᾱ), exact ZOH
             target[j] = sc.alpha[j] + c_filter * sc.z[j] / iota
         alpha_filter.update(target)
-        x_next = rk4(lambda a, b, c, s, u=u: _rate(a, b, c, u, s, amp), x, t, h, n_sub)
+        x_next = rk4(_rate_at, x, t, h, n_sub, u, amp)
         size = max(
             abs(x_next[0]),
             abs(x_next[1]),
