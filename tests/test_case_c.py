@@ -370,7 +370,7 @@ def test_cli_bad_config_file(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     out = tmp_path / "run"
     assert main(["case-c", "--config", str(cfg), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "unknown key 'bad.toml.k_1'" in err and len(err.strip().splitlines()) == 1
+    assert "bad.toml: unknown key 'k_1'" in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from arm_clac.config import apply_overrides, load_toml
+from arm_clac.errors import ConfigError
 from arm_clac.metrics import RunMetrics, format_table
 from arm_clac.outputs import check_output_dir, default_run_dir, staged_output
 from arm_clac.paths import experiment
@@ -54,7 +55,15 @@ def resolve_config(
     data = apply_overrides(load_toml(path), assignments)
     if duration is not None:
         data["duration"] = duration
-    return from_mapping(data, where=str(path.name))
+    return in_file(path, from_mapping, data)
+
+
+def in_file(path: Path, from_mapping: Callable[..., C], data: Mapping[str, Any]) -> C:
+    """``from_mapping(data)``, with a ConfigError prefixed by the file's name."""
+    try:
+        return from_mapping(data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path.name}: {exc}") from None
 
 
 def run_experiment(

@@ -11,6 +11,7 @@ import argparse
 import importlib
 from pathlib import Path
 
+from arm_clac.commands import _experiment
 from arm_clac.commands.case_a import add_jobs_argument
 from arm_clac.config import load_toml
 
@@ -18,7 +19,7 @@ ODE_EXPERIMENTS: dict[str, str] = {
     "case_b": "arm_clac.commands.case_b",
     "case_c": "arm_clac.commands.case_c",
 }
-"""``experiment`` name → command module with ``config_from_mapping(data, where)`` and
+"""``experiment`` name → command module with ``config_from_mapping(data)`` and
 ``run_config(config, args)``."""
 
 
@@ -41,10 +42,10 @@ def run(args: argparse.Namespace) -> int:
     """Validate the file, then run it into ``--out``."""
     data = load_toml(args.file)
     name = data.get("experiment", "")
-    where = args.file.name
     if name in ODE_EXPERIMENTS:
         command = importlib.import_module(ODE_EXPERIMENTS[name])
-        return int(command.run_config(command.config_from_mapping(data, where=where), args))
+        config = _experiment.in_file(args.file, command.config_from_mapping, data)
+        return int(command.run_config(config, args))
     from arm_clac.cases.case_a import load_config
     from arm_clac.commands.case_a import execute
 
