@@ -95,7 +95,7 @@ class CaseBConfig:
         theta_hat0: Initial estimate θ̂(0).
         run_names: Names of the runs, in order.
         initial_states: x(0) of each run (same order as ``run_names``).
-        divergence_bound: A run is stopped and marked diverged when ``|x|`` or ``|θ̂|``
+        divergence_bound: A run is stopped and marked diverged when ``‖x‖₁ + ‖θ̂‖₁``
             exceeds this or becomes non-finite.
         adaptive_law: γ, k_θ, μ and the θ̂ discretisation.
         estimator: σ_min, σ_max, ε and the other variants' parameters.
@@ -297,10 +297,11 @@ def simulate_run(config: CaseBConfig, name: str, initial_state: tuple[float, ...
             break
         law.step(gamma * (phi @ e), lre)
         x_next = rk4(_plant_rate, x, 0.0, h, n_sub, u, theta)
-        size = max(abs(x_next[0]), abs(x_next[1]), abs(x_next[2]), float(np.abs(th_hat).max()))
+        # A sum propagates NaN (Python's max() would skip a NaN that is not first).
+        size = abs(x_next[0]) + abs(x_next[1]) + abs(x_next[2]) + float(np.abs(th_hat).sum())
         if not size <= bound:  # also catches NaN
             divergence_time = (k + 1) * dt
-            divergence_reason = f"|x| or |θ̂| exceeded {bound:g} (or became non-finite)"
+            divergence_reason = f"‖x‖₁ + ‖θ̂‖₁ exceeded {bound:g} (or became non-finite)"
             n_samples = k + 1
             break
         # Remark 1: ΔZ = φ(x_k)[(x_{k+1} − x_k) − (f(x_k) + u_k) dt]
