@@ -38,16 +38,16 @@ from typing import Any, Literal
 import numpy as np
 
 from arm_clac.adaptive_law import AdaptiveLawConfig, CompositeAdaptiveLaw
+from arm_clac.cases import check_ode_settings
 from arm_clac.config import (
     check_finite,
-    check_int_range,
     check_positive,
     dump_toml,
     from_mapping,
     to_mapping,
 )
 from arm_clac.errors import ConfigError
-from arm_clac.estimators import EstimatorConfig, check_variant, make_estimator
+from arm_clac.estimators import EstimatorConfig, make_estimator
 from arm_clac.metrics import RunMetrics, summarize_run, write_metrics
 from arm_clac.ode import rk4
 from arm_clac.trace import SignalSpec, Trace, TraceBuffer
@@ -116,14 +116,9 @@ class CaseBConfig:
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
 
     def __post_init__(self) -> None:
-        if self.experiment != "case_b":
-            raise ConfigError(f"experiment must be 'case_b', got {self.experiment!r}")
-        check_positive("duration", self.duration)
-        check_positive("dt", self.dt)
-        if self.duration < self.dt:
-            raise ConfigError(f"duration must be >= dt (= {self.dt!r}), got {self.duration!r}")
-        check_int_range("plant_substeps", self.plant_substeps, 1, 1000)
-        check_variant(self.variant)
+        check_ode_settings(
+            self.experiment, "case_b", self.duration, self.dt, self.plant_substeps, self.variant
+        )
         check_positive("k_e", self.k_e)
         for name in ("theta", "theta_hat0"):
             vec = getattr(self, name)

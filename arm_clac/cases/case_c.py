@@ -86,6 +86,7 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 
 from arm_clac.adaptive_law import AdaptiveLawConfig, CompositeAdaptiveLaw
+from arm_clac.cases import check_ode_settings
 from arm_clac.config import (
     check_finite,
     check_int_range,
@@ -99,7 +100,6 @@ from arm_clac.errors import ConfigError
 from arm_clac.estimators import (
     EstimatorConfig,
     LinearRegressionEquation,
-    check_variant,
     make_estimator,
 )
 from arm_clac.filters import LowPassFilter, substitution_increment
@@ -187,14 +187,9 @@ class CaseCConfig:
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
 
     def __post_init__(self) -> None:
-        if self.experiment != "case_c":
-            raise ConfigError(f"experiment must be 'case_c', got {self.experiment!r}")
-        check_positive("duration", self.duration)
-        check_positive("dt", self.dt)
-        if self.duration < self.dt:
-            raise ConfigError(f"duration must be >= dt (= {self.dt!r}), got {self.duration!r}")
-        check_int_range("plant_substeps", self.plant_substeps, 1, 1000)
-        check_variant(self.variant)
+        check_ode_settings(
+            self.experiment, "case_c", self.duration, self.dt, self.plant_substeps, self.variant
+        )
         _check_vector("gains", self.gains, N_STATES, check_positive)
         check_positive("filter_gain", self.filter_gain)
         check_positive("sigma_modification", self.sigma_modification)
