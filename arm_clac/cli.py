@@ -61,6 +61,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ArmClacError as exc:
         print(f"arm-clac {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except MemoryError:
+        print(
+            f"arm-clac {args.command}: error: not enough memory for this run's preallocated "
+            "trace; shorten simulation.duration or lengthen dt",
+            file=sys.stderr,
+        )
+        return 2
     except KeyboardInterrupt:
         print(f"arm-clac {args.command}: interrupted", file=sys.stderr)
         return 130

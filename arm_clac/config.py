@@ -51,6 +51,20 @@ def check_choice(name: str, value: str, choices: Iterable[str]) -> None:
         raise ConfigError(f"unknown {name} {value!r}; choose one of: {', '.join(allowed)}")
 
 
+MAX_STEPS = 20_000_000
+"""Most control periods one run may have (5.5 h at 1 kHz): its trace is preallocated."""
+
+
+def check_steps(duration: float, dt: float) -> None:
+    """Refuse a run of more than :data:`MAX_STEPS` periods (its trace would not fit)."""
+    steps = duration / dt
+    if not steps <= MAX_STEPS:
+        raise ConfigError(
+            f"duration/dt = {steps:.3g} control periods; at most {MAX_STEPS:g} per run "
+            f"(the trace is preallocated): shorten duration or lengthen dt"
+        )
+
+
 def check_int_range(name: str, value: int, low: int, high: int | None = None) -> None:
     """Require an integer ``low <= value <= high`` (``high=None``: no upper bound)."""
     if isinstance(value, bool) or not isinstance(value, int):
@@ -74,6 +88,8 @@ def load_toml(path: str | Path) -> dict[str, Any]:
             return tomllib.load(f)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: malformed TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except OSError as exc:
         raise ConfigError(f"{p}: cannot read: {exc.strerror}") from None
 

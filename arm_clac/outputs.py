@@ -35,9 +35,16 @@ def check_output_dir(out: Path, overwrite: bool) -> None:
     """Refuse an output folder that cannot or must not be written, before any work starts.
 
     Raises:
-        OutputError: ``out`` is a file, is a non-empty folder (without ``overwrite``), or
-            lies below a file or an unwritable folder.
+        OutputError: ``out`` is a file, is a non-empty folder (without ``overwrite``), is
+            the working folder or one of its parents, or lies below a file or an
+            unwritable folder.
     """
+    resolved = out.resolve()
+    cwd = Path.cwd().resolve()
+    if resolved == cwd or resolved in cwd.parents:
+        raise OutputError(
+            f"--out {out}: is the working folder or one of its parents; name a new folder"
+        )
     if out.exists():
         if not out.is_dir():
             raise OutputError(f"--out {out}: exists and is not a directory")
@@ -56,11 +63,17 @@ def check_output_dir(out: Path, overwrite: bool) -> None:
 
 @contextmanager
 def staged_output(out: Path, overwrite: bool) -> Iterator[Path]:
-    """Yield a staging folder; on success it replaces ``out``, on failure it is removed."""
+    """Yield a staging folder; on success it replaces ``out``, on failure it is removed.
+
+    The staging folder is a hidden sibling of ``out`` (a symbolic link ``out`` is followed).
+    An existing ``out`` (with ``overwrite``) is moved aside, the stage renamed into place,
+    and only then the old folder deleted, so a failure never leaves ``out`` half-written.
+    """
     check_output_dir(out, overwrite)
+    target = out.resolve()
     try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        stage = out.parent / f".{out.name}.partial-{os.getpid()}"
+        target.parent.mkdir(parents=True, exist_ok=True)
+        stage = target.parent / f".{target.name}.partial-{os.getpid()}"
         if stage.exists():
             shutil.rmtree(stage)
         stage.mkdir()
@@ -68,12 +81,22 @@ def staged_output(out: Path, overwrite: bool) -> Iterator[Path]:
         raise OutputError(f"--out {out}: cannot create: {exc.strerror}") from None
     try:
         yield stage
+        old = target.parent / f".{target.name}.old-{os.getpid()}"
+        if target.exists():
+            target.rename(old)
+        try:
+            stage.rename(target)
+        except OSError:
+            if old.exists():
+                old.rename(target)
+            raise
+        shutil.rmtree(old, ignore_errors=True)
+    except OSError as exc:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise OutputError(f"--out {out}: cannot write: {exc.strerror or exc}") from None
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
-    if out.exists():
-        shutil.rmtree(out)
-    stage.rename(out)
 
 
 def jsonable(obj: Any) -> Any:

@@ -40,7 +40,7 @@ from typing import Literal
 import mujoco
 import numpy as np
 
-from arm_clac.config import check_choice, check_int_range, check_positive
+from arm_clac.config import check_choice, check_int_range, check_positive, check_steps
 from arm_clac.controller import CompositeLearningController
 from arm_clac.errors import ConfigError
 from arm_clac.scenarios import PlantSwitch, ScenarioHooks
@@ -82,6 +82,7 @@ class SimulationConfig:
             raise ConfigError(
                 f"simulation.duration must be at least one period dt={self.dt}, got {self.duration}"
             )
+        check_steps(self.duration, self.dt)
 
     @property
     def n_steps(self) -> int:

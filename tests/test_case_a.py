@@ -335,3 +335,38 @@ def test_parallel_variants_give_the_same_results(tmp_path: Path) -> None:
 def test_bad_jobs_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["case-a", "--out", str(tmp_path / "o"), "--jobs", "0", "--quiet"]) == 2
     assert "--jobs" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        (["case-a", "--duration", "1e12"], "control periods; at most"),
+        (["case-b", "--duration", "1e300"], "control periods; at most"),
+        (["case-c", "--set", "dt=1e-300"], "control periods; at most"),
+    ],
+)
+def test_runs_too_long_to_preallocate_are_refused(
+    argv: list[str], fragment: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main([*argv, "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and fragment in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("content", "fragment"),
+    [
+        (b"\xff\xfe", "not UTF-8 text"),
+        (b'experiment = "case_x"\n', "has no [robot] table"),
+    ],
+)
+def test_run_refuses_unreadable_or_unknown_configs(
+    content: bytes, fragment: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cfg = tmp_path / "bad.toml"
+    cfg.write_bytes(content)
+    assert main(["run", str(cfg), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and fragment in err[0]
+    assert not (tmp_path / "o").exists()

@@ -97,3 +97,34 @@ def test_cli_usage_error_is_one_line() -> None:
     )
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_working_folder_and_its_parents_are_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (tmp_path / "keep").write_text("mine")
+    monkeypatch.chdir(tmp_path)
+    for out in (Path("."), Path(""), Path(".."), tmp_path):
+        with pytest.raises(OutputError, match="working folder"):
+            check_output_dir(out, overwrite=True)
+    assert (tmp_path / "keep").read_text() == "mine"
+
+
+def test_symlinked_output_is_followed(tmp_path: Path) -> None:
+    real = tmp_path / "real"
+    real.mkdir()
+    link = tmp_path / "link"
+    link.symlink_to(real)
+    with staged_output(link, overwrite=False) as stage:
+        (stage / "metrics.json").write_text("{}")
+    assert (real / "metrics.json").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "real"]
+
+
+def test_cli_refuses_dot_as_output(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "keep").write_text("mine")
+    monkeypatch.chdir(tmp_path)
+    from arm_clac.cli import main
+
+    assert main(["case-b", "--duration", "0.01", "--out", ".", "--overwrite", "--quiet"]) == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep"]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from arm_clac.config import check_int_range, check_positive
+from arm_clac.config import check_int_range, check_positive, check_steps
 from arm_clac.errors import ConfigError
 from arm_clac.estimators import check_variant
 
@@ -22,5 +22,6 @@ def check_ode_settings(
     check_positive("dt", dt)
     if duration < dt:
         raise ConfigError(f"duration must be >= dt (= {dt!r}), got {duration!r}")
+    check_steps(duration, dt)
     check_int_range("plant_substeps", substeps, 1, 1000)
     check_variant(variant)

@@ -14,6 +14,7 @@ from pathlib import Path
 from arm_clac.commands import _experiment
 from arm_clac.commands.case_a import add_jobs_argument
 from arm_clac.config import load_toml
+from arm_clac.errors import ConfigError
 
 ODE_EXPERIMENTS: dict[str, str] = {
     "case_b": "arm_clac.commands.case_b",
@@ -46,6 +47,12 @@ def run(args: argparse.Namespace) -> int:
         command = importlib.import_module(ODE_EXPERIMENTS[name])
         config = _experiment.in_file(args.file, command.config_from_mapping, data)
         return int(command.run_config(config, args))
+    if "robot" not in data:
+        raise ConfigError(
+            f"{args.file}: experiment {name!r} is neither "
+            f"{' nor '.join(sorted(ODE_EXPERIMENTS))} and the file has no [robot] table "
+            "of an arm comparison"
+        )
     from arm_clac.cases.case_a import load_config
     from arm_clac.commands.case_a import execute
 
