@@ -171,24 +171,29 @@ class CompositeLearningController:
         self.tau -= self.config.k_q * err.ef
         return self.tau
 
-    def learn(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> None:
+    def learn(
+        self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, tau_applied: np.ndarray
+    ) -> None:
         """Advance θ̂, the filters and the LRE by one period.
 
         θ̂ takes one step of the composite law with the LRE of ``t_k``
         (``θ̂⁺ = θ̂ + dt(∓γ Yᵀ e_f + γ k_θ (Z − W θ̂) − μ W⊥ θ̂)``, or its semi-implicit
-        form); then the sample ``(Y(q, q̇, q̇, q̈), τ)`` of ``t_k`` is filtered and
+        form); then the sample ``(Y(q, q̇, q̇, q̈), τ_applied)`` of ``t_k`` is filtered and
         collected by the LRE.
 
         Args:
             q: (n,) joint positions at t_k [rad].
             qd: (n,) joint velocities at t_k [rad/s].
             qdd: (n,) joint accelerations over the period under the held τ [rad/s²].
+            tau_applied: (n,) the joint torque the actuators applied over the period
+                [N·m]: the command τ, or its clamped value where an effort limit cut it.
+                The regression ``τ_applied = Y(q, q̇, q̇, q̈) θ`` holds for this one.
         """
         np.matmul(self.errors.ef, self.Y, out=self._tracking)
         self._tracking *= self._tracking_gain
         self.law.step(self._tracking, self.estimator)
         phi_f = self.regressor_filter.update(self.regressor.full(q, qd, qdd).T)
-        tau_f = self.torque_filter.update(self.tau)
+        tau_f = self.torque_filter.update(tau_applied)
         # dt‖Φ_f‖_F² ≥ dt λ_max(Φ_f Φ_fᵀ): an upper bound on one step's eigenvalue growth.
         growth = self.dt * float(np.vdot(phi_f, phi_f))
         if growth > self.max_step_growth:

@@ -4,11 +4,13 @@ Each control period ``dt`` (default 1 ms)::
 
     read q_k, q̇_k  →  τ_k = controller.command(t_k, q_k, q̇_k)  →  record sample k
     →  hold τ_k for ``substeps`` MuJoCo steps of ``dt / substeps``  →  q̈_k measured
-    →  controller.learn(q_k, q̇_k, q̈_k)  →  divergence check  →  k + 1
+    →  controller.learn(q_k, q̇_k, q̈_k, τ_applied)  →  divergence check  →  k + 1
 
 The measured acceleration ``q̈_k`` is MuJoCo's forward-dynamics acceleration at
-``(q_k, q̇_k, τ_k)`` — what the plant integrates from — so the sampled regression
-``τ_k = Y(q_k, q̇_k, q̇_k, q̈_k) θ`` holds to the cross-engine agreement (≈1e-13 N·m). With
+``(q_k, q̇_k, τ_k)`` — what the plant integrates from — and the regression is fed the
+torque the actuators applied (``qfrc_actuator``: τ_k, or its clamped value where an effort
+limit cut it), so ``τ_applied = Y(q_k, q̇_k, q̇_k, q̈_k) θ`` holds to the cross-engine
+agreement (≈1e-13 N·m). With
 one substep and the ``Euler``/``implicit``/``implicitfast`` integrators it is read after
 ``mj_step`` for free; with ``RK4`` or several substeps (where ``mj_step`` leaves a later
 stage's acceleration in ``qacc``) one ``mj_forward`` per period computes it first.
@@ -262,7 +264,7 @@ def run_closed_loop(
     points = np.full((n_steps + 1, len(anchors) + 1, 3), np.nan)
     lre, theta_hat, err = controller.estimator, controller.theta_hat, controller.errors
     n, p = len(q0), len(theta_true)
-    q, qd, qdd = np.zeros(n), np.zeros(n), np.zeros(n)
+    q, qd, qdd, applied = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     theta_err = np.zeros(p)
     k_q = controller.config.k_q
     # Row views of the preallocated trace (no dict look-ups in the loop).
@@ -346,11 +348,13 @@ def run_closed_loop(
         if forward_first:
             mujoco.mj_forward(m, d)
             qdd[:] = d.qacc[qvel_index]
+            applied[:] = d.qfrc_actuator[qvel_index]
             for _ in range(sim.substeps):
                 mujoco.mj_step(m, d)
         else:
             mujoco.mj_step(m, d)
             qdd[:] = d.qacc[qvel_index]
+            applied[:] = d.qfrc_actuator[qvel_index]
         if noise is not None:
             noise.measure_acceleration(k, qdd)
         t_next = round((k + 1) * sim.dt, 12)
@@ -358,7 +362,7 @@ def run_closed_loop(
         if counts[bad[0]] or counts[bad[1]] or counts[bad[2]] or not math.isfinite(qdd @ qdd):
             divergence = Divergence(t_next, "MuJoCo instability warning (bad qacc/qpos/qvel)")
             break
-        controller.learn(q, qd, qdd)
+        controller.learn(q, qd, qdd, applied)
         # -- divergence checks (at t_{k+1}) --------------------------------------------------
         if not float(theta_hat @ theta_hat) <= est_bound2:
             divergence = Divergence(t_next, f"‖θ̂‖ beyond {bounds.estimate_bound:g} or not finite")

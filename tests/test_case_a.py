@@ -370,3 +370,25 @@ def test_run_refuses_unreadable_or_unknown_configs(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and fragment in err[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_clamped_torques_feed_the_regression_what_was_applied(tmp_path: Path) -> None:
+    """With an effort limit that clamps τ, the LRE must still satisfy Z = W θ."""
+    from arm_clac.cases.case_a import load_config, prepare, run_variant, with_overrides
+    from arm_clac.paths import asset, experiment
+
+    text = asset("two_link_arm.xml").read_text()
+    clamped = text.replace('name="shoulder"', 'name="shoulder" actuatorfrcrange="-20 20"', 1)
+    assert clamped != text
+    model = tmp_path / "clamped_arm.xml"
+    model.write_text(clamped)
+    cfg = with_overrides(
+        load_config(experiment("case_a.toml")),
+        **{"robot.model": str(model), "simulation.duration": 2.0, "variants": ["spectral"]},
+    )
+    for path in (str(model), "two_link_arm.xml"):
+        setup = prepare(with_overrides(cfg, **{"robot.model": path}))
+        m = run_variant(setup, "spectral").metrics.extra
+        if path == str(model):
+            assert m["saturated_samples"] > 100  # the clamp is really active
+        assert m["lre_residual_final"] < 1e-9

@@ -57,6 +57,9 @@ def test_runs_are_the_papers(runs: dict[str, CaseBRun]) -> None:
         assert run.metrics.status == "ok"
         assert run.trace.time[-1] == pytest.approx(40.0)
         assert len(run.trace) == 40001
+    assert runs["B.I"].metrics.extra["initial_state"] == [0.5, 1.5, 0.5]
+    assert runs["B.II"].metrics.extra["initial_state"] == [2.0, 2.0, 0.5]
+    np.testing.assert_array_equal(runs["B.II"].trace["x"][0], [2.0, 2.0, 0.5])
 
 
 def test_b1_estimate_converges_to_theta(runs: dict[str, CaseBRun]) -> None:

@@ -330,6 +330,7 @@ def run_variant(
     )
     trace = result.trace
     div = result.divergence
+    theta_final = trace["theta_true"][-1] if "theta_true" in trace.signals else setup.theta_true
     metrics = summarize_run(
         time=trace.time,
         tracking_error=trace["error"],
@@ -348,6 +349,8 @@ def run_variant(
             "saturated_samples": int(
                 np.sum(np.any(np.abs(trace["tau"]) > robot.effort_limits, axis=1))
             ),
+            # ‖Z − W θ‖ of the final LRE: round-off when every sample was exact.
+            "lre_residual_final": float(np.linalg.norm(estimator.Z - estimator.W @ theta_final)),
         },
     )
     if plan is not None:

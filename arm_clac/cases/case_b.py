@@ -326,7 +326,7 @@ def simulate_run(config: CaseBConfig, name: str, initial_state: tuple[float, ...
         divergence_time=divergence_time,
         divergence_reason=divergence_reason,
         extra={
-            "initial_state": list(x),
+            "initial_state": [float(v) for v in initial_state],
             "variant": config.variant,
             "eigenvalues_final": trace["eigenvalues"][-1].tolist(),
             "null_space_final": _canonical_basis(null).T.tolist(),
