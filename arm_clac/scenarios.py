@@ -211,6 +211,11 @@ class ScenarioConfig:
             raise ConfigError(
                 f"scenario.payload.time must be at least one period dt = {dt!r} s, got {p.time!r}"
             )
+        if p is not None and abs(p.time / dt - round(p.time / dt)) > 1e-9 * max(1.0, p.time / dt):
+            raise ConfigError(
+                f"scenario.payload.time must be a whole number of periods dt = {dt!r} s (the "
+                f"plant switches at a control step), got {p.time!r}"
+            )
 
 
 # -- plant composition ------------------------------------------------------------------

@@ -421,6 +421,7 @@ def test_noise_floor_applies_to_spectral_only() -> None:
             "[scenario.payload]\ntime = 5.0\nmass = 0.5\ninertia = [1.0, 0.1, 0.1]\n",
             "triangle inequality",
         ),
+        ("[scenario.payload]\ntime = 5.0004\nmass = 0.5\n", "whole number of periods"),
         ("[scenario.noise]\nsigma_q = -1e-3\n", "scenario.noise.sigma_q must be"),
         ("[scenario.noise]\nsigma_qdd = 'big'\n", "scenario.noise.sigma_qdd must be a number"),
         ("[scenario.noise]\nsigmaq = 1e-3\n", "unknown key 'scenario.noise.sigmaq'"),
