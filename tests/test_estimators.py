@@ -400,3 +400,33 @@ def test_spectral_step_uses_the_paper_forgetting_factor() -> None:
         expected = forgetting_factor(lam, regressor_gram_max_eigenvalue(phi), 5.0, 10.0)
         np.testing.assert_allclose(lre.forgetting_rates, expected, rtol=1e-15)
     assert lre.eigenvalues[-1] > CONFIG.sigma_min  # forgetting was active
+
+
+def test_spectral_step_subtracts_the_papers_forgetting_from_w_and_z() -> None:
+    """Rebuild each spectral step from the paper's formulas and the previous W (independently).
+
+    ``W⁺ = W − V diag(d) Vᵀ + dt ΦΦᵀ`` and ``Z⁺ = Z − V diag(d/λ) Vᵀ Z + dt Φ y`` with
+    ``d_k = min(dt β(λ_k), λ_k − σ_min)`` for ``λ_k > σ_min`` (else 0) and
+    ``β(λ) = λ_max(ΦΦᵀ) · clip((λ − σ_min)/(σ_max − σ_min), 0, 1)``.
+    """
+    rng = np.random.default_rng(7)
+    dt, smin, smax = 0.01, CONFIG.sigma_min, CONFIG.sigma_max
+    lre = SpectralForgetting(3, dt, CONFIG)
+    theta = np.array([1.0, -2.0, 0.5])
+    active = 0
+    for _ in range(300):
+        phi = rng.normal(size=(3, 2)) * 4
+        y = phi.T @ theta + rng.normal(size=2)  # inexact data: Z is not tied to W
+        w, z = np.array(lre.W), np.array(lre.Z)
+        lam, vec = np.linalg.eigh(w)
+        gram_max = np.linalg.eigvalsh(phi @ phi.T)[-1]
+        beta = gram_max * np.clip((lam - smin) / (smax - smin), 0.0, 1.0)
+        d = np.where(lam > smin, np.minimum(dt * beta, lam - smin), 0.0)
+        ratio = np.divide(d, lam, out=np.zeros(3), where=lam > smin)
+        w_next = w - (vec * d) @ vec.T + dt * phi @ phi.T
+        z_next = z - vec @ (ratio * (vec.T @ z)) + dt * phi @ y
+        lre.step(phi, y)
+        np.testing.assert_allclose(lre.W, 0.5 * (w_next + w_next.T), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(lre.Z, z_next, rtol=0, atol=1e-11)
+        active += int(np.any(d > 0))
+    assert active > 100  # the forgetting was exercised, not just the collection

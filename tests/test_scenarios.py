@@ -265,9 +265,29 @@ def test_noise_is_at_the_sensor_only() -> None:
     zero = run_variant(prepare(_config("case_a_noise.toml", **short, **zeros)), "spectral")
     for signal in plain.signals:
         np.testing.assert_array_equal(zero.result.trace[signal], plain[signal])
-    noisy = run_variant(prepare(_config("case_a_noise.toml", **short)), "spectral").result.trace
-    np.testing.assert_array_equal(noisy["error"], noisy["q"] - noisy["q_ref"])
+    setup = prepare(_config("case_a_noise.toml", **short))
+    noisy = run_variant(setup, "spectral").result.trace
     assert 0.5e-3 < np.std(noisy["q_measured"] - noisy["q"]) < 2e-3
+    # Replay the recorded torques open loop on a fresh plant: if noise had touched the
+    # plant's state, the recorded q would not be reproduced bit for bit.
+    import copy
+
+    import mujoco
+
+    from arm_clac.simulation import INTEGRATORS
+
+    sim, robot = setup.config.simulation, setup.robot
+    m = copy.copy(robot.mj_model)
+    m.opt.timestep = sim.dt / sim.substeps
+    m.opt.integrator = INTEGRATORS[sim.integrator]
+    d = mujoco.MjData(m)
+    d.qpos[robot.mj_qpos_index] = setup.q0
+    d.qvel[robot.mj_dof_index] = setup.qd0
+    mujoco.mj_forward(m, d)
+    for k in range(len(noisy)):
+        np.testing.assert_array_equal(d.qpos[robot.mj_qpos_index], noisy["q"][k])
+        d.ctrl[:] = noisy["tau"][k]
+        mujoco.mj_step(m, d)
 
 
 def test_sensor_noise_does_not_depend_on_the_block_size() -> None:
