@@ -41,7 +41,8 @@ class RunMetrics:
         theta_true: True parameter vector θ of the plant (at the end of the run).
         theta_hat_final: Estimate θ̂ at the end.
         parameter_error_final: ``‖θ − θ̂‖``.
-        excited_parameter_error_final: ``‖Proj(θ − θ̂, R[W])‖`` with the final W.
+        excited_parameter_error_final: ``‖Proj(θ − θ̂, R[W])‖`` with the final W (for a
+            diverged run, the W of the step at which the divergence was detected).
         unexcited_parameter_error_final: ``‖Proj(θ − θ̂, N[W])‖`` with the final W.
         excited_theta_norm: ``‖Proj(θ, R[W])‖`` with the final W (scale for the above).
         wall_time: Wall-clock seconds spent in the loop.
