@@ -150,3 +150,13 @@ def test_gravity_is_taken_from_mujoco(capsys: pytest.CaptureFixture[str], tmp_pa
     code, out, _ = _run(capsys, str(path), "--json")
     assert code == 0
     assert json.loads(out)["gravity"] == [0.0, 0.0, 0.0]
+
+
+def test_inspect_joints_locks_the_others(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["inspect", "three_link_arm.urdf", "--json", "--joints", "shoulder,elbow"]
+    assert cli.main(argv) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["joints"] == ["shoulder", "elbow"] and report["nv"] == 2
+    assert cli.main(["inspect", "three_link_arm.urdf", "--joints", "wrist"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "movable joints: base_yaw, shoulder, elbow" in err[0]

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -37,6 +38,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("model", metavar="MODEL", help="MJCF/URDF file, or a shipped asset name")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--joints", help="comma-separated joints to control (default: every non-mimic joint)"
+    )
     p.set_defaults(func=run)
 
 
@@ -64,14 +68,19 @@ def regressor_cost_us(regressor: Regressor, *, full: bool = False, seed: int = 0
     return float(np.median(batches) * 1e6)
 
 
-def inspect_model(model: str) -> dict[str, Any]:
+def inspect_model(model: str, joints: Sequence[str] | None = None) -> dict[str, Any]:
     """Everything ``arm-clac inspect`` reports, as a JSON-ready mapping.
+
+    Args:
+        model: MJCF/URDF path or shipped asset name.
+        joints: Joints to control (the rest locked, as in ``arm-clac compare --joints``);
+            None: every non-mimic joint.
 
     Raises:
         ModelError: the model cannot be loaded or its engines disagree.
     """
     path = resolve_model_path(model)
-    robot = load_robot(path)
+    robot = load_robot(path, joints=joints)
     regressors = {kind: make_regressor(robot, kind) for kind in ("standard", "base")}
     try:
         regressors["paper"] = make_regressor(robot, "paper")
@@ -107,7 +116,12 @@ def inspect_model(model: str) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Print the report of ``args.model`` (text, or JSON with ``--json``); return 0."""
-    report = inspect_model(args.model)
+    joints = None
+    if args.joints is not None:
+        joints = [j.strip() for j in args.joints.split(",") if j.strip()]
+        if not joints:
+            raise ConfigError("--joints must name at least one joint")
+    report = inspect_model(args.model, joints)
     if args.json:
         print(json.dumps(jsonable(report), allow_nan=False))
         return 0
