@@ -35,7 +35,7 @@ from arm_clac.outputs import check_output_dir, staged_output
 from arm_clac.paths import resolve_model_path
 from arm_clac.recorder import ArmGeometry, write_recording
 from arm_clac.reference import Reference, ReferenceConfig
-from arm_clac.regressor import make_regressor
+from arm_clac.regressor import Regressor, make_regressor
 from arm_clac.robot import RobotModel, load_robot
 from arm_clac.scenarios import ScenarioConfig, ScenarioPlan, prepare_scenario
 from arm_clac.simulation import (
@@ -191,21 +191,33 @@ class ArmSetup:
     Attributes:
         config: The configuration.
         robot: The arm in both engines.
+        regressor: Its regressor in the configured parameterisation, shared by the variants
+            (runs are sequential within a process; worker processes get their own copy).
         q0: (n,) initial joint positions [rad].
         qd0: (n,) initial joint velocities [rad/s].
         theta_hat0: (p,) initial estimate.
+        tuning: The derived gains when ``tuning.auto`` was on.
+        scenario: The scenario plan, when a scenario is active.
     """
 
     config: ArmExperimentConfig
     robot: RobotModel
+    regressor: Regressor
     q0: np.ndarray
     qd0: np.ndarray
     theta_hat0: np.ndarray
-    regressor_factory: Callable[[], Any] = field(repr=False, default=lambda: None)
-    theta_true: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    param_names: tuple[str, ...] = ()
     tuning: Tuning | None = None
     scenario: ScenarioPlan | None = None
+
+    @property
+    def theta_true(self) -> np.ndarray:
+        """(p,) the nominal plant's true θ in the configured parameterisation."""
+        return np.array(self.regressor.theta_true, dtype=float)
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """Name of each parameter (p,)."""
+        return tuple(self.regressor.param_names)
 
     def reference(self) -> Reference:
         """A fresh reference object for the arm."""
@@ -258,9 +270,7 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
         q0=_vector("initial.q0", init.q0, n, q_r),
         qd0=_vector("initial.qd0", init.qd0, n, np.zeros(n)),
         theta_hat0=_vector("initial.theta_hat0", init.theta_hat0, p, np.zeros(p)),
-        regressor_factory=lambda: make_regressor(robot, config.robot.regressor),
-        theta_true=np.array(regressor.theta_true, dtype=float),
-        param_names=tuple(regressor.param_names),
+        regressor=regressor,
         tuning=tuning,
         scenario=prepare_scenario(
             config.scenario, robot, regressor, config.robot.regressor, config.simulation.dt
@@ -308,7 +318,7 @@ def run_variant(
     floor = cfg.estimator.noise_floor if variant == "spectral" else 0.0  # Remark 7: spectral
     law = CompositeAdaptiveLaw(p, dt, cfg.adaptive_law, setup.theta_hat0, noise_floor=floor)
     controller = CompositeLearningController(
-        setup.regressor_factory(), setup.reference(), estimator, law, cfg.controller, dt
+        setup.regressor, setup.reference(), estimator, law, cfg.controller, dt
     )
     robot = setup.robot
     result = run_closed_loop(
