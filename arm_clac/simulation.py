@@ -166,12 +166,6 @@ def arm_signal_specs(
     ]
 
 
-def _arm_point_sources(model: mujoco.MjModel, joint_ids: np.ndarray) -> tuple[np.ndarray, int]:
-    """Joint ids whose anchors are drawn, and the site (or -1: last body) of the tool point."""
-    site = model.nsite - 1 if model.nsite > 0 else -1
-    return joint_ids, site
-
-
 def _switched_plant(
     m: mujoco.MjModel,
     d: mujoco.MjData,
@@ -259,8 +253,8 @@ def run_closed_loop(
     forward_first = sim.substeps > 1 or sim.integrator == "RK4"
     n_steps = sim.n_steps
     buf = TraceBuffer(sim.dt, n_steps + 1, specs)
-    anchors, site = _arm_point_sources(m, joint_ids)
-    tool_body = m.nbody - 1
+    # Drawn points: the controlled joints' anchors, then the tool (last site, else last body).
+    anchors, site, tool_body = joint_ids, m.nsite - 1, m.nbody - 1
     points = np.full((n_steps + 1, len(anchors) + 1, 3), np.nan)
     lre, theta_hat, err = controller.estimator, controller.theta_hat, controller.errors
     n, p = len(q0), len(theta_true)
