@@ -166,7 +166,7 @@ class CompositeLearningController:
         self.reference.evaluate(t, self.q_r, self.qd_r, self.qdd_r)
         err = self.errors
         err.update(self.config.k_f, q, qd, self.q_r, self.qd_r, self.qdd_r)
-        self.Y[...] = self.regressor(q, qd, err.v, err.vd)
+        self.Y = self.regressor(q, qd, err.v, err.vd)  # a fresh (n, p) array
         np.matmul(self.Y, self.law.theta_hat, out=self.tau)
         self.tau -= self.config.k_q * err.ef
         return self.tau

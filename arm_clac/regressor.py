@@ -159,12 +159,24 @@ class Regressor:
             inertial = np.hstack([a_in, np.zeros((self._n_inertial, nv))])
             gravity = np.hstack([a_grav, np.zeros((self._n_inertial, nv))])
             common = (self._model_0g, self._data_0g, self._model, self._data, self._zeros)
+            # Row buffers [R_0(w1, v̇) | R(0, 0) | R_0(w2, 0) | diag(q̇)] (and the same without
+            # the third block for full): written in place, their friction blocks stay
+            # diagonal, so a call allocates only its result.
+            ni = self._n_inertial
+            call_rows = np.zeros((nv, 3 * ni + nv))
+            full_rows = np.zeros((nv, 2 * ni + nv))
             self._paper_call = (
                 *common,
                 np.vstack([inertial, gravity, -inertial, friction]),
-                np.eye(nv),
+                call_rows,
+                call_rows.reshape(-1)[3 * ni :: call_rows.shape[1] + 1],  # diag(q̇) view
             )
-            self._paper_full = (*common, np.vstack([inertial, gravity, friction]), np.eye(nv))
+            self._paper_full = (
+                *common,
+                np.vstack([inertial, gravity, friction]),
+                full_rows,
+                full_rows.reshape(-1)[2 * ni :: full_rows.shape[1] + 1],
+            )
             names = PAPER_NAMES
         smap.flags.writeable = False
         self.standard_map = smap
@@ -200,14 +212,13 @@ class Regressor:
         if self._paper_call is not None:
             # Y_paper = Y_in A_in + R0 A_grav + [0, diag(q̇)]
             #         = [R_0(w1, v̇), R0, R_0(w2, 0), diag(q̇)] @ stack   (one product)
-            m0, d0, m, d, z, stack, eye = self._paper_call
-            rows = (
-                _joint_torque_regressor(m0, d0, pq, w1, vd),
-                _joint_torque_regressor(m, d, pq, z, z),
-                _joint_torque_regressor(m0, d0, pq, w2, z),
-                eye * qd,
-            )
-            return np.concatenate(rows, axis=1) @ stack
+            m0, d0, m, d, z, stack, rows, diag = self._paper_call
+            ni = self._n_inertial
+            rows[:, :ni] = _joint_torque_regressor(m0, d0, pq, w1, vd)
+            rows[:, ni : 2 * ni] = _joint_torque_regressor(m, d, pq, z, z)
+            rows[:, 2 * ni : 3 * ni] = _joint_torque_regressor(m0, d0, pq, w2, z)
+            diag[:] = qd
+            return rows @ stack
         y = np.zeros(self._shape)
         k = self._n_out_inertial
         r1 = _joint_torque_regressor(self._model_2g, self._data_2g, pq, w1, vd)
@@ -233,13 +244,12 @@ class Regressor:
         """
         pq = self.robot.pin_configuration(q) if self._convert else q
         if self._paper_full is not None:
-            m0, d0, m, d, z, stack, eye = self._paper_full
-            rows = (
-                _joint_torque_regressor(m0, d0, pq, qd, qdd),
-                _joint_torque_regressor(m, d, pq, z, z),
-                eye * qd,
-            )
-            return np.concatenate(rows, axis=1) @ stack
+            m0, d0, m, d, z, stack, rows, diag = self._paper_full
+            ni = self._n_inertial
+            rows[:, :ni] = _joint_torque_regressor(m0, d0, pq, qd, qdd)
+            rows[:, ni : 2 * ni] = _joint_torque_regressor(m, d, pq, z, z)
+            diag[:] = qd
+            return rows @ stack
         y = np.zeros(self._shape)
         k = self._n_out_inertial
         r = _joint_torque_regressor(self._model, self._data, pq, qd, qdd)
