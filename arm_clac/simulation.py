@@ -287,7 +287,7 @@ def run_closed_loop(
     divergence: Divergence | None = None
     report_every = max(1, n_steps // 100)
     xanchor, site_xpos, xpos = d.xanchor, d.site_xpos, d.xpos
-    times = [round(i * sim.dt, 12) for i in range(n_steps + 2)]  # [s], exact decimals
+    t_next = 0.0  # [s]; each sample time is round(k·dt, 12), computed once per step
     start = time.perf_counter()
     k = 0
     for k in range(n_steps + 1):
@@ -295,7 +295,7 @@ def run_closed_loop(
             m, d, site, tool_body = _switched_plant(m, d, switch, sim, site, tool_body)
             warnings, xanchor, site_xpos, xpos = d.warning, d.xanchor, d.site_xpos, d.xpos
             theta_true = np.array(switch.theta_true, dtype=float)
-        t = times[k]
+        t = t_next
         q[:] = d.qpos[qpos_index]
         qd[:] = d.qvel[qvel_index]
         if noise is not None:
@@ -352,7 +352,7 @@ def run_closed_loop(
             applied[:] = d.qfrc_actuator[qvel_index]
         if noise is not None:
             noise.measure_acceleration(k, qdd)
-        t_next = times[k + 1]
+        t_next = round((k + 1) * sim.dt, 12)
         counts = warnings.number
         if counts[bad[0]] or counts[bad[1]] or counts[bad[2]] or not math.isfinite(qdd @ qdd):
             divergence = Divergence(t_next, "MuJoCo instability warning (bad qacc/qpos/qvel)")
