@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
-from arm_clac.config import check_int_range, check_positive, check_steps
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from arm_clac.config import check_int_range, check_positive, check_steps, dump_toml, to_mapping
 from arm_clac.errors import ConfigError
 from arm_clac.estimators import check_variant
+from arm_clac.metrics import RunMetrics, write_metrics
+from arm_clac.trace import Trace
 
 
 def check_ode_settings(
@@ -25,3 +31,63 @@ def check_ode_settings(
     check_steps(duration, dt)
     check_int_range("plant_substeps", substeps, 1, 1000)
     check_variant(variant)
+
+
+def figure_name(experiment: str, run_name: str) -> str:
+    """File name of a run's PNG: ``<experiment>_<run>.png`` (run sanitised, ``.`` → ``_``)."""
+    from arm_clac.recorder import entity_name
+
+    return f"{experiment}_{entity_name(run_name)}.png"
+
+
+def write_ode_outputs(
+    out_dir: Path,
+    experiment: str,
+    config: Any,
+    runs: Mapping[str, tuple[Trace, RunMetrics, str]],
+    overlay: Sequence[str | Sequence[str]],
+    panels: Sequence[Any],
+    *,
+    dt: float,
+    duration: float,
+    extra: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Write what every ODE case (B, C) writes into the existing folder ``out_dir``.
+
+    ``config.toml`` (the resolved config), ``<experiment>.rrd`` (every run, the views of
+    ``overlay``), one PNG per run (:func:`figure_name`, the given ``panels`` in three
+    columns) and ``metrics.json`` (common schema).
+
+    Args:
+        out_dir: Existing, writable folder (e.g. a staging folder).
+        experiment: ``"case_b"`` or ``"case_c"``.
+        config: The validated config dataclass.
+        runs: Run name → (trace, metrics, figure title), in order.
+        overlay: The recording's views.
+        panels: The figure's panels.
+        dt: Sampling period [s].
+        duration: Simulated duration [s].
+        extra: Top-level additions to ``metrics.json``.
+
+    Returns:
+        The object written to ``metrics.json``.
+    """
+    from arm_clac.figures import plot_run
+    from arm_clac.recorder import write_recording
+
+    out_dir = Path(out_dir)
+    (out_dir / "config.toml").write_text(dump_toml(to_mapping(config)))
+    traces = {name: trace for name, (trace, _, _) in runs.items()}
+    write_recording(
+        out_dir / f"{experiment}.rrd", f"arm_clac.{experiment}", traces, overlay=overlay
+    )
+    for name, (trace, _, title) in runs.items():
+        plot_run(out_dir / figure_name(experiment, name), trace, panels, title, columns=3)
+    return write_metrics(
+        out_dir / "metrics.json",
+        experiment=experiment,
+        dt=dt,
+        duration=duration,
+        runs={name: metrics for name, (_, metrics, _) in runs.items()},
+        extra=extra,
+    )

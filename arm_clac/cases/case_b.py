@@ -37,18 +37,17 @@ from typing import Any, Literal
 
 import numpy as np
 
+from arm_clac import cases
 from arm_clac.adaptive_law import AdaptiveLawConfig, CompositeAdaptiveLaw
 from arm_clac.cases import check_ode_settings
 from arm_clac.config import (
     check_finite,
     check_positive,
-    dump_toml,
     from_mapping,
-    to_mapping,
 )
 from arm_clac.errors import ConfigError
 from arm_clac.estimators import EstimatorConfig, make_estimator
-from arm_clac.metrics import RunMetrics, summarize_run, write_metrics
+from arm_clac.metrics import RunMetrics, summarize_run
 from arm_clac.ode import rk4
 from arm_clac.trace import SignalSpec, Trace, TraceBuffer
 
@@ -388,9 +387,7 @@ def _panels() -> list[Any]:
 
 def figure_name(run_name: str) -> str:
     """File name of a run's PNG figure: ``case_b_<run>.png`` with ``.`` → ``_``."""
-    from arm_clac.recorder import entity_name
-
-    return f"case_b_{entity_name(run_name)}.png"
+    return cases.figure_name("case_b", run_name)
 
 
 def run_case_b(config: CaseBConfig, out_dir: Path) -> dict[str, Any]:
@@ -408,28 +405,21 @@ def run_case_b(config: CaseBConfig, out_dir: Path) -> dict[str, Any]:
     Returns:
         The object written to ``metrics.json``.
     """
-    from arm_clac.figures import plot_run
-    from arm_clac.recorder import write_recording
-
-    out_dir = Path(out_dir)
     runs = simulate_case_b(config)
-    (out_dir / "config.toml").write_text(dump_toml(to_mapping(config)))
-    traces = {name: run.trace for name, run in runs.items()}
-    write_recording(
-        out_dir / "case_b.rrd",
-        "arm_clac.case_b",
-        traces,
-        overlay=[("x", "x_ref"), "e", "u", ("theta_hat", "theta_true"), "eigenvalues", "rank",
-                 "lyapunov"],
-    )  # fmt: skip
-    panels = _panels()
-    for name, run in runs.items():
-        title = f"Case {name}: x(0) = {list(run.initial_state)}, {config.variant} LRE"
-        plot_run(out_dir / figure_name(name), run.trace, panels, title, columns=3)
-    return write_metrics(
-        out_dir / "metrics.json",
-        experiment="case_b",
+    return cases.write_ode_outputs(
+        out_dir,
+        "case_b",
+        config,
+        {
+            name: (
+                run.trace,
+                run.metrics,
+                f"Case {name}: x(0) = {list(run.initial_state)}, {config.variant} LRE",
+            )
+            for name, run in runs.items()
+        },
+        [("x", "x_ref"), "e", "u", ("theta_hat", "theta_true"), "eigenvalues", "rank", "lyapunov"],
+        _panels(),
         dt=config.dt,
         duration=config.n_steps * config.dt,
-        runs={name: run.metrics for name, run in runs.items()},
     )

@@ -85,6 +85,7 @@ from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
+from arm_clac import cases
 from arm_clac.adaptive_law import AdaptiveLawConfig, CompositeAdaptiveLaw
 from arm_clac.cases import check_ode_settings
 from arm_clac.config import (
@@ -92,9 +93,7 @@ from arm_clac.config import (
     check_int_range,
     check_nonnegative,
     check_positive,
-    dump_toml,
     from_mapping,
-    to_mapping,
 )
 from arm_clac.errors import ConfigError
 from arm_clac.estimators import (
@@ -103,7 +102,7 @@ from arm_clac.estimators import (
     make_estimator,
 )
 from arm_clac.filters import LowPassFilter, substitution_increment
-from arm_clac.metrics import RunMetrics, summarize_run, write_metrics
+from arm_clac.metrics import RunMetrics, summarize_run
 from arm_clac.ode import rk4
 from arm_clac.trace import SignalSpec, Trace, TraceBuffer
 
@@ -765,9 +764,7 @@ def _panels(n_params: int) -> list[Any]:
 
 def figure_name(run_name: str) -> str:
     """File name of a run's PNG figure: ``case_c_<run>.png`` with ``.`` → ``_``."""
-    from arm_clac.recorder import entity_name
-
-    return f"case_c_{entity_name(run_name)}.png"
+    return cases.figure_name("case_c", run_name)
 
 
 COMPARISON_FIGURES: tuple[str, ...] = ("case_c_tracking.png", "case_c_psi_error.png")
@@ -790,35 +787,28 @@ def run_case_c(config: CaseCConfig, out_dir: Path) -> dict[str, Any]:
     Returns:
         The object written to ``metrics.json``.
     """
-    from arm_clac.figures import plot_comparison, plot_run
-    from arm_clac.recorder import write_recording
+    from arm_clac.figures import plot_comparison
 
     out_dir = Path(out_dir)
     ideal = ideal_weights(config)
     runs = {name: simulate_run(config, name, ideal) for name in RUNS}
-    (out_dir / "config.toml").write_text(dump_toml(to_mapping(config)))
-    traces = {name: run.trace for name, run in runs.items()}
-    write_recording(
-        out_dir / "case_c.rrd",
-        "arm_clac.case_c",
-        traces,
-        overlay=[("x", "x_ref"), "z", "u", ("psi_hat", "psi"), "psi_error", "eigenvalues",
-                 "rank", "theta_hat", "alpha_bar"],
-    )  # fmt: skip
-    panels = _panels(config.n_params)
-    for name, run in runs.items():
-        title = f"Case {name}: {run.law} update, {config.dsc_coupling} DSC coupling"
-        plot_run(out_dir / figure_name(name), run.trace, panels, title, columns=3)
-    plot_comparison(out_dir / COMPARISON_FIGURES[0], traces, "z", components=(0,),
-                    title="tracking error z1 = x1 − x_r")  # fmt: skip
-    plot_comparison(out_dir / COMPARISON_FIGURES[1], traces, "psi_error",
-                    title="estimation error ψ̂_j − ψ_j")  # fmt: skip
-    return write_metrics(
-        out_dir / "metrics.json",
-        experiment="case_c",
+    metrics = cases.write_ode_outputs(
+        out_dir,
+        "case_c",
+        config,
+        {
+            name: (
+                run.trace,
+                run.metrics,
+                f"Case {name}: {run.law} update, {config.dsc_coupling} DSC coupling",
+            )
+            for name, run in runs.items()
+        },
+        [("x", "x_ref"), "z", "u", ("psi_hat", "psi"), "psi_error", "eigenvalues", "rank",
+         "theta_hat", "alpha_bar"],
+        _panels(config.n_params),
         dt=config.dt,
         duration=config.n_steps * config.dt,
-        runs={name: run.metrics for name, run in runs.items()},
         extra={
             "theta_true_definition": THETA_TRUE_DEFINITION,
             "ideal_weight_fit_rms": ideal.fit_rms.tolist(),
@@ -826,4 +816,10 @@ def run_case_c(config: CaseCConfig, out_dir: Path) -> dict[str, Any]:
             "rbf_input": config.rbf_input,
             "dsc_coupling": config.dsc_coupling,
         },
-    )
+    )  # fmt: skip
+    traces = {name: run.trace for name, run in runs.items()}
+    plot_comparison(out_dir / COMPARISON_FIGURES[0], traces, "z", components=(0,),
+                    title="tracking error z1 = x1 − x_r")  # fmt: skip
+    plot_comparison(out_dir / COMPARISON_FIGURES[1], traces, "psi_error",
+                    title="estimation error ψ̂_j − ψ_j")  # fmt: skip
+    return metrics
