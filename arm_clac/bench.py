@@ -4,9 +4,14 @@ Three figures per arm, each a real-time factor ``RTF = simulated seconds / wall 
 
 * **bare loop** — per step only what any implementation must do: one ``mj_step``, three
   ``pinocchio.computeJointTorqueRegressor`` calls (two for ``Y(q, q̇, v, v̇)``, one for
-  the regression sample) and one ``numpy.linalg.eigh`` of a p×p symmetric matrix;
+  the regression sample) and one LAPACK eigendecomposition of a p×p symmetric matrix,
+  called the cheapest way available: from compiled code (:func:`arm_clac.kernels.eigh`,
+  the routine ``numpy.linalg.eigh`` calls, without its ~5 µs of Python overhead). The same
+  floor with ``numpy.linalg.eigh`` is reported as ``bare_numpy_rtf``;
 * **closed loop** — :func:`arm_clac.cases.case_a.run_variant` for each variant, recording
-  into the preallocated trace but writing nothing;
+  into the preallocated trace but writing nothing (the loop that ran, ``compiled`` or
+  ``reference``, is reported; one untimed warm-up run per variant first loads the compiled
+  kernels);
 * **recorded** — the closed loop plus the common metrics and the Rerun recording of the
   run (as ``arm-clac case-a`` writes it, figures excluded).
 
@@ -28,7 +33,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from arm_clac.cases.case_a import ArmExperimentConfig, prepare, run_variant
+from arm_clac import kernels
+from arm_clac.cases.case_a import ArmExperimentConfig, prepare, run_variant, with_overrides
 from arm_clac.config import check_int_range, check_positive
 from arm_clac.metrics import write_metrics
 from arm_clac.recorder import ArmGeometry, write_recording
@@ -59,6 +65,7 @@ class VariantBench:
         recording_share: Share of the recorded run's wall time spent writing outputs.
         reached: Simulated seconds actually reached (a diverged run stops early).
         status: ``"ok"`` or ``"diverged"``.
+        loop_kind: The loop that ran: ``"compiled"`` or ``"reference"``.
     """
 
     loop: Timing
@@ -66,6 +73,7 @@ class VariantBench:
     recording_share: float
     reached: float
     status: str
+    loop_kind: str = "compiled"
 
 
 @dataclass(frozen=True)
@@ -78,6 +86,7 @@ class BenchResult:
     duration: float
     repeat: int
     bare: Timing
+    bare_numpy: Timing
     variants: dict[str, VariantBench] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -91,6 +100,7 @@ class BenchResult:
             "bare_rtf": self.bare.median,
             "bare_rtf_min": self.bare.minimum,
             "bare_rtf_max": self.bare.maximum,
+            "bare_numpy_rtf": self.bare_numpy.median,
             "runs": {
                 name: {
                     "rtf": v.loop.median,
@@ -101,17 +111,21 @@ class BenchResult:
                     "recording_share": v.recording_share,
                     "reached": v.reached,
                     "status": v.status,
+                    "loop": v.loop_kind,
                 }
                 for name, v in self.variants.items()
             },
         }
 
 
-def bare_loop_rtf(robot: RobotModel, n_params: int, duration: float, dt: float) -> float:
+def bare_loop_rtf(
+    robot: RobotModel, n_params: int, duration: float, dt: float, *, numpy_eigh: bool = False
+) -> float:
     """RTF of the floor: mj_step, three Pinocchio regressor calls, one p×p ``eigh`` per step.
 
     The arm is driven by a zero torque from a mid-range posture; the eigendecomposition is
-    of a fixed symmetric positive definite p×p matrix.
+    of a fixed symmetric positive definite p×p matrix, by :func:`arm_clac.kernels.eigh`
+    (or ``numpy.linalg.eigh`` with ``numpy_eigh``).
     """
     m = robot.mj_model  # only stepped, never modified
     d = mujoco.MjData(m)
@@ -124,6 +138,8 @@ def bare_loop_rtf(robot: RobotModel, n_params: int, duration: float, dt: float) 
     regressor = pin.computeJointTorqueRegressor
     convert = robot.pin_configuration
     n_steps = max(1, round(duration / dt))
+    eigh = np.linalg.eigh if numpy_eigh else kernels.eigh
+    eigh(w)  # load the compiled kernel before timing
     start = time.perf_counter()
     for _ in range(n_steps):
         mujoco.mj_step(m, d)
@@ -133,7 +149,7 @@ def bare_loop_rtf(robot: RobotModel, n_params: int, duration: float, dt: float) 
         regressor(model, data, q, qd, qdd)
         regressor(model, data, q, qd, qdd)
         regressor(model, data, q, qd, qdd)
-        np.linalg.eigh(w)
+        eigh(w)
     return n_steps * dt / (time.perf_counter() - start)
 
 
@@ -145,6 +161,10 @@ def run_bench(config: ArmExperimentConfig, repeat: int) -> BenchResult:
     dt, duration = config.simulation.dt, config.simulation.duration
     p = len(setup.theta_true)
     bare = Timing.of([bare_loop_rtf(setup.robot, p, duration, dt) for _ in range(repeat)])
+    bare_numpy = Timing.of(
+        [bare_loop_rtf(setup.robot, p, duration, dt, numpy_eigh=True) for _ in range(repeat)]
+    )
+    warm_up = prepare(with_overrides(config, **{"simulation.duration": min(duration, 0.05)}))
     result = BenchResult(
         robot=str(config.robot.model),
         regressor=config.robot.regressor,
@@ -152,12 +172,14 @@ def run_bench(config: ArmExperimentConfig, repeat: int) -> BenchResult:
         duration=duration,
         repeat=repeat,
         bare=bare,
+        bare_numpy=bare_numpy,
     )
     with tempfile.TemporaryDirectory(prefix="arm_clac_bench_") as tmp:
         folder = Path(tmp)
         for variant in config.variants:
             loop, recorded, shares = [], [], []
             reached, status = 0.0, "ok"
+            kind = run_variant(warm_up, variant).result.loop
             for _ in range(repeat):
                 res = run_variant(setup, variant)
                 trace = res.result.trace
@@ -190,6 +212,7 @@ def run_bench(config: ArmExperimentConfig, repeat: int) -> BenchResult:
                 recording_share=statistics.median(shares),
                 reached=reached,
                 status=status,
+                loop_kind=kind,
             )
     return result
 
@@ -201,15 +224,16 @@ def format_bench(result: BenchResult) -> str:
         f"{result.duration:g} s simulated, median of {result.repeat}",
         f"bare loop (mj_step + 3 Pinocchio regressors + eigh {result.n_params}x"
         f"{result.n_params}): RTF {result.bare.median:.1f} "
-        f"[{result.bare.minimum:.1f}, {result.bare.maximum:.1f}]",
+        f"[{result.bare.minimum:.1f}, {result.bare.maximum:.1f}] "
+        f"(with numpy.linalg.eigh: {result.bare_numpy.median:.1f})",
         "",
-        f"{'variant':<10} {'status':<9} {'RTF':>7} {'[min, max]':>15} {'RTF rec.':>9} "
-        f"{'loop/bare':>9} {'rec. share':>10}",
+        f"{'variant':<10} {'loop':<9} {'status':<9} {'RTF':>7} {'[min, max]':>15} "
+        f"{'RTF rec.':>9} {'loop/bare':>9} {'rec. share':>10}",
     ]
     for name, v in result.variants.items():
         status = v.status if v.status == "ok" else f"div@{v.reached:.2f}s"
         lines.append(
-            f"{name:<10} {status:<9} {v.loop.median:>7.1f} "
+            f"{name:<10} {v.loop_kind:<9} {status:<9} {v.loop.median:>7.1f} "
             f"{f'[{v.loop.minimum:.1f}, {v.loop.maximum:.1f}]':>15} {v.recorded.median:>9.1f} "
             f"{result.bare.median / v.loop.median:>9.2f} {100 * v.recording_share:>9.1f}%"
         )

@@ -39,6 +39,8 @@ Parameterisations (``kind``), each with ``θ = standard_map @ θ_standard``:
 
 from __future__ import annotations
 
+from typing import Any, NamedTuple
+
 import numpy as np
 import pinocchio as pin
 
@@ -69,6 +71,28 @@ GEOMETRY_TOLERANCE = 1e-9
 """Tolerance on unit vectors when checking the paper's planar two-link geometry."""
 
 _joint_torque_regressor = pin.computeJointTorqueRegressor  # hot path: skip the lookup
+
+
+class PaperTerms(NamedTuple):
+    """What a caller needs to assemble the ``paper`` regressor itself (a compiled loop).
+
+    With ``R(q, w, a)`` = ``pinocchio.computeJointTorqueRegressor`` (``n_inertial``
+    columns) on ``model`` and ``R_0`` the same on the zero-gravity ``model0``::
+
+        Y(q, q̇, v, v̇) = [R_0(q, w1, v̇) | R(q, 0, 0) | R_0(q, w2, 0) | diag(q̇)] @ stack_call
+        Y(q, q̇, q̇, q̈) = [R_0(q, q̇, q̈) | R(q, 0, 0) | diag(q̇)] @ stack_full
+
+    with ``w1 = (q̇ + v)/2``, ``w2 = w1 − v``: the products :meth:`Regressor.__call__`
+    and :meth:`Regressor.full` compute, in the same order.
+    """
+
+    model0: Any
+    data0: Any
+    model: Any
+    data: Any
+    stack_call: np.ndarray
+    stack_full: np.ndarray
+    n_inertial: int
 
 
 class Regressor:
@@ -230,6 +254,13 @@ class Regressor:
             y[:, :k] = r1[..., self._base_columns]
         y.reshape(-1)[k :: self.n_params + 1] = qd
         return y
+
+    def paper_terms(self) -> PaperTerms | None:
+        """The ``paper`` regressor's Pinocchio terms and maps (None for other kinds)."""
+        if self._paper_call is None or self._paper_full is None or self._convert:
+            return None
+        m0, d0, m, d, _, stack_call = self._paper_call[:6]
+        return PaperTerms(m0, d0, m, d, stack_call, self._paper_full[5], self._n_inertial)
 
     def full(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Regressor at ``v = q̇``: ``Y(q, q̇, q̇, q̈) θ = M q̈ + C q̇ + D q̇ + g`` (one call).

@@ -49,6 +49,8 @@ from arm_clac.scenarios import PlantSwitch, ScenarioHooks
 from arm_clac.trace import SignalSpec, Trace, TraceBuffer
 
 Integrator = Literal["Euler", "implicit", "implicitfast", "RK4"]
+LoopKind = Literal["compiled", "reference"]
+LOOPS: tuple[str, ...] = ("compiled", "reference")
 INTEGRATORS: dict[str, int] = {
     "Euler": int(mujoco.mjtIntegrator.mjINT_EULER),
     "implicit": int(mujoco.mjtIntegrator.mjINT_IMPLICIT),
@@ -68,18 +70,24 @@ class SimulationConfig:
         integrator: MuJoCo integrator of the plant: ``Euler`` (semi-implicit Euler with
             implicit joint damping), ``implicitfast`` (default; MuJoCo's recommendation),
             ``implicit`` or ``RK4``.
+        loop: ``compiled`` (default): the controller's arithmetic in compiled kernels
+            (:mod:`arm_clac.compiled_loop`) where they cover the run, else the reference
+            loop; ``reference``: always the plain NumPy loop. Both give the same results
+            bit for bit; the compiled one is several times faster.
     """
 
     duration: float = 20.0
     dt: float = 0.001
     substeps: int = 1
     integrator: Integrator = "implicitfast"
+    loop: LoopKind = "compiled"
 
     def __post_init__(self) -> None:
         check_positive("simulation.duration", self.duration)
         check_positive("simulation.dt", self.dt)
         check_int_range("simulation.substeps", self.substeps, 1, 1000)
         check_choice("simulation.integrator", self.integrator, INTEGRATORS)
+        check_choice("simulation.loop", self.loop, LOOPS)
         if self.duration < self.dt:
             raise ConfigError(
                 f"simulation.duration must be at least one period dt={self.dt}, got {self.duration}"
@@ -129,12 +137,14 @@ class ClosedLoopResult:
             point at every recorded sample (for the 3-D view).
         divergence: Set when the run was stopped early.
         wall_time: Wall-clock seconds spent in the loop.
+        loop: The loop that ran: ``"compiled"`` or ``"reference"`` (same results).
     """
 
     trace: Trace
     arm_points: np.ndarray
     divergence: Divergence | None
     wall_time: float
+    loop: str = "reference"
 
 
 def arm_signal_specs(
@@ -166,7 +176,40 @@ def arm_signal_specs(
     ]
 
 
-def _switched_plant(
+def copy_model(model: mujoco.MjModel, sim: SimulationConfig) -> mujoco.MjModel:
+    """A copy of ``model`` with the run's plant timestep ``dt/substeps`` and integrator."""
+    m = copy.copy(model)
+    m.opt.timestep = sim.dt / sim.substeps
+    m.opt.integrator = INTEGRATORS[sim.integrator]
+    return m
+
+
+def start_plant(
+    model: mujoco.MjModel,
+    qpos_index: np.ndarray,
+    qvel_index: np.ndarray,
+    q0: np.ndarray,
+    qd0: np.ndarray,
+    sim: SimulationConfig,
+) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """The run's plant (:func:`copy_model`) and its data at ``(q0, q̇0)``, forward computed."""
+    m = copy_model(model, sim)
+    d = mujoco.MjData(m)
+    d.qpos[qpos_index] = q0
+    d.qvel[qvel_index] = qd0
+    mujoco.mj_forward(m, d)
+    return m, d
+
+
+def allocate_records(
+    sim: SimulationConfig, specs: list[SignalSpec], n_anchors: int
+) -> tuple[TraceBuffer, np.ndarray]:
+    """The trace of every sample of the run and the (N, n_anchors + 1, 3) drawn points."""
+    n_samples = sim.n_steps + 1
+    return TraceBuffer(sim.dt, n_samples, specs), np.full((n_samples, n_anchors + 1, 3), np.nan)
+
+
+def switched_plant(
     m: mujoco.MjModel,
     d: mujoco.MjData,
     switch: PlantSwitch,
@@ -243,19 +286,32 @@ def run_closed_loop(
     Returns:
         The trace, the arm points, the divergence (if any) and the wall time.
     """
-    m = copy.copy(model)
-    m.opt.timestep = sim.dt / sim.substeps
-    m.opt.integrator = INTEGRATORS[sim.integrator]
-    d = mujoco.MjData(m)
-    d.qpos[qpos_index] = q0
-    d.qvel[qvel_index] = qd0
-    mujoco.mj_forward(m, d)
+    if sim.loop == "compiled":
+        from arm_clac.compiled_loop import run_compiled, unsupported_reason
+
+        if unsupported_reason(controller) is None:
+            return run_compiled(
+                model,
+                qpos_index,
+                qvel_index,
+                joint_ids,
+                controller,
+                theta_true,
+                q0,
+                qd0,
+                sim,
+                bounds,
+                specs,
+                progress,
+                events,
+                scenario,
+            )
+    m, d = start_plant(model, qpos_index, qvel_index, q0, qd0, sim)
     forward_first = sim.substeps > 1 or sim.integrator == "RK4"
     n_steps = sim.n_steps
-    buf = TraceBuffer(sim.dt, n_steps + 1, specs)
+    buf, points = allocate_records(sim, specs, len(joint_ids))
     # Drawn points: the controlled joints' anchors, then the tool (last site, else last body).
     anchors, site, tool_body = joint_ids, m.nsite - 1, m.nbody - 1
-    points = np.full((n_steps + 1, len(anchors) + 1, 3), np.nan)
     lre, theta_hat, err = controller.estimator, controller.theta_hat, controller.errors
     n, p = len(q0), len(theta_true)
     q, qd, qdd, applied = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
@@ -292,7 +348,7 @@ def run_closed_loop(
     k = 0
     for k in range(n_steps + 1):
         if k == switch_step and switch is not None:
-            m, d, site, tool_body = _switched_plant(m, d, switch, sim, site, tool_body)
+            m, d, site, tool_body = switched_plant(m, d, switch, sim, site, tool_body)
             warnings, xanchor, site_xpos, xpos = d.warning, d.xanchor, d.site_xpos, d.xpos
             theta_true = np.array(switch.theta_true, dtype=float)
         t = t_next

@@ -82,7 +82,16 @@ class TraceBuffer:
         self.dt = float(dt)
         self.specs = {s.name: s for s in specs}
         self.step = np.arange(capacity, dtype=np.int64)
-        self.arrays = {s.name: np.full((capacity, s.width), np.nan) for s in specs}
+        # One (capacity, Σ widths) block, one column range per signal: the compiled loop
+        # writes a sample's row in one call (arm_clac.compiled_loop).
+        self.block = np.full((capacity, sum(s.width for s in specs)), np.nan)
+        self.columns: dict[str, int] = {}
+        self.arrays: dict[str, np.ndarray] = {}
+        column = 0
+        for s in specs:
+            self.columns[s.name] = column
+            self.arrays[s.name] = self.block[:, column : column + s.width]
+            column += s.width
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.arrays[name]

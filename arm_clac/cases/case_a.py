@@ -354,6 +354,7 @@ def run_variant(
         divergence_reason=None if div is None else div.reason,
         extra={
             "variant": variant,
+            "loop": result.loop,
             "max_step_growth": controller.max_step_growth,
             "steps": len(trace) - 1,
             "saturated_samples": int(

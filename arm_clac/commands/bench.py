@@ -27,7 +27,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     )
     p.add_argument("--joints", default=None, help="comma-separated joints to control")
     p.add_argument("--regressor", default=None, help="paper, base or standard")
-    p.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="simulated seconds (default: the configuration's, 20 s for Case A)",
+    )
     p.add_argument("--repeat", type=int, default=3, help="repeats per figure (default 3)")
     p.add_argument("--variants", default=None, help="comma-separated variants")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -36,9 +41,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark and print its table (or JSON)."""
-    if not args.duration > 0:
-        raise ConfigError(f"--duration must be > 0 seconds, got {args.duration}")
-    changes: dict[str, object] = {"simulation.duration": args.duration}
+    changes: dict[str, object] = {}
+    if args.duration is not None:
+        if not args.duration > 0:
+            raise ConfigError(f"--duration must be > 0 seconds, got {args.duration}")
+        changes["simulation.duration"] = args.duration
     if args.joints is not None:
         changes["robot.joints"] = [j.strip() for j in args.joints.split(",") if j.strip()]
     if args.regressor is not None:

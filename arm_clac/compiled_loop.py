@@ -1,0 +1,350 @@
+"""The closed loop with the controller's arithmetic in compiled kernels (same results).
+
+:func:`arm_clac.simulation.run_closed_loop` runs this loop when
+``SimulationConfig.loop = "compiled"`` (the default) and the run is one it covers:
+the ``none``, ``uniform`` and ``spectral`` variants, either discretisation of the law,
+without Remark 7's weights (``noise_floor = 0``). Everything else — the ``periodic``
+variant, a noise floor, ``loop = "reference"`` — runs the reference loop, whose
+arithmetic this one reproduces bit for bit (:mod:`arm_clac.kernels`;
+``tests/test_compiled_loop.py`` and ``tests/test_golden.py`` check it).
+
+What stays in Python per period: the reference q_r(t), the two Pinocchio regressor calls,
+``mj_step`` and the scenario hooks, i.e. the same calls in the same order as the reference
+loop. The controller, law, filters, estimator and recording state live in one vector
+(:class:`Layout`); the Python objects (θ̂, Z, W, eigendecomposition, filters) are given
+the final state when the run ends, as if the reference loop had run.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from arm_clac import kernels as K
+from arm_clac.estimators.none import NoForgetting
+from arm_clac.estimators.spectral import SpectralForgetting
+from arm_clac.estimators.uniform import UniformForgetting
+
+if TYPE_CHECKING:
+    from arm_clac.controller import CompositeLearningController
+    from arm_clac.scenarios import ScenarioHooks
+    from arm_clac.simulation import ClosedLoopResult, DivergenceConfig, SimulationConfig
+    from arm_clac.trace import SignalSpec
+
+_VARIANTS = {NoForgetting: "none", UniformForgetting: "uniform", SpectralForgetting: "spectral"}
+
+
+@functools.cache
+def _hypot_matches_python() -> bool:
+    """The kernels' hypot is this Python's ``math.hypot`` (checked once per process)."""
+    return K.hypot_matches_python()
+
+
+def unsupported_reason(controller: CompositeLearningController) -> str | None:
+    """Why the compiled loop cannot run this controller (None: it can)."""
+    if type(controller.estimator) not in _VARIANTS:
+        return f"variant {controller.estimator.name!r} has no compiled kernel"
+    if controller.law.noise_floor > 0:
+        return "Remark 7's noise floor has no compiled kernel"
+    if not _hypot_matches_python():
+        return "the compiled hypot differs from this Python's math.hypot"
+    return None
+
+
+class Layout:
+    """Offsets of the controller state in one float64 vector, and views of it.
+
+    ``lay`` (int64) holds the sizes, flags, offsets into ``vec``, record columns and
+    index lists the kernels read (:mod:`arm_clac.kernels` names its entries).
+    """
+
+    def __init__(self, n: int, p: int, extra_ints: int, n_inertial: int = 0) -> None:
+        self.n, self.p = n, p
+        ni = n_inertial
+        self.lay = np.zeros(K.LAY_FIXED + extra_ints, dtype=np.int64)
+        sizes = {
+            **{o: n for o in range(K.O_Q, K.O_TAUREC + 1)},
+            **{o: p for o in range(K.O_TH, K.O_TMPV5 + 1)},
+            K.O_W: p * p,
+            K.O_V_EIG: p * p,
+            K.O_TMPM: p * p,
+            K.O_TMPM2: p * p,
+            K.O_Y: n * p,
+            K.O_PHIF: p * n,
+            K.O_GROWTH: 1,
+            K.O_W1: n,
+            K.O_W2: n,
+            K.O_ROWS: n * (3 * ni + n) if ni else 0,
+            K.O_ROWSF: n * (2 * ni + n) if ni else 0,
+            K.O_STACK: (3 * ni + n) * p if ni else 0,
+            K.O_STACKF: (2 * ni + n) * p if ni else 0,
+            K.O_YFULL: n * p,
+        }
+        offset = 0
+        for slot, size in sizes.items():
+            self.lay[slot] = offset
+            offset += size
+        self.vec = np.zeros(offset)
+        self.lay[K.L_N], self.lay[K.L_P], self.lay[K.L_NI] = n, p, ni
+
+    def view(self, slot: int, shape: int | tuple[int, ...]) -> np.ndarray:
+        """The part of ``vec`` at ``slot``, as an array of ``shape`` (shares memory)."""
+        size = int(np.prod(shape))
+        start = int(self.lay[slot])
+        return self.vec[start : start + size].reshape(shape)
+
+
+def run_compiled(
+    model: mujoco.MjModel,
+    qpos_index: np.ndarray,
+    qvel_index: np.ndarray,
+    joint_ids: np.ndarray,
+    controller: CompositeLearningController,
+    theta_true: np.ndarray,
+    q0: np.ndarray,
+    qd0: np.ndarray,
+    sim: SimulationConfig,
+    bounds: DivergenceConfig,
+    specs: list[SignalSpec],
+    progress: Callable[[float], None] | None = None,
+    events: dict[str, float] | None = None,
+    scenario: ScenarioHooks | None = None,
+) -> ClosedLoopResult:
+    """:func:`arm_clac.simulation.run_closed_loop` with compiled kernels (same arguments)."""
+    from arm_clac.simulation import (
+        ClosedLoopResult,
+        Divergence,
+        allocate_records,
+        start_plant,
+        switched_plant,
+    )
+
+    m, d = start_plant(model, qpos_index, qvel_index, q0, qd0, sim)
+    forward_first = sim.substeps > 1 or sim.integrator == "RK4"
+    n_steps = sim.n_steps
+    buf, points = allocate_records(sim, specs, len(joint_ids))
+    anchors, site, tool_body = joint_ids, m.nsite - 1, m.nbody - 1
+    lre, law, cfg = controller.estimator, controller.law, controller.config
+    n, p = len(q0), len(theta_true)
+    terms = controller.regressor.paper_terms()
+    ni = terms.n_inertial if terms is not None else 0
+    lay_obj = Layout(n, p, 2 * n + len(anchors), ni)
+    vec, lay = lay_obj.vec, lay_obj.lay
+    variant = _VARIANTS[type(lre)]
+    lay[K.L_VARIANT] = K.VARIANT_CODES[variant]
+    lay[K.L_SEMI] = int(law.config.discretisation == "semi-implicit")
+    switch = scenario.plant_switch if scenario is not None else None
+    noise = scenario.sensor_noise if scenario is not None else None
+    disturbance = scenario.disturbance if scenario is not None else None
+    lay[K.L_NOISE] = int(noise is not None)
+    lay[K.L_NA] = len(anchors)
+    base = K.LAY_FIXED
+    lay[K.L_QIDX], lay[K.L_VIDX], lay[K.L_ANCHORS] = base, base + n, base + 2 * n
+    lay[base : base + n] = qpos_index
+    lay[base + n : base + 2 * n] = qvel_index
+    lay[base + 2 * n :] = anchors
+    for slot, name in (
+        (K.C_Q, "q"),
+        (K.C_QR, "q_ref"),
+        (K.C_E, "error"),
+        (K.C_TAU, "tau"),
+        (K.C_HH, "H_hat"),
+        (K.C_H, "H"),
+        (K.C_TH, "theta_hat"),
+        (K.C_EIG, "eigenvalues"),
+        (K.C_RANK, "rank"),
+        (K.C_PERR, "param_error"),
+    ):
+        lay[slot] = buf.columns[name]
+    # State: the Python objects' initial values.
+    view = lay_obj.view
+    q, qd, qdd = view(K.O_Q, n), view(K.O_QD, n), view(K.O_QDD, n)
+    q_r, qd_r, qdd_r = view(K.O_QR, n), view(K.O_QDR, n), view(K.O_QDDR, n)
+    v, vd, tau = view(K.O_V, n), view(K.O_VD, n), view(K.O_TAU, n)
+    view(K.O_KQ, n)[:] = cfg.k_q
+    theta, tht = view(K.O_TH, p), view(K.O_THT, p)
+    theta[:] = law.theta_hat
+    tht[:] = theta_true
+    z, w = view(K.O_Z, p), view(K.O_W, (p, p))
+    z[:], w[:] = lre.Z, lre.W
+    lam, veig, mask = view(K.O_LAM, p), view(K.O_V_EIG, (p, p)), view(K.O_MASK, p)
+    lam[:], veig[:], mask[:] = lre.eigenvalues, lre.eigenvectors, lre.unexcited_mask
+    phif, tauf = view(K.O_PHIF, (p, n)), view(K.O_TAUF, n)
+    phif[:] = controller.regressor_filter.value
+    tauf[:] = controller.torque_filter.value
+    view(K.O_GROWTH, 1)[0] = controller.max_step_growth
+    if terms is not None:
+        view(K.O_STACK, terms.stack_call.shape)[:] = terms.stack_call
+        view(K.O_STACKF, terms.stack_full.shape)[:] = terms.stack_full
+    w1, w2 = view(K.O_W1, n), view(K.O_W2, n)
+    ist = np.array([lre.rank, lre.steps], dtype=np.int64)
+    par = np.zeros(K.N_PAR)
+    par[K.P_DT], par[K.P_KF] = sim.dt, cfg.k_f
+    par[K.P_TRACK_GAIN] = controller._tracking_gain
+    par[K.P_COMPOSITE], par[K.P_MU] = law._composite_gain, law.config.mu
+    par[K.P_SEMI_SCALE] = law.dt * law._composite_gain
+    par[K.P_DECAY_REG] = controller.regressor_filter.decay
+    par[K.P_DECAY_TAU] = controller.torque_filter.decay
+    par[K.P_SMIN] = lre.config.sigma_min
+    par[K.P_INV_BAND] = getattr(lre, "_inv_band", 0.0)
+    par[K.P_KEEP] = getattr(lre, "_keep", 1.0)
+    par[K.P_RANK_THRESHOLD] = lre.config.rank_threshold
+    tau_bound2 = bounds.torque_bound**2
+    par[K.P_EST_BOUND2] = bounds.estimate_bound**2
+    par[K.P_VEL_BOUND2] = bounds.velocity_bound**2
+    switch_step = switch.step if switch is not None else -1
+    rec_q = buf["q"]
+    rec_theta = buf["theta_true"] if switch is not None else None
+    rec_qm = buf["q_measured"] if noise is not None else rec_q
+    rec_dist = buf["disturbance"] if disturbance is not None else None
+    theta_now = np.array(theta_true, dtype=float)
+    lay[K.L_BAD : K.L_BAD + 3] = (
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+    )
+    warnings = d.warning.number
+    messages = {
+        K.THETA_BOUND: f"‖θ̂‖ beyond {bounds.estimate_bound:g} or not finite",
+        K.W_NOT_FINITE: "excitation matrix not finite",
+        K.VELOCITY_BOUND: f"‖q̇‖ beyond {bounds.velocity_bound:g}",
+        K.PLANT_UNSTABLE: "MuJoCo instability warning (bad qacc/qpos/qvel)",
+    }
+    divergence: Divergence | None = None
+    report_every = max(1, n_steps // 100)
+    xanchor = d.xanchor
+    tool, tool_index = (d.site_xpos, site) if site >= 0 else (d.xpos, tool_body)
+    qpos, qvel, qacc, qfrc_actuator, ctrl = d.qpos, d.qvel, d.qacc, d.qfrc_actuator, d.ctrl
+    block = buf.block
+    regressor, regressor_full = controller.regressor, controller.regressor.full
+    reference = controller.reference.evaluate
+    errors, command, learn, step = K.errors, K.command, K.learn, mujoco.mj_step
+    command_paper, learn_paper = K.command_paper, K.learn_paper
+    pin_regressor = pin.computeJointTorqueRegressor
+    zeros = np.zeros(n)
+    if terms is not None:
+        pm0, pd0, pm, pd = terms.model0, terms.data0, terms.model, terms.data
+    read = noise is None
+    t_next = 0.0
+    start = time.perf_counter()
+    k = 0
+    for k in range(n_steps + 1):
+        if k == switch_step and switch is not None:
+            m, d, site, tool_body = switched_plant(m, d, switch, sim, site, tool_body)
+            warnings, xanchor = d.warning.number, d.xanchor
+            tool, tool_index = (d.site_xpos, site) if site >= 0 else (d.xpos, tool_body)
+            qpos, qvel, qacc, qfrc_actuator, ctrl = (
+                d.qpos,
+                d.qvel,
+                d.qacc,
+                d.qfrc_actuator,
+                d.ctrl,
+            )
+            theta_now = np.array(switch.theta_true, dtype=float)
+            tht[:] = theta_now
+        t = t_next
+        if not read and noise is not None:
+            q[:] = qpos[qpos_index]
+            qd[:] = qvel[qvel_index]
+            rec_q[k] = q
+            noise.measure(k, q, qd)
+            rec_qm[k] = q
+        reference(t, q_r, qd_r, qdd_r)
+        errors(vec, par, lay, qpos, qvel, read)
+        if rec_theta is not None:
+            rec_theta[k] = theta_now
+        if rec_dist is not None and disturbance is not None:
+            rec_dist[k] = disturbance.at(k)
+        if terms is None:
+            y = regressor(q, qd, v, vd)
+            tau_ok = command(
+                vec, lay, ist, y, k, block, points, xanchor, tool, tool_index, tau_bound2
+            )
+        else:
+            r0 = pin_regressor(pm, pd, q, zeros, zeros)
+            tau_ok = command_paper(
+                vec,
+                lay,
+                ist,
+                pin_regressor(pm0, pd0, q, w1, vd),
+                r0,
+                pin_regressor(pm0, pd0, q, w2, zeros),
+                k,
+                block,
+                points,
+                xanchor,
+                tool,
+                tool_index,
+                tau_bound2,
+            )
+        if k == n_steps:
+            break
+        if not tau_ok:
+            divergence = Divergence(t, f"‖τ‖ beyond {bounds.torque_bound:g} or not finite")
+            break
+        ctrl[:] = tau
+        if rec_dist is not None:
+            d.qfrc_applied[qvel_index] = rec_dist[k]
+        if forward_first:
+            mujoco.mj_forward(m, d)
+            qdd[:] = qacc[qvel_index]
+            applied = d.qfrc_actuator.copy()  # read before the substeps move on
+            for _ in range(sim.substeps):
+                step(m, d)
+        else:
+            step(m, d)
+            qdd[:] = qacc[qvel_index]
+            applied = qfrc_actuator
+        if noise is not None:
+            noise.measure_acceleration(k, qdd)
+        t_next = round((k + 1) * sim.dt, 12)
+        if terms is None:
+            status = learn(vec, par, lay, ist, regressor_full(q, qd, qdd), applied, qvel, warnings)
+        else:
+            r3 = pin_regressor(pm0, pd0, q, qd, qdd)
+            status = learn_paper(vec, par, lay, ist, r3, applied, qvel, warnings)
+        if status:
+            divergence = Divergence(t_next, messages[status])
+            break
+        if progress is not None and k % report_every == 0:
+            progress(k / n_steps)
+    wall = time.perf_counter() - start
+    if progress is not None:
+        progress(1.0)
+    _write_back(controller, lay_obj, ist)
+    n_samples = k + 1
+    reached = (n_samples - 1) * sim.dt
+    trace = buf.finish(n_samples, {k: v for k, v in (events or {}).items() if v <= reached})
+    return ClosedLoopResult(trace, points[:n_samples].copy(), divergence, wall, "compiled")
+
+
+def _write_back(controller: CompositeLearningController, lay: Layout, ist: np.ndarray) -> None:
+    """Give the controller's objects the final state of the compiled run."""
+    n, p = lay.n, lay.p
+    lre, law = controller.estimator, controller.law
+    law.theta_hat[:] = lay.view(K.O_TH, p)
+    lre._Z[:] = lay.view(K.O_Z, p)
+    lre._W[:] = lay.view(K.O_W, (p, p))
+    lre.eigenvalues = lay.view(K.O_LAM, p).copy()
+    lre.eigenvectors = lay.view(K.O_V_EIG, (p, p)).copy()
+    lre._unexcited_mask = lay.view(K.O_MASK, p).copy()
+    lre.rank, lre.steps = int(ist[K.I_RANK]), int(ist[K.I_STEPS])
+    if isinstance(lre, SpectralForgetting):
+        lre.forgetting_rates = lay.view(K.O_BETA, p).copy()
+    controller.regressor_filter.value[:] = lay.view(K.O_PHIF, (p, n))
+    controller.torque_filter.value[:] = lay.view(K.O_TAUF, n)
+    controller.max_step_growth = float(lay.view(K.O_GROWTH, 1)[0])
+    controller.Y = lay.view(K.O_Y, (n, p)).copy()
+    controller.tau[:] = lay.view(K.O_TAU, n)
+    for name in ("e", "ed", "ef", "v", "vd"):
+        slot = {"e": K.O_E, "ed": K.O_ED, "ef": K.O_EF, "v": K.O_V, "vd": K.O_VD}[name]
+        getattr(controller.errors, name)[:] = lay.view(slot, n)
+    controller.q_r[:] = lay.view(K.O_QR, n)
+    controller.qd_r[:] = lay.view(K.O_QDR, n)
+    controller.qdd_r[:] = lay.view(K.O_QDDR, n)

@@ -1,0 +1,691 @@
+"""Compiled (Numba) kernels of one control period, bit for bit the reference arithmetic.
+
+The reference implementation of a control period is the readable one:
+:class:`~arm_clac.controller.CompositeLearningController`, the estimators in
+:mod:`arm_clac.estimators` and :class:`~arm_clac.adaptive_law.CompositeAdaptiveLaw`. Each of
+its ~100 NumPy calls on 2–50 element arrays costs 0.3–1 µs of interpreter overhead, several
+times the arithmetic. The kernels below do the same work in three compiled calls per period
+(:mod:`arm_clac.compiled_loop` drives them):
+
+* :func:`errors` — e, ė, e_f, v, v̇ (controller);
+* :func:`command` — τ = −k_q e_f + Y θ̂ and the recorded row of sample k;
+* :func:`learn` — the composite law, the regression filters, the LRE step (forgetting of the
+  ``none`` / ``uniform`` / ``spectral`` variants, the single ``eigh``, rank) and the
+  divergence checks.
+
+**Bit-identity.** Every operation is the reference's, in the reference's order: element-wise
+arithmetic is IEEE (no ``fastmath``, no contraction into FMA), and every product that NumPy
+hands to BLAS/LAPACK (``@``, ``eigh``, ``eigvalsh``) is handed by Numba to the same routines
+(SciPy's OpenBLAS build; ``tests/test_compiled_loop.py`` checks the results are identical,
+and so does the bit-identity test of ``metrics.json``). Python's ``math.hypot`` is not the C
+library's: :func:`py_hypot` is CPython's algorithm (correctly rounded in practice), checked
+against ``math.hypot`` by :func:`hypot_matches_python` before the compiled loop is used.
+Python's ``min``/``max`` and NumPy's ``minimum``/``maximum`` differ on NaN; each is mirrored
+where the reference uses it.
+
+The state lives in one float64 vector ``vec`` sliced by the offsets in ``lay`` (one
+argument instead of thirty: a Numba call costs ~0.1 µs per argument).
+"""
+
+from __future__ import annotations
+
+import math
+
+import llvmlite.binding as llvm
+import numpy as np
+from numba import njit, types
+from numba.extending import get_cython_function_address
+
+# BLAS dsyrk (Fortran interface) from SciPy, bound by symbol name so that the kernels
+# calling it can be cached on disk (a ctypes pointer cannot).
+llvm.add_symbol("arm_clac_dsyrk", get_cython_function_address("scipy.linalg.cython_blas", "dsyrk"))
+_dsyrk = types.ExternalFunction("arm_clac_dsyrk", types.void(*(types.voidptr,) * 10))
+
+# -- layout of `lay` (int64): constants -----------------------------------------------------
+L_N, L_P, L_VARIANT, L_SEMI, L_NOISE, L_NA = 0, 1, 2, 3, 4, 5
+# offsets into vec
+(
+    O_Q,
+    O_QD,
+    O_QR,
+    O_QDR,
+    O_QDDR,
+    O_E,
+    O_ED,
+    O_EF,
+    O_V,
+    O_VD,
+    O_TAU,
+    O_QDD,
+    O_APPLIED,
+    O_KQ,
+    O_TAUF,
+    O_TAUREC,
+) = range(6, 22)
+(
+    O_TH,
+    O_THT,
+    O_Z,
+    O_LAM,
+    O_MASK,
+    O_TRACK,
+    O_BETA,
+    O_TMPV,
+    O_TMPV2,
+    O_TMPV3,
+    O_TMPV4,
+    O_TMPV5,
+) = range(22, 34)
+O_W, O_V_EIG, O_TMPM, O_TMPM2, O_Y, O_PHIF, O_GROWTH = range(34, 41)
+# record columns (into the trace block)
+C_Q, C_QR, C_E, C_TAU, C_HH, C_H, C_TH, C_EIG, C_RANK, C_PERR = range(41, 51)
+L_QIDX, L_VIDX, L_ANCHORS = 51, 52, 53  # starts of the index lists (n, n, na entries)
+L_BAD = 54  # 3 MuJoCo warning codes that mean an unstable plant
+# the `paper` regressor assembled in the kernels (Regressor.paper_terms)
+O_W1, O_W2, O_ROWS, O_ROWSF, O_STACK, O_STACKF, O_YFULL = range(57, 64)
+L_NI = 64  # inertial columns of one Pinocchio regressor (10 per body)
+LAY_FIXED = 65
+# -- `par` (float64) --------------------------------------------------------------------------
+(
+    P_DT,
+    P_KF,
+    P_TRACK_GAIN,
+    P_COMPOSITE,
+    P_MU,
+    P_DECAY_REG,
+    P_DECAY_TAU,
+    P_SMIN,
+    P_INV_BAND,
+    P_KEEP,
+    P_RANK_THRESHOLD,
+    P_TAU_BOUND2,
+    P_EST_BOUND2,
+    P_VEL_BOUND2,
+    P_SEMI_SCALE,
+) = range(15)
+N_PAR = 15
+# -- `ist` (int64, mutable) -----------------------------------------------------------------
+I_RANK, I_STEPS = 0, 1
+# variants
+VARIANT_CODES = {"none": 0, "uniform": 1, "spectral": 2}
+# learn() status
+OK, THETA_BOUND, W_NOT_FINITE, VELOCITY_BOUND, PLANT_UNSTABLE = 0, 1, 2, 3, 4
+
+_T27 = 134217729.0  # 2**27 + 1, Dekker's split constant
+
+
+@njit(cache=True)
+def _py_max(a: float, b: float) -> float:
+    """Python's ``max(a, b)``: ``b`` only if ``b > a`` (so a NaN ``a`` is returned)."""
+    return b if b > a else a
+
+
+@njit(cache=True)
+def _py_min(a: float, b: float) -> float:
+    """Python's ``min(a, b)``: ``b`` only if ``b < a``."""
+    return b if b < a else a
+
+
+@njit(cache=True)
+def _np_maximum(a: float, b: float) -> float:
+    """NumPy's ``maximum``: NaN if either is NaN."""
+    if a != a:
+        return a
+    if b != b:
+        return b
+    return a if a >= b else b
+
+
+@njit(cache=True)
+def _np_minimum(a: float, b: float) -> float:
+    """NumPy's ``minimum``: NaN if either is NaN."""
+    if a != a:
+        return a
+    if b != b:
+        return b
+    return a if a <= b else b
+
+
+@njit(cache=True)
+def py_hypot(x: float, y: float) -> float:
+    """``math.hypot(x, y)`` exactly as CPython 3.10–3.11 compute it (``vector_norm``).
+
+    ``√(x² + y²)`` scaled to [0.5, 1), with the squares split à la Dekker and summed with
+    error compensation, then one Newton correction. The C library's ``hypot`` differs from
+    it in ~0.1 % of the last bits.
+    """
+    ax, ay = abs(x), abs(y)
+    if ax != ax or ay != ay:
+        if math.isinf(ax) or math.isinf(ay):
+            return math.inf
+        return math.nan
+    mx = ax if ax > ay else ay
+    if math.isinf(mx):
+        return mx
+    if mx == 0.0:
+        return mx
+    _, max_e = math.frexp(mx)
+    csum, frac1, frac2, frac3 = 1.0, 0.0, 0.0, 0.0
+    if max_e >= -1023:
+        scale = math.ldexp(1.0, -max_e)
+        for i in range(2):
+            v = ax if i == 0 else ay
+            v *= scale
+            t = v * _T27
+            hi = t - (t - v)
+            lo = v - hi
+            s = hi * hi
+            old = csum
+            csum += s
+            frac1 += (old - csum) + s
+            s = 2.0 * hi * lo
+            old = csum
+            csum += s
+            frac2 += (old - csum) + s
+            frac3 += lo * lo
+        h = math.sqrt(csum - 1.0 + (frac1 + frac2 + frac3))
+        t = h * _T27
+        hi = t - (t - h)
+        lo = h - hi
+        s = -hi * hi
+        old = csum
+        csum += s
+        frac1 += (old - csum) + s
+        s = -2.0 * hi * lo
+        old = csum
+        csum += s
+        frac2 += (old - csum) + s
+        s = -lo * lo
+        old = csum
+        csum += s
+        frac3 += (old - csum) + s
+        s = csum - 1.0 + (frac1 + frac2 + frac3)
+        return (h + s / (2.0 * h)) / scale
+    for i in range(2):
+        v = (ax if i == 0 else ay) / mx
+        v = v * v
+        old = csum
+        csum += v
+        frac1 += (old - csum) + v
+    return mx * math.sqrt(csum - 1.0 + frac1)
+
+
+def hypot_matches_python(samples: int = 20000, seed: int = 0) -> bool:
+    """True when :func:`py_hypot` equals ``math.hypot`` bit for bit on random and edge inputs."""
+    rng = np.random.default_rng(seed)
+    xs = rng.standard_normal(samples) * 10.0 ** rng.integers(-8, 8, samples)
+    ys = rng.standard_normal(samples) * 10.0 ** rng.integers(-8, 8, samples)
+    edge = [0.0, -0.0, 1e-310, 5e-324, 1e308, 1.0, 3.0, 4.0, math.inf, -math.inf, math.nan]
+    pairs = [(float(a), float(b)) for a, b in zip(xs, ys, strict=True)]
+    pairs += [(a, b) for a in edge for b in edge]
+    for a, b in pairs:
+        ref, got = math.hypot(a, b), py_hypot(a, b)
+        if not (ref == got or (ref != ref and got != got)):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _syrk(a: np.ndarray, out: np.ndarray, transpose: bool) -> None:
+    """``out = a @ a.T`` (or ``a.T @ a``) as NumPy computes it for a C-contiguous ``a``.
+
+    NumPy recognises ``a @ a.T`` and calls BLAS ``dsyrk`` for the upper triangle (row
+    major), then mirrors it; a general product (``dgemm``) can differ in the last bit. The
+    same ``dsyrk`` is called here through SciPy's BLAS (row-major upper = column-major
+    lower, with the transposition flipped), and mirrored the same way.
+    """
+    rows, cols = a.shape
+    size, inner = (cols, rows) if transpose else (rows, cols)
+    flags = np.array([ord("L"), ord("N") if transpose else ord("T")], dtype=np.uint8)
+    dims = np.array([size, inner, cols], dtype=np.int32)
+    scalars = np.array([1.0, 0.0])
+    _dsyrk(  # type: ignore[call-overload]  # a Numba external function
+        flags[0:].ctypes,
+        flags[1:].ctypes,
+        dims[0:].ctypes,
+        dims[1:].ctypes,
+        scalars[0:].ctypes,
+        a.ctypes,
+        dims[2:].ctypes,
+        scalars[1:].ctypes,
+        out.ctypes,
+        dims[0:].ctypes,
+    )
+    for i in range(size):
+        for j in range(i + 1, size):
+            out[j, i] = out[i, j]
+
+
+@njit(cache=True)
+def _symmetric3_max_eigenvalue(a: np.ndarray) -> float:
+    """:func:`arm_clac.estimators.base._symmetric3_max_eigenvalue`, same operations."""
+    a00, a01, a02 = a[0, 0], a[0, 1], a[0, 2]
+    a11, a12, a22 = a[1, 1], a[1, 2], a[2, 2]
+    off = a01 * a01 + a02 * a02 + a12 * a12
+    q = (a00 + a11 + a22) / 3.0
+    d0, d1, d2 = a00 - q, a11 - q, a22 - q
+    p2 = d0 * d0 + d1 * d1 + d2 * d2 + 2.0 * off
+    if p2 <= 1e-300 or off <= 1e-32 * p2:
+        return _py_max(_py_max(a00, a11), a22)
+    p = math.sqrt(p2 / 6.0)
+    det = d0 * (d1 * d2 - a12 * a12) - a01 * (a01 * d2 - a12 * a02) + a02 * (a01 * a12 - d1 * a02)
+    r = _py_min(1.0, _py_max(-1.0, det / (2.0 * p * p * p)))
+    return q + 2.0 * p * math.cos(math.acos(r) / 3.0)
+
+
+@njit(cache=True)
+def gram_max_eigenvalue(phi: np.ndarray) -> float:
+    """:func:`arm_clac.estimators.base.regressor_gram_max_eigenvalue` of a (p, m) Φ."""
+    p, m = phi.shape
+    if m == 1:  # NumPy's (1, p) @ (p, 1) is a dot product
+        column = phi[:, 0].copy()
+        return np.dot(column, column)
+    size = min(p, m)
+    gram = np.empty((size, size))
+    _syrk(phi, gram, m <= p)
+    if size == 1:
+        return gram[0, 0]
+    if size == 2:
+        a, b, c = gram[0, 0], gram[0, 1], gram[1, 1]
+        return 0.5 * (a + c) + py_hypot(0.5 * (a - c), b)
+    if size == 3:
+        return _symmetric3_max_eigenvalue(gram)
+    return np.linalg.eigvalsh(gram)[-1]
+
+
+@njit(cache=True)
+def eigh(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``numpy.linalg.eigh(w)`` through the same LAPACK routine (for the bench's floor)."""
+    return np.linalg.eigh(w)
+
+
+@njit(cache=True)
+def errors(
+    vec: np.ndarray,
+    par: np.ndarray,
+    lay: np.ndarray,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    read: bool,
+) -> None:
+    """Read q, q̇ from the plant (if ``read``) and compute e, ė, e_f, v, v̇ in ``vec``.
+
+    ``e = q − q_r``, ``ė = q̇ − q̇_r``, ``e_f = e k_f + ė``, ``v = −k_f e + q̇_r``,
+    ``v̇ = −k_f ė + q̈_r`` (:meth:`arm_clac.controller.ErrorSignals.update`), and the
+    ``paper`` regressor's ``w1 = (q̇ + v)/2``, ``w2 = w1 − v``.
+    """
+    n = lay[L_N]
+    kf = par[P_KF]
+    q, qd = vec[lay[O_Q] : lay[O_Q] + n], vec[lay[O_QD] : lay[O_QD] + n]
+    if read:
+        qi, vi = lay[L_QIDX], lay[L_VIDX]
+        for i in range(n):
+            q[i] = qpos[lay[qi + i]]
+            qd[i] = qvel[lay[vi + i]]
+    qr, qdr = vec[lay[O_QR] :], vec[lay[O_QDR] :]
+    qddr = vec[lay[O_QDDR] :]
+    e, ed, ef = vec[lay[O_E] :], vec[lay[O_ED] :], vec[lay[O_EF] :]
+    v, vd = vec[lay[O_V] :], vec[lay[O_VD] :]
+    w1, w2 = vec[lay[O_W1] :], vec[lay[O_W2] :]
+    for i in range(n):
+        e[i] = q[i] - qr[i]
+        ed[i] = qd[i] - qdr[i]
+        ef[i] = e[i] * kf + ed[i]
+        v[i] = e[i] * -kf + qdr[i]
+        vd[i] = ed[i] * -kf + qddr[i]
+        # the paper regressor's polarised velocities (Regressor.__call__)
+        w1[i] = (qd[i] + v[i]) * 0.5
+        w2[i] = w1[i] - v[i]
+
+
+@njit(cache=True)
+def command(
+    vec: np.ndarray,
+    lay: np.ndarray,
+    ist: np.ndarray,
+    y: np.ndarray,
+    k: int,
+    block: np.ndarray,
+    points: np.ndarray,
+    xanchor: np.ndarray,
+    tool: np.ndarray,
+    tool_index: int,
+    tau_bound2: float,
+) -> bool:
+    """τ = Y θ̂ − k_q e_f into ``vec``, sample k recorded into ``block``/``points``.
+
+    Returns False when ``‖τ‖² ≤ tau_bound2`` fails (too large or not finite).
+    """
+    n, p = lay[L_N], lay[L_P]
+    vec[lay[O_Y] : lay[O_Y] + n * p].reshape((n, p))[:, :] = y
+    return _command(vec, lay, ist, k, block, points, xanchor, tool, tool_index, tau_bound2)
+
+
+@njit(cache=True)
+def command_paper(
+    vec: np.ndarray,
+    lay: np.ndarray,
+    ist: np.ndarray,
+    r1: np.ndarray,
+    r0: np.ndarray,
+    r2: np.ndarray,
+    k: int,
+    block: np.ndarray,
+    points: np.ndarray,
+    xanchor: np.ndarray,
+    tool: np.ndarray,
+    tool_index: int,
+    tau_bound2: float,
+) -> bool:
+    """:func:`command` with the ``paper`` regressor assembled from its Pinocchio terms.
+
+    ``Y = [R_0(q, w1, v̇) | R(q, 0, 0) | R_0(q, w2, 0) | diag(q̇)] @ stack``
+    (:meth:`arm_clac.regressor.Regressor.paper_terms`); ``R(q, 0, 0)`` is kept for
+    :func:`learn_paper` (same q).
+    """
+    n, p, ni = lay[L_N], lay[L_P], lay[L_NI]
+    width = 3 * ni + n
+    rows = vec[lay[O_ROWS] : lay[O_ROWS] + n * width].reshape((n, width))
+    qd = vec[lay[O_QD] :]
+    for i in range(n):
+        for j in range(ni):
+            rows[i, j] = r1[i, j]
+            rows[i, ni + j] = r0[i, j]
+            rows[i, 2 * ni + j] = r2[i, j]
+        rows[i, 3 * ni + i] = qd[i]
+    stack = vec[lay[O_STACK] : lay[O_STACK] + width * p].reshape((width, p))
+    np.dot(rows, stack, vec[lay[O_Y] : lay[O_Y] + n * p].reshape((n, p)))
+    return _command(vec, lay, ist, k, block, points, xanchor, tool, tool_index, tau_bound2)
+
+
+@njit(cache=True)
+def _command(
+    vec: np.ndarray,
+    lay: np.ndarray,
+    ist: np.ndarray,
+    k: int,
+    block: np.ndarray,
+    points: np.ndarray,
+    xanchor: np.ndarray,
+    tool: np.ndarray,
+    tool_index: int,
+    tau_bound2: float,
+) -> bool:
+    """The command and the record of sample k, with Y in its slot of ``vec``."""
+    n, p = lay[L_N], lay[L_P]
+    th = vec[lay[O_TH] : lay[O_TH] + p]
+    tht = vec[lay[O_THT] : lay[O_THT] + p]
+    tau = vec[lay[O_TAU] : lay[O_TAU] + n]
+    ef, kq = vec[lay[O_EF] :], vec[lay[O_KQ] :]
+    y = vec[lay[O_Y] : lay[O_Y] + n * p].reshape((n, p))
+    np.dot(y, th, tau)
+    for i in range(n):
+        tau[i] -= kq[i] * ef[i]
+    # -- record -------------------------------------------------------------------------
+    row = block[k]
+    q, qr, e = vec[lay[O_Q] :], vec[lay[O_QR] :], vec[lay[O_E] :]
+    cq, cqr, ce, ctau = lay[C_Q], lay[C_QR], lay[C_E], lay[C_TAU]
+    chh, ch, cth = lay[C_HH], lay[C_H], lay[C_TH]
+    h = y @ tht
+    for i in range(n):
+        row[cqr + i] = qr[i]
+        if lay[L_NOISE] == 0:
+            row[cq + i] = q[i]
+            row[ce + i] = e[i]
+        else:
+            row[ce + i] = row[cq + i] - qr[i]
+        row[ctau + i] = tau[i]
+        hh = ef[i] * kq[i]
+        hh += tau[i]
+        row[chh + i] = hh
+        row[ch + i] = h[i]
+    lam, mask = vec[lay[O_LAM] :], vec[lay[O_MASK] :]
+    cth, ceig = lay[C_TH], lay[C_EIG]
+    err = vec[lay[O_TMPV] : lay[O_TMPV] + p]
+    for i in range(p):
+        row[cth + i] = th[i]
+        row[ceig + i] = lam[i]
+        err[i] = tht[i] - th[i]
+    rank = ist[I_RANK]
+    row[lay[C_RANK]] = rank
+    total = np.dot(err, err)
+    cp = lay[C_PERR]
+    if rank == p:
+        row[cp], row[cp + 1] = math.sqrt(total), 0.0
+    else:
+        v = vec[lay[O_V_EIG] : lay[O_V_EIG] + p * p].reshape((p, p))
+        proj = vec[lay[O_TMPV2] : lay[O_TMPV2] + p]
+        proj[:] = v.T @ err
+        for i in range(p):
+            proj[i] = mask[i] * proj[i]
+        unexcited = v @ proj
+        u2 = np.dot(unexcited, unexcited)
+        row[cp], row[cp + 1] = math.sqrt(_py_max(total - u2, 0.0)), math.sqrt(u2)
+    na = lay[L_NA]
+    for j in range(na):
+        a = lay[lay[L_ANCHORS] + j]
+        for c in range(3):
+            points[k, j, c] = xanchor[a, c]
+    for c in range(3):
+        points[k, na, c] = tool[tool_index, c]
+    return np.dot(tau, tau) <= tau_bound2
+
+
+@njit(cache=True)
+def _project_unexcited_into(
+    out: np.ndarray, v: np.ndarray, mask: np.ndarray, x: np.ndarray, tmp: np.ndarray
+) -> None:
+    """``out = v @ (mask * (v.T @ x))`` (``LinearRegressionEquation.project_unexcited``)."""
+    np.dot(v.T, x, tmp)
+    for i in range(tmp.shape[0]):
+        tmp[i] = mask[i] * tmp[i]
+    np.dot(v, tmp, out)
+
+
+@njit(cache=True)
+def learn_paper(
+    vec: np.ndarray,
+    par: np.ndarray,
+    lay: np.ndarray,
+    ist: np.ndarray,
+    r3: np.ndarray,
+    qfrc_actuator: np.ndarray,
+    qvel: np.ndarray,
+    warnings: np.ndarray,
+) -> int:
+    """:func:`learn` with ``Y(q, q̇, q̇, q̈) = [R_0(q, q̇, q̈) | R(q, 0, 0) | diag(q̇)] @ stack``.
+
+    ``r3 = R_0(q, q̇, q̈)``; ``R(q, 0, 0)`` is the one :func:`command_paper` stored.
+    """
+    n, p, ni = lay[L_N], lay[L_P], lay[L_NI]
+    width, width_call = 2 * ni + n, 3 * ni + n
+    rows = vec[lay[O_ROWSF] : lay[O_ROWSF] + n * width].reshape((n, width))
+    rows_call = vec[lay[O_ROWS] : lay[O_ROWS] + n * width_call].reshape((n, width_call))
+    qd = vec[lay[O_QD] :]
+    for i in range(n):
+        for j in range(ni):
+            rows[i, j] = r3[i, j]
+            rows[i, ni + j] = rows_call[i, ni + j]
+        rows[i, 2 * ni + i] = qd[i]
+    stack = vec[lay[O_STACKF] : lay[O_STACKF] + width * p].reshape((width, p))
+    yfull = vec[lay[O_YFULL] : lay[O_YFULL] + n * p].reshape((n, p))
+    np.dot(rows, stack, yfull)
+    return learn(vec, par, lay, ist, yfull, qfrc_actuator, qvel, warnings)
+
+
+@njit(cache=True)
+def learn(
+    vec: np.ndarray,
+    par: np.ndarray,
+    lay: np.ndarray,
+    ist: np.ndarray,
+    yfull: np.ndarray,
+    qfrc_actuator: np.ndarray,
+    qvel: np.ndarray,
+    warnings: np.ndarray,
+) -> int:
+    """One period of learning (:meth:`CompositeLearningController.learn`) and the checks.
+
+    First the plant check of the loop (MuJoCo's bad-qpos/qvel/qacc warnings, a non-finite
+    q̈: :data:`PLANT_UNSTABLE`, nothing learnt). Then the θ̂ step (explicit
+    ``θ̂ += dt(tracking + γk_θ(Z − Wθ̂) − μW⊥θ̂)`` or semi-implicit), the filters ``Φ_f``,
+    ``τ_f`` of ``yfull = Y(q, q̇, q̇, q̈)``, the LRE step of the variant with its ``eigh``,
+    and the divergence checks at t_{k+1}. Returns :data:`OK` or the failed check's code.
+    """
+    n, p = lay[L_N], lay[L_P]
+    qdd = vec[lay[O_QDD] : lay[O_QDD] + n]
+    b = L_BAD
+    if warnings[lay[b]] or warnings[lay[b + 1]] or warnings[lay[b + 2]]:
+        return PLANT_UNSTABLE
+    if not math.isfinite(np.dot(qdd, qdd)):
+        return PLANT_UNSTABLE
+    dt = par[P_DT]
+    th = vec[lay[O_TH] : lay[O_TH] + p]
+    z = vec[lay[O_Z] : lay[O_Z] + p]
+    w = vec[lay[O_W] : lay[O_W] + p * p].reshape((p, p))
+    lam = vec[lay[O_LAM] : lay[O_LAM] + p]
+    veig = vec[lay[O_V_EIG] : lay[O_V_EIG] + p * p].reshape((p, p))
+    mask = vec[lay[O_MASK] : lay[O_MASK] + p]
+    track = vec[lay[O_TRACK] : lay[O_TRACK] + p]
+    t1 = vec[lay[O_TMPV] : lay[O_TMPV] + p]
+    t2 = vec[lay[O_TMPV2] : lay[O_TMPV2] + p]
+    t3 = vec[lay[O_TMPV3] : lay[O_TMPV3] + p]
+    t4 = vec[lay[O_TMPV4] : lay[O_TMPV4] + p]
+    t5 = vec[lay[O_TMPV5] : lay[O_TMPV5] + p]
+    tmpm = vec[lay[O_TMPM] : lay[O_TMPM] + p * p].reshape((p, p))
+    tmpm2 = vec[lay[O_TMPM2] : lay[O_TMPM2] + p * p].reshape((p, p))
+    y = vec[lay[O_Y] : lay[O_Y] + n * p].reshape((n, p))
+    ef = vec[lay[O_EF] : lay[O_EF] + n]
+    applied = vec[lay[O_APPLIED] : lay[O_APPLIED] + n]
+    phif = vec[lay[O_PHIF] : lay[O_PHIF] + p * n].reshape((p, n))
+    tauf = vec[lay[O_TAUF] : lay[O_TAUF] + n]
+    vi = lay[L_VIDX]
+    for i in range(n):
+        applied[i] = qfrc_actuator[lay[vi + i]]
+    rank = ist[I_RANK]
+    # -- composite adaptive law (CompositeAdaptiveLaw.step) --------------------------------
+    np.dot(ef, y, track)
+    gain = par[P_TRACK_GAIN]
+    for i in range(p):
+        track[i] *= gain
+    cg, mu = par[P_COMPOSITE], par[P_MU]
+    if lay[L_SEMI] == 0:
+        np.dot(w, th, t2)  # r = Z − W θ̂, then ·γk_θ, + tracking, − μ W⊥ θ̂
+        for i in range(p):
+            t2[i] = z[i] - t2[i]
+            t2[i] *= cg
+            t2[i] += track[i]
+        if rank < p:
+            _project_unexcited_into(t1, veig, mask, th, t3)
+            for i in range(p):
+                t2[i] -= mu * t1[i]
+        for i in range(p):
+            th[i] += dt * t2[i]
+    else:
+        for i in range(p):  # rhs = θ̂ + dt (γk_θ Z + tracking − μ W⊥ θ̂)
+            t2[i] = cg * z[i]
+            t2[i] += track[i]
+        if rank < p:
+            _project_unexcited_into(t1, veig, mask, th, t3)
+            for i in range(p):
+                t2[i] -= mu * t1[i]
+        for i in range(p):
+            t2[i] *= dt
+            t2[i] += th[i]
+        np.dot(veig.T, t2, t3)  # θ̂ = V diag(1/(1 + dt γ k_θ λ)) Vᵀ rhs
+        scale = par[P_SEMI_SCALE]
+        for i in range(p):
+            t3[i] = t3[i] / (1.0 + scale * lam[i])
+        np.dot(veig, t3, th)
+    # -- regression filters (LowPassFilter.update, x ← (x − u)·decay + u) ----------------
+    dr, dtau = par[P_DECAY_REG], par[P_DECAY_TAU]
+    for i in range(p):
+        for j in range(n):
+            u = yfull[j, i]
+            x = phif[i, j] - u
+            x *= dr
+            phif[i, j] = x + u
+    for j in range(n):
+        x = tauf[j] - applied[j]
+        x *= dtau
+        tauf[j] = x + applied[j]
+    flat = vec[lay[O_PHIF] : lay[O_PHIF] + p * n]
+    growth = dt * np.dot(flat, flat)
+    if growth > vec[lay[O_GROWTH]]:
+        vec[lay[O_GROWTH]] = growth
+    # -- LRE step (LinearRegressionEquation._advance) ------------------------------------
+    dz = t1
+    np.dot(phif, tauf, dz)
+    for i in range(p):
+        dz[i] = dt * dz[i]
+    variant = lay[L_VARIANT]
+    beta = vec[lay[O_BETA] : lay[O_BETA] + p]
+    if variant == 1:
+        keep = par[P_KEEP]
+        for i in range(p):
+            z[i] *= keep
+            for j in range(p):
+                w[i, j] *= keep
+    elif variant == 2:
+        smin = par[P_SMIN]
+        if lam[p - 1] <= smin:
+            beta[:] = 0.0
+        else:
+            gram_max = gram_max_eigenvalue(phif)
+            dec, ratio = t4, t5
+            for i in range(p):
+                excess = _np_maximum(lam[i] - smin, 0.0)
+                bi = _np_minimum(excess * par[P_INV_BAND], 1.0)
+                bi *= gram_max
+                beta[i] = bi
+                dec[i] = _np_minimum(dt * bi, excess)
+                ratio[i] = dec[i] / _np_maximum(lam[i], smin)
+            for i in range(p):  # W −= (V diag(d)) Vᵀ
+                for j in range(p):
+                    tmpm2[i, j] = veig[i, j] * dec[j]
+            np.dot(tmpm2, veig.T, tmpm)
+            w -= tmpm
+            np.dot(veig.T, z, t2)  # Z −= V (d/λ · Vᵀ Z)
+            for i in range(p):
+                t2[i] = ratio[i] * t2[i]
+            np.dot(veig, t2, t3)
+            z -= t3
+    _syrk(phif, tmpm, False)
+    for i in range(p):
+        for j in range(p):
+            tmpm[i, j] *= dt
+    w += tmpm
+    for i in range(p):
+        z[i] += dz[i]
+    for i in range(p):
+        for j in range(p):
+            tmpm[i, j] = w[i, j] + w[j, i]
+    for i in range(p):
+        for j in range(p):
+            w[i, j] = tmpm[i, j] * 0.5
+    ist[I_STEPS] += 1
+    finite = True
+    for i in range(p):
+        for j in range(p):
+            if not math.isfinite(w[i, j]):
+                finite = False
+    if finite:
+        lam_new, v_new = np.linalg.eigh(w)
+        lam[:] = lam_new
+        veig[:, :] = v_new
+    else:  # LAPACK is not called on a non-finite W; the run stops below
+        lam[:] = math.nan
+        veig[:, :] = math.nan
+    n_unexcited = np.searchsorted(lam, par[P_RANK_THRESHOLD])
+    if n_unexcited != p - rank:
+        for i in range(p):
+            mask[i] = 1.0 if i < n_unexcited else 0.0
+    ist[I_RANK] = p - n_unexcited
+    # -- divergence checks (at t_{k+1}) ----------------------------------------------------
+    if not np.dot(th, th) <= par[P_EST_BOUND2]:
+        return THETA_BOUND
+    if not math.isfinite(lam[p - 1]):
+        return W_NOT_FINITE
+    if not np.dot(qvel, qvel) <= par[P_VEL_BOUND2]:
+        return VELOCITY_BOUND
+    return OK
