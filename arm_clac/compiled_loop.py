@@ -231,6 +231,37 @@ def run_compiled(
     if terms is not None:
         pm0, pd0, pm, pd = terms.model0, terms.data0, terms.model, terms.data
     read = noise is None
+    # Load the kernels (from Numba's cache, or compile them) before the clock starts: one
+    # step on copies of the state, so the run itself is untouched.
+    dry_vec, dry_ist, dry_block, dry_points = (
+        vec.copy(),
+        ist.copy(),
+        block[:1].copy(),
+        points[:1].copy(),
+    )
+    errors(dry_vec, par, lay, qpos, qvel, True)
+    if terms is None:
+        y = regressor(q, qd, v, vd)
+        command(dry_vec, lay, dry_ist, y, 0, dry_block, dry_points, xanchor, tool, tool_index, 0.0)
+        learn(dry_vec, par, lay, dry_ist, y, qfrc_actuator, qvel, warnings)
+    else:
+        r0 = pin_regressor(pm, pd, q, zeros, zeros)
+        command_paper(
+            dry_vec,
+            lay,
+            dry_ist,
+            r0,
+            r0,
+            r0,
+            0,
+            dry_block,
+            dry_points,
+            xanchor,
+            tool,
+            tool_index,
+            0.0,
+        )
+        learn_paper(dry_vec, par, lay, dry_ist, r0, qfrc_actuator, qvel, warnings)
     t_next = 0.0
     start = time.perf_counter()
     k = 0

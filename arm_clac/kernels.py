@@ -210,19 +210,26 @@ def py_hypot(x: float, y: float) -> float:
     return mx * math.sqrt(csum - 1.0 + frac1)
 
 
+@njit(cache=True)
+def _py_hypot_all(xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    out = np.empty(xs.shape[0])
+    for i in range(xs.shape[0]):
+        out[i] = py_hypot(xs[i], ys[i])
+    return out
+
+
 def hypot_matches_python(samples: int = 20000, seed: int = 0) -> bool:
     """True when :func:`py_hypot` equals ``math.hypot`` bit for bit on random and edge inputs."""
     rng = np.random.default_rng(seed)
-    xs = rng.standard_normal(samples) * 10.0 ** rng.integers(-8, 8, samples)
-    ys = rng.standard_normal(samples) * 10.0 ** rng.integers(-8, 8, samples)
     edge = [0.0, -0.0, 1e-310, 5e-324, 1e308, 1.0, 3.0, 4.0, math.inf, -math.inf, math.nan]
-    pairs = [(float(a), float(b)) for a, b in zip(xs, ys, strict=True)]
-    pairs += [(a, b) for a in edge for b in edge]
-    for a, b in pairs:
-        ref, got = math.hypot(a, b), py_hypot(a, b)
-        if not (ref == got or (ref != ref and got != got)):
-            return False
-    return True
+    xs = np.concatenate(
+        [rng.standard_normal(samples) * 10.0 ** rng.integers(-8, 8, samples), np.repeat(edge, 11)]
+    )
+    ys = np.concatenate(
+        [rng.standard_normal(samples) * 10.0 ** rng.integers(-8, 8, samples), np.tile(edge, 11)]
+    )
+    ref = np.array([math.hypot(a, b) for a, b in zip(xs.tolist(), ys.tolist(), strict=True)])
+    return bool(np.array_equal(ref, _py_hypot_all(xs, ys), equal_nan=True))
 
 
 @njit(cache=True)

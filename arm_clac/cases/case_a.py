@@ -45,6 +45,7 @@ from arm_clac.simulation import (
     arm_signal_specs,
     run_closed_loop,
 )
+from arm_clac.trace import Trace
 from arm_clac.tuning import Tuning, TuningConfig, joint_limits, tune
 
 RegressorKind = Literal["paper", "base", "standard"]
@@ -394,8 +395,14 @@ def figure_panels(p: int) -> list[Panel]:
     ]
 
 
-def write_outputs(out: Path, setup: ArmSetup, results: dict[str, VariantResult]) -> dict[str, Any]:
-    """Write metrics, resolved config, recording and figures of a comparison into ``out``."""
+def write_outputs(
+    out: Path, setup: ArmSetup, results: dict[str, VariantResult], *, jobs: int = 1
+) -> dict[str, Any]:
+    """Write metrics, resolved config, recording and figures of a comparison into ``out``.
+
+    With ``jobs > 1`` the figures are drawn in forked worker processes while this one
+    writes the recording (the files do not depend on ``jobs``).
+    """
     cfg = setup.config
     name = cfg.experiment
     runs = {v: r.metrics for v, r in results.items()}
@@ -421,6 +428,38 @@ def write_outputs(out: Path, setup: ArmSetup, results: dict[str, VariantResult])
     )
     (out / "config.toml").write_text(dump_toml(to_mapping(cfg)))
     traces = {v: r.result.trace for v, r in results.items()}
+    figures: list[tuple[Callable[..., None], tuple[Any, ...]]] = []
+    if cfg.output.figures:
+        p = len(setup.theta_true)
+        panels = figure_panels(p) + (setup.scenario.figure_panels() if setup.scenario else [])
+        for v, trace in traces.items():
+            figures.append((plot_run, (out / f"{name}_{v}.png", trace, panels, f"{name}: {v}")))
+        figures.append((plot_comparison, (out / f"{name}_eigenvalues.png", traces, "eigenvalues")))
+    pool = None
+    if jobs > 1 and len(figures) > 1 and "fork" in mp.get_all_start_methods():
+        pool = ProcessPoolExecutor(
+            max_workers=min(jobs, len(figures)), mp_context=mp.get_context("fork")
+        )
+    try:
+        pending = [pool.submit(f, *args) for f, args in figures] if pool is not None else []
+        _write_recording(out, setup, traces, results)
+        if pool is None:
+            for f, args in figures:
+                f(*args)
+        for future in pending:
+            future.result()
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+    return data
+
+
+def _write_recording(
+    out: Path, setup: ArmSetup, traces: dict[str, Trace], results: dict[str, VariantResult]
+) -> None:
+    """The comparison's ``<experiment>.rrd`` (when ``output.recording``)."""
+    cfg = setup.config
+    name = cfg.experiment
     if cfg.output.recording:
         write_recording(
             out / f"{name}.rrd",
@@ -433,13 +472,6 @@ def write_outputs(out: Path, setup: ArmSetup, results: dict[str, VariantResult])
             else {"theta_true": setup.theta_true},
             pose_rate=cfg.output.pose_rate,
         )
-    if cfg.output.figures:
-        p = len(setup.theta_true)
-        panels = figure_panels(p) + (setup.scenario.figure_panels() if setup.scenario else [])
-        for v, trace in traces.items():
-            plot_run(out / f"{name}_{v}.png", trace, panels, f"{name}: {v}")
-        plot_comparison(out / f"{name}_eigenvalues.png", traces, "eigenvalues")
-    return data
 
 
 class Progress:
@@ -540,7 +572,7 @@ def run_comparison(
     check_output_dir(out, overwrite)
     with staged_output(out, overwrite) as stage:
         results = run_variants(setup, jobs=jobs, progress=progress)
-        data = write_outputs(stage, setup, results)
+        data = write_outputs(stage, setup, results, jobs=jobs)
     return data, format_table({v: r.metrics for v, r in results.items()})
 
 

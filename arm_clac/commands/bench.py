@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 
-from arm_clac.bench import format_bench, run_bench
 from arm_clac.cases.case_a import load_config, with_overrides
 from arm_clac.errors import ConfigError
 from arm_clac.paths import experiment
@@ -41,6 +40,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark and print its table (or JSON)."""
+    from arm_clac.bench import format_bench, run_bench  # compiled kernels: load on use
+
     changes: dict[str, object] = {}
     if args.duration is not None:
         if not args.duration > 0:
