@@ -37,6 +37,9 @@ if TYPE_CHECKING:
     from arm_clac.simulation import ClosedLoopResult, DivergenceConfig, SimulationConfig
     from arm_clac.trace import SignalSpec
 
+REFERENCE_CHUNK = 1000
+"""Periods of the reference evaluated at once when it has ``evaluate_many``."""
+
 _VARIANTS = {NoForgetting: "none", UniformForgetting: "uniform", SpectralForgetting: "spectral"}
 
 
@@ -132,9 +135,11 @@ def run_compiled(
     anchors, site, tool_body = joint_ids, m.nsite - 1, m.nbody - 1
     lre, law, cfg = controller.estimator, controller.law, controller.config
     n, p = len(q0), len(theta_true)
-    terms = controller.regressor.paper_terms()
-    ni = terms.n_inertial if terms is not None else 0
-    lay_obj = Layout(n, p, 2 * n + len(anchors), ni)
+    paper = controller.regressor.paper_terms()
+    columns = controller.regressor.column_terms() if paper is None else None
+    ni = paper.n_inertial if paper is not None else 0
+    n_cols = len(columns.columns) if columns is not None else 0
+    lay_obj = Layout(n, p, 2 * n + len(anchors) + n_cols, ni)
     vec, lay = lay_obj.vec, lay_obj.lay
     variant = _VARIANTS[type(lre)]
     lay[K.L_VARIANT] = K.VARIANT_CODES[variant]
@@ -148,7 +153,10 @@ def run_compiled(
     lay[K.L_QIDX], lay[K.L_VIDX], lay[K.L_ANCHORS] = base, base + n, base + 2 * n
     lay[base : base + n] = qpos_index
     lay[base + n : base + 2 * n] = qvel_index
-    lay[base + 2 * n :] = anchors
+    lay[base + 2 * n : base + 2 * n + len(anchors)] = anchors
+    lay[K.L_COLS], lay[K.L_NCOLS] = base + 2 * n + len(anchors), n_cols
+    if columns is not None:
+        lay[base + 2 * n + len(anchors) :] = columns.columns
     for slot, name in (
         (K.C_Q, "q"),
         (K.C_QR, "q_ref"),
@@ -179,9 +187,9 @@ def run_compiled(
     phif[:] = controller.regressor_filter.value
     tauf[:] = controller.torque_filter.value
     view(K.O_GROWTH, 1)[0] = controller.max_step_growth
-    if terms is not None:
-        view(K.O_STACK, terms.stack_call.shape)[:] = terms.stack_call
-        view(K.O_STACKF, terms.stack_full.shape)[:] = terms.stack_full
+    if paper is not None:
+        view(K.O_STACK, paper.stack_call.shape)[:] = paper.stack_call
+        view(K.O_STACKF, paper.stack_full.shape)[:] = paper.stack_full
     w1, w2 = view(K.O_W1, n), view(K.O_W2, n)
     ist = np.array([lre.rank, lre.steps], dtype=np.int64)
     par = np.zeros(K.N_PAR)
@@ -222,46 +230,50 @@ def run_compiled(
     tool, tool_index = (d.site_xpos, site) if site >= 0 else (d.xpos, tool_body)
     qpos, qvel, qacc, qfrc_actuator, ctrl = d.qpos, d.qvel, d.qacc, d.qfrc_actuator, d.ctrl
     block = buf.block
-    regressor, regressor_full = controller.regressor, controller.regressor.full
     reference = controller.reference.evaluate
-    errors, command, learn, step = K.errors, K.command, K.learn, mujoco.mj_step
-    command_paper, learn_paper = K.command_paper, K.learn_paper
+    # A reference that evaluates many times at once is evaluated REFERENCE_CHUNK periods
+    # ahead (same values; constant memory).
+    many = getattr(controller.reference, "evaluate_many", None)
+    chunk_start, chunk = 0, (np.zeros((0, n)),) * 3
+    errors, step = K.errors, mujoco.mj_step
     pin_regressor = pin.computeJointTorqueRegressor
     zeros = np.zeros(n)
-    if terms is not None:
-        pm0, pd0, pm, pd = terms.model0, terms.data0, terms.model, terms.data
     read = noise is None
+
+    # One command and one learning step per period, for the regressor's kind: `paper` and
+    # `standard`/`base` are assembled from Pinocchio's terms in the kernels, anything else
+    # (continuous joints) is the Regressor's own.
+    def command(v_: np.ndarray, i_: np.ndarray, b_: np.ndarray, p_: np.ndarray, k: int) -> bool:
+        pose = (xanchor, tool, tool_index, tau_bound2)
+        if paper is not None:
+            m0, d0, m1, d1 = paper.model0, paper.data0, paper.model, paper.data
+            r1 = pin_regressor(m0, d0, q, w1, vd)
+            r0 = pin_regressor(m1, d1, q, zeros, zeros)
+            r2 = pin_regressor(m0, d0, q, w2, zeros)
+            return K.command_paper(v_, lay, i_, r1, r0, r2, k, b_, p_, *pose)
+        if columns is not None:
+            m2, d2, m1, d1 = columns.model_2g, columns.data_2g, columns.model, columns.data
+            r1, r2 = pin_regressor(m2, d2, q, w1, vd), pin_regressor(m1, d1, q, w2, zeros)
+            return K.command_columns(v_, lay, i_, r1, r2, k, b_, p_, *pose)
+        y = controller.regressor(q, qd, v, vd)
+        return K.command(v_, lay, i_, y, k, b_, p_, *pose)
+
+    def learn(v_: np.ndarray, i_: np.ndarray, applied: np.ndarray) -> int:
+        if paper is not None:
+            r = pin_regressor(paper.model0, paper.data0, q, qd, qdd)
+            return K.learn_paper(v_, par, lay, i_, r, applied, qvel, warnings)
+        if columns is not None:
+            r = pin_regressor(columns.model, columns.data, q, qd, qdd)
+            return K.learn_columns(v_, par, lay, i_, r, applied, qvel, warnings)
+        yfull = controller.regressor.full(q, qd, qdd)
+        return K.learn(v_, par, lay, i_, yfull, applied, qvel, warnings)
+
     # Load the kernels (from Numba's cache, or compile them) before the clock starts: one
     # step on copies of the state, so the run itself is untouched.
-    dry_vec, dry_ist, dry_block, dry_points = (
-        vec.copy(),
-        ist.copy(),
-        block[:1].copy(),
-        points[:1].copy(),
-    )
+    dry_vec, dry_ist = vec.copy(), ist.copy()
     errors(dry_vec, par, lay, qpos, qvel, True)
-    if terms is None:
-        y = regressor(q, qd, v, vd)
-        command(dry_vec, lay, dry_ist, y, 0, dry_block, dry_points, xanchor, tool, tool_index, 0.0)
-        learn(dry_vec, par, lay, dry_ist, y, qfrc_actuator, qvel, warnings)
-    else:
-        r0 = pin_regressor(pm, pd, q, zeros, zeros)
-        command_paper(
-            dry_vec,
-            lay,
-            dry_ist,
-            r0,
-            r0,
-            r0,
-            0,
-            dry_block,
-            dry_points,
-            xanchor,
-            tool,
-            tool_index,
-            0.0,
-        )
-        learn_paper(dry_vec, par, lay, dry_ist, r0, qfrc_actuator, qvel, warnings)
+    command(dry_vec, dry_ist, block[:1].copy(), points[:1].copy(), 0)
+    learn(dry_vec, dry_ist, qfrc_actuator)
     t_next = 0.0
     start = time.perf_counter()
     k = 0
@@ -286,34 +298,21 @@ def run_compiled(
             rec_q[k] = q
             noise.measure(k, q, qd)
             rec_qm[k] = q
-        reference(t, q_r, qd_r, qdd_r)
+        if many is None:
+            reference(t, q_r, qd_r, qdd_r)
+        else:
+            j = k - chunk_start
+            if j >= len(chunk[0]):
+                chunk_start, j = k, 0
+                last = min(k + REFERENCE_CHUNK, n_steps + 1)
+                chunk = many([round(i * sim.dt, 12) for i in range(k, last)])
+            q_r[:], qd_r[:], qdd_r[:] = chunk[0][j], chunk[1][j], chunk[2][j]
         errors(vec, par, lay, qpos, qvel, read)
         if rec_theta is not None:
             rec_theta[k] = theta_now
         if rec_dist is not None and disturbance is not None:
             rec_dist[k] = disturbance.at(k)
-        if terms is None:
-            y = regressor(q, qd, v, vd)
-            tau_ok = command(
-                vec, lay, ist, y, k, block, points, xanchor, tool, tool_index, tau_bound2
-            )
-        else:
-            r0 = pin_regressor(pm, pd, q, zeros, zeros)
-            tau_ok = command_paper(
-                vec,
-                lay,
-                ist,
-                pin_regressor(pm0, pd0, q, w1, vd),
-                r0,
-                pin_regressor(pm0, pd0, q, w2, zeros),
-                k,
-                block,
-                points,
-                xanchor,
-                tool,
-                tool_index,
-                tau_bound2,
-            )
+        tau_ok = command(vec, ist, block, points, k)
         if k == n_steps:
             break
         if not tau_ok:
@@ -335,11 +334,7 @@ def run_compiled(
         if noise is not None:
             noise.measure_acceleration(k, qdd)
         t_next = round((k + 1) * sim.dt, 12)
-        if terms is None:
-            status = learn(vec, par, lay, ist, regressor_full(q, qd, qdd), applied, qvel, warnings)
-        else:
-            r3 = pin_regressor(pm0, pd0, q, qd, qdd)
-            status = learn_paper(vec, par, lay, ist, r3, applied, qvel, warnings)
+        status = learn(vec, ist, applied)
         if status:
             divergence = Divergence(t_next, messages[status])
             break

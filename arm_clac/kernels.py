@@ -84,7 +84,8 @@ L_BAD = 54  # 3 MuJoCo warning codes that mean an unstable plant
 # the `paper` regressor assembled in the kernels (Regressor.paper_terms)
 O_W1, O_W2, O_ROWS, O_ROWSF, O_STACK, O_STACKF, O_YFULL = range(57, 64)
 L_NI = 64  # inertial columns of one Pinocchio regressor (10 per body)
-LAY_FIXED = 65
+L_NCOLS, L_COLS = 65, 66  # standard/base regressor: kept columns (count, start in lay)
+LAY_FIXED = 67
 # -- `par` (float64) --------------------------------------------------------------------------
 (
     P_DT,
@@ -406,6 +407,48 @@ def command_paper(
 
 
 @njit(cache=True)
+def command_columns(
+    vec: np.ndarray,
+    lay: np.ndarray,
+    ist: np.ndarray,
+    r1: np.ndarray,
+    r2: np.ndarray,
+    k: int,
+    block: np.ndarray,
+    points: np.ndarray,
+    xanchor: np.ndarray,
+    tool: np.ndarray,
+    tool_index: int,
+    tau_bound2: float,
+) -> bool:
+    """:func:`command` with a ``standard``/``base`` regressor from its Pinocchio terms.
+
+    ``Y = [(r1 − r2)[:, c] | diag(q̇)]`` with ``r1 = R_2g(q, w1, v̇)``, ``r2 = R(q, w2, 0)``
+    (:meth:`arm_clac.regressor.Regressor.column_terms`).
+    """
+    n, p = lay[L_N], lay[L_P]
+    y = vec[lay[O_Y] : lay[O_Y] + n * p].reshape((n, p))
+    _columns_into(y, r1, r2, True, vec[lay[O_QD] :], lay)
+    return _command(vec, lay, ist, k, block, points, xanchor, tool, tool_index, tau_bound2)
+
+
+@njit(cache=True)
+def _columns_into(
+    y: np.ndarray, r1: np.ndarray, r2: np.ndarray, subtract: bool, qd: np.ndarray, lay: np.ndarray
+) -> None:
+    """``y = [(r1 − r2)[:, c] | diag(q̇)]`` (or ``r1[:, c]`` without ``subtract``)."""
+    n, p = y.shape
+    start, count = lay[L_COLS], lay[L_NCOLS]
+    for i in range(n):
+        for j in range(count):
+            c = lay[start + j]
+            y[i, j] = r1[i, c] - r2[i, c] if subtract else r1[i, c]
+        for j in range(count, p):
+            y[i, j] = 0.0
+        y[i, count + i] = qd[i]
+
+
+@njit(cache=True)
 def _command(
     vec: np.ndarray,
     lay: np.ndarray,
@@ -487,6 +530,24 @@ def _project_unexcited_into(
     for i in range(tmp.shape[0]):
         tmp[i] = mask[i] * tmp[i]
     np.dot(v, tmp, out)
+
+
+@njit(cache=True)
+def learn_columns(
+    vec: np.ndarray,
+    par: np.ndarray,
+    lay: np.ndarray,
+    ist: np.ndarray,
+    r: np.ndarray,
+    qfrc_actuator: np.ndarray,
+    qvel: np.ndarray,
+    warnings: np.ndarray,
+) -> int:
+    """:func:`learn` with ``Y(q, q̇, q̇, q̈) = [R(q, q̇, q̈)[:, c] | diag(q̇)]``."""
+    n, p = lay[L_N], lay[L_P]
+    yfull = vec[lay[O_YFULL] : lay[O_YFULL] + n * p].reshape((n, p))
+    _columns_into(yfull, r, r, False, vec[lay[O_QD] :], lay)
+    return learn(vec, par, lay, ist, yfull, qfrc_actuator, qvel, warnings)
 
 
 @njit(cache=True)

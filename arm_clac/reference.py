@@ -94,6 +94,19 @@ class SinusoidReference:
         qd[:] = np.sum(self.amplitude * self.frequency * c, axis=1)
         qdd[:] = -np.sum(self.amplitude * self.frequency**2 * s, axis=1)
 
+    def evaluate_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(T, n) q_r, q̇_r, q̈_r at each of ``times`` [s]: :meth:`evaluate`, vectorised.
+
+        The same operations on a leading time axis (sums over the same contiguous rows),
+        so each row equals what :meth:`evaluate` writes at that time, bit for bit.
+        """
+        arg = self.frequency * np.asarray(times, dtype=float)[:, None, None] + self.phase
+        s, c = np.sin(arg), np.cos(arg)
+        q = self.centre + np.sum(self.amplitude * s, axis=2)
+        qd = np.sum(self.amplitude * self.frequency * c, axis=2)
+        qdd = -np.sum(self.amplitude * self.frequency**2 * s, axis=2)
+        return q, qd, qdd
+
 
 class JointLimits(NamedTuple):
     """What a generic reference must respect, per controlled joint (all (n,) arrays).

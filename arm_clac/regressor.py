@@ -95,6 +95,26 @@ class PaperTerms(NamedTuple):
     n_inertial: int
 
 
+class ColumnTerms(NamedTuple):
+    """What a caller needs to assemble a ``standard`` or ``base`` regressor itself.
+
+    With ``R(q, w, a)`` on ``model`` and ``R_2g`` the same on the 2g-gravity ``model_2g``,
+    ``c = columns`` (the kept inertial columns, ``k`` of them) and ``w1 = (q̇ + v)/2``,
+    ``w2 = w1 − v``::
+
+        Y(q, q̇, v, v̇) = [(R_2g(q, w1, v̇) − R(q, w2, 0))[:, c] | diag(q̇)]
+        Y(q, q̇, q̇, q̈) = [R(q, q̇, q̈)[:, c] | diag(q̇)]
+
+    as :meth:`Regressor.__call__` and :meth:`Regressor.full` compute them.
+    """
+
+    model_2g: Any
+    data_2g: Any
+    model: Any
+    data: Any
+    columns: np.ndarray
+
+
 class Regressor:
     """``Y(q, q̇, v, v̇)`` with ``M v̇ + C(q, q̇) v + D q̇ + g = Y θ`` for one robot.
 
@@ -261,6 +281,14 @@ class Regressor:
             return None
         m0, d0, m, d, _, stack_call = self._paper_call[:6]
         return PaperTerms(m0, d0, m, d, stack_call, self._paper_full[5], self._n_inertial)
+
+    def column_terms(self) -> ColumnTerms | None:
+        """The ``standard``/``base`` regressor's Pinocchio terms (None for ``paper``)."""
+        if self.kind == "paper" or self._convert:
+            return None
+        return ColumnTerms(
+            self._model_2g, self._data_2g, self._model, self._data, self._base_columns.copy()
+        )
 
     def full(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Regressor at ``v = q̇``: ``Y(q, q̇, q̇, q̈) θ = M q̈ + C q̇ + D q̇ + g`` (one call).

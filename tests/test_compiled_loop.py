@@ -214,3 +214,16 @@ def test_gram_products_and_eigenvalue_equal_numpys(p: int, m: int) -> None:
         if m > 1:
             np.testing.assert_array_equal(out, phi.T @ phi)
         assert kernels.gram_max_eigenvalue(phi) == regressor_gram_max_eigenvalue(phi)
+
+
+def test_sinusoid_reference_evaluated_many_at_once_is_the_same() -> None:
+    from arm_clac.commands.compare import default_config
+
+    ref = prepare(default_config(str(asset("three_link_arm.urdf")))).reference()
+    times = [round(k * 0.001, 12) for k in range(5000)]
+    many = ref.evaluate_many(np.array(times))
+    one = np.zeros((3, ref.n))
+    for k, t in enumerate(times):
+        ref.evaluate(t, *one)
+        for row, values in zip(one, many, strict=True):
+            assert np.array_equal(row, values[k]), k
