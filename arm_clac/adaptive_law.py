@@ -114,6 +114,11 @@ class CompositeAdaptiveLaw:
         check_nonnegative("noise_floor", noise_floor)
         self.noise_floor = float(noise_floor)
 
+    @property
+    def composite_gain(self) -> float:
+        """γ k_θ, the factor of the composite term ``Z − W θ̂``."""
+        return self._composite_gain
+
     def direction_weights(self, lre: LinearRegressionEquation) -> np.ndarray:
         """(p,) Remark 7's ``s_k`` per eigenvector of W: 0 where ``λ_k < noise_floor``, else 1."""
         return (lre.eigenvalues >= self.noise_floor).astype(float)

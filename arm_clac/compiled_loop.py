@@ -194,14 +194,15 @@ def run_compiled(
     ist = np.array([lre.rank, lre.steps], dtype=np.int64)
     par = np.zeros(K.N_PAR)
     par[K.P_DT], par[K.P_KF] = sim.dt, cfg.k_f
-    par[K.P_TRACK_GAIN] = controller._tracking_gain
-    par[K.P_COMPOSITE], par[K.P_MU] = law._composite_gain, law.config.mu
-    par[K.P_SEMI_SCALE] = law.dt * law._composite_gain
+    par[K.P_TRACK_GAIN] = controller.tracking_gain
+    par[K.P_COMPOSITE], par[K.P_MU] = law.composite_gain, law.config.mu
+    par[K.P_SEMI_SCALE] = law.dt * law.composite_gain
     par[K.P_DECAY_REG] = controller.regressor_filter.decay
     par[K.P_DECAY_TAU] = controller.torque_filter.decay
     par[K.P_SMIN] = lre.config.sigma_min
-    par[K.P_INV_BAND] = getattr(lre, "_inv_band", 0.0)
-    par[K.P_KEEP] = getattr(lre, "_keep", 1.0)
+    est = lre.config  # the same expressions as the estimators' own constants
+    par[K.P_INV_BAND] = 1.0 / (est.sigma_max - est.sigma_min)  # SpectralForgetting
+    par[K.P_KEEP] = 1.0 - est.forgetting_rate * lre.dt  # UniformForgetting
     par[K.P_RANK_THRESHOLD] = lre.config.rank_threshold
     tau_bound2 = bounds.torque_bound**2
     par[K.P_EST_BOUND2] = bounds.estimate_bound**2
@@ -355,12 +356,13 @@ def _write_back(controller: CompositeLearningController, lay: Layout, ist: np.nd
     n, p = lay.n, lay.p
     lre, law = controller.estimator, controller.law
     law.theta_hat[:] = lay.view(K.O_TH, p)
-    lre._Z[:] = lay.view(K.O_Z, p)
-    lre._W[:] = lay.view(K.O_W, (p, p))
-    lre.eigenvalues = lay.view(K.O_LAM, p).copy()
-    lre.eigenvectors = lay.view(K.O_V_EIG, (p, p)).copy()
-    lre._unexcited_mask = lay.view(K.O_MASK, p).copy()
-    lre.rank, lre.steps = int(ist[K.I_RANK]), int(ist[K.I_STEPS])
+    lre.set_state(
+        lay.view(K.O_W, (p, p)),
+        lay.view(K.O_Z, p),
+        lay.view(K.O_LAM, p),
+        lay.view(K.O_V_EIG, (p, p)),
+        int(ist[K.I_STEPS]),
+    )
     if isinstance(lre, SpectralForgetting):
         lre.forgetting_rates = lay.view(K.O_BETA, p).copy()
     controller.regressor_filter.value[:] = lay.view(K.O_PHIF, (p, n))

@@ -157,6 +157,11 @@ class CompositeLearningController:
         self.max_step_growth = 0.0
 
     @property
+    def tracking_gain(self) -> float:
+        """The factor of ``Yᵀ e_f`` in θ̂': −γ (``stable``) or +γ (``printed``)."""
+        return self._tracking_gain
+
+    @property
     def theta_hat(self) -> np.ndarray:
         """(p,) the current estimate θ̂ (the adaptive law's array)."""
         return self.law.theta_hat

@@ -227,6 +227,35 @@ class LinearRegressionEquation(abc.ABC):
         v = self.eigenvectors
         return v @ ((v.T @ rhs) / (1.0 + scale * self.eigenvalues))
 
+    def set_state(
+        self,
+        w: np.ndarray,
+        z: np.ndarray,
+        eigenvalues: np.ndarray,
+        eigenvectors: np.ndarray,
+        steps: int,
+    ) -> None:
+        """Put the LRE in a state computed elsewhere (e.g. by the compiled loop).
+
+        Args:
+            w: (p, p) symmetric W.
+            z: (p,) Z.
+            eigenvalues: (p,) ascending eigenvalues of ``w`` (its single ``eigh``).
+            eigenvectors: (p, p) the matching eigenvectors (columns).
+            steps: Steps taken.
+        """
+        p = self.n_params
+        self._W[:] = w
+        self._Z[:] = z
+        self.eigenvalues = np.array(eigenvalues, dtype=float).reshape(p)
+        self.eigenvectors = np.array(eigenvectors, dtype=float).reshape(p, p)
+        self.steps = int(steps)
+        n_unexcited = int(np.searchsorted(self.eigenvalues, self.config.rank_threshold))
+        mask = np.zeros(p)
+        mask[:n_unexcited] = 1.0
+        self._unexcited_mask = mask
+        self.rank = p - n_unexcited
+
     # -- stepping ------------------------------------------------------------------------
 
     def step(self, regressor: np.ndarray, output: np.ndarray | float) -> None:
