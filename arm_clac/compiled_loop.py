@@ -49,6 +49,12 @@ def _hypot_matches_python() -> bool:
     return K.hypot_matches_python()
 
 
+@functools.cache
+def _linear_algebra_matches_numpy() -> bool:
+    """The kernels' BLAS/LAPACK round like NumPy's (checked once per process)."""
+    return K.linear_algebra_matches_numpy()
+
+
 def unsupported_reason(controller: CompositeLearningController) -> str | None:
     """Why the compiled loop cannot run this controller (None: it can)."""
     if type(controller.estimator) not in _VARIANTS:
@@ -57,6 +63,8 @@ def unsupported_reason(controller: CompositeLearningController) -> str | None:
         return "Remark 7's noise floor has no compiled kernel"
     if not _hypot_matches_python():
         return "the compiled hypot differs from this Python's math.hypot"
+    if not _linear_algebra_matches_numpy():
+        return "SciPy's BLAS/LAPACK (used by the kernels) rounds differently from NumPy's"
     return None
 
 

@@ -265,6 +265,63 @@ def _syrk(a: np.ndarray, out: np.ndarray, transpose: bool) -> None:
 
 
 @njit(cache=True)
+def _products(
+    a: np.ndarray, b: np.ndarray, x: np.ndarray, phi: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    """The kinds of products the kernels compute, for :func:`linear_algebra_matches_numpy`."""
+    m = a.shape[0]
+    aat, ata = np.empty((m, m)), np.empty((phi.shape[1], phi.shape[1]))
+    _syrk(phi, aat, False)
+    _syrk(phi, ata, True)
+    lam, vec = np.linalg.eigh(b)
+    out = np.empty(m)
+    np.dot(a.T, x, out)
+    return (
+        a @ x,
+        x @ a,
+        out,
+        a @ b.T,
+        np.array([np.dot(x, x)]),
+        aat,
+        ata,
+        lam,
+        vec,
+        np.linalg.eigvalsh(phi.T @ phi),
+    )
+
+
+def linear_algebra_matches_numpy(seed: int = 0) -> bool:
+    """True when the kernels' BLAS/LAPACK products equal NumPy's bit for bit here.
+
+    The kernels call SciPy's BLAS/LAPACK and NumPy calls its own; with the wheels of
+    PyPI both are the same OpenBLAS, but another build of either (MKL, a distribution's
+    BLAS) may round differently. Checked on random inputs of the sizes arms have.
+    """
+    rng = np.random.default_rng(seed)
+    for p in (2, 3, 7, 8, 18, 22, 42, 50):
+        for m in (2, 3, 6, 7):
+            a = rng.standard_normal((p, p))
+            b = a @ a.T
+            x, phi = rng.standard_normal(p), rng.standard_normal((p, m))
+            gram = phi.T @ phi
+            expected = (
+                a @ x,
+                x @ a,
+                a.T @ x,
+                a @ b.T,
+                np.array([x @ x]),
+                phi @ phi.T,
+                gram,
+                *np.linalg.eigh(b),
+                np.linalg.eigvalsh(gram),
+            )
+            got = _products(a, b, x, phi)
+            if not all(np.array_equal(e, g) for e, g in zip(expected, got, strict=True)):
+                return False
+    return True
+
+
+@njit(cache=True)
 def _symmetric3_max_eigenvalue(a: np.ndarray) -> float:
     """:func:`arm_clac.estimators.base._symmetric3_max_eigenvalue`, same operations."""
     a00, a01, a02 = a[0, 0], a[0, 1], a[0, 2]

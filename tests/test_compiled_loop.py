@@ -227,3 +227,20 @@ def test_sinusoid_reference_evaluated_many_at_once_is_the_same() -> None:
         ref.evaluate(t, *one)
         for row, values in zip(one, many, strict=True):
             assert np.array_equal(row, values[k]), k
+
+
+def test_kernels_linear_algebra_is_numpys_here() -> None:
+    assert kernels.linear_algebra_matches_numpy(seed=5)
+
+
+@pytest.mark.parametrize("check", ["_hypot_matches_python", "_linear_algebra_matches_numpy"])
+def test_a_failed_self_check_falls_back_to_the_reference_loop(
+    check: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import arm_clac.compiled_loop as compiled_loop
+
+    monkeypatch.setattr(compiled_loop, check, lambda: False)
+    cfg = with_overrides(load_config(experiment("case_a.toml")), **{"simulation.duration": 0.1})
+    result = run_variant(prepare(cfg), "spectral")
+    assert result.result.loop == "reference"
+    assert result.metrics.extra["loop"] == "reference"
