@@ -2,13 +2,14 @@
 
 :func:`arm_clac.simulation.run_closed_loop` runs this loop when
 ``SimulationConfig.loop = "compiled"`` (the default) and the run is one it covers:
-the ``none``, ``uniform`` and ``spectral`` variants, either discretisation of the law,
-without Remark 7's weights (``noise_floor = 0``). Everything else — the ``periodic``
-variant, a noise floor, ``loop = "reference"`` — runs the reference loop, whose
-arithmetic this one reproduces bit for bit (:mod:`arm_clac.kernels`;
+every registered variant (``none``, ``uniform``, ``spectral``, ``periodic``), either
+discretisation of the law, without Remark 7's weights (``noise_floor = 0``). Everything
+else — a noise floor, a variant class of one's own, ``loop = "reference"``, or a build
+whose BLAS rounds unlike NumPy's (:func:`unsupported_reason`) — runs the reference loop,
+whose arithmetic this one reproduces bit for bit (:mod:`arm_clac.kernels`;
 ``tests/test_compiled_loop.py`` and ``tests/test_golden.py`` check it).
 
-What stays in Python per period: the reference q_r(t), the two Pinocchio regressor calls,
+What stays in Python per period: the reference q_r(t), the Pinocchio regressor calls,
 ``mj_step`` and the scenario hooks, i.e. the same calls in the same order as the reference
 loop. The controller, law, filters, estimator and recording state live in one vector
 (:class:`Layout`); the Python objects (θ̂, Z, W, eigendecomposition, filters) are given
@@ -28,6 +29,7 @@ import pinocchio as pin
 
 from arm_clac import kernels as K
 from arm_clac.estimators.none import NoForgetting
+from arm_clac.estimators.periodic import PeriodicAttenuation
 from arm_clac.estimators.spectral import SpectralForgetting
 from arm_clac.estimators.uniform import UniformForgetting
 
@@ -40,7 +42,12 @@ if TYPE_CHECKING:
 REFERENCE_CHUNK = 1000
 """Periods of the reference evaluated at once when it has ``evaluate_many``."""
 
-_VARIANTS = {NoForgetting: "none", UniformForgetting: "uniform", SpectralForgetting: "spectral"}
+_VARIANTS = {
+    NoForgetting: "none",
+    UniformForgetting: "uniform",
+    SpectralForgetting: "spectral",
+    PeriodicAttenuation: "periodic",
+}
 
 
 @functools.cache
@@ -199,7 +206,16 @@ def run_compiled(
         view(K.O_STACK, paper.stack_call.shape)[:] = paper.stack_call
         view(K.O_STACKF, paper.stack_full.shape)[:] = paper.stack_full
     w1, w2 = view(K.O_W1, n), view(K.O_W2, n)
-    ist = np.array([lre.rank, lre.steps], dtype=np.int64)
+    periodic = lre if isinstance(lre, PeriodicAttenuation) else None
+    ist = np.array(
+        [lre.rank, lre.steps]
+        + (
+            [periodic.next_instant, periodic.attenuations, int(periodic.attenuated)]
+            if periodic is not None
+            else [1, 0, 0]
+        ),
+        dtype=np.int64,
+    )
     par = np.zeros(K.N_PAR)
     par[K.P_DT], par[K.P_KF] = sim.dt, cfg.k_f
     par[K.P_TRACK_GAIN] = controller.tracking_gain
@@ -212,6 +228,7 @@ def run_compiled(
     par[K.P_INV_BAND] = 1.0 / (est.sigma_max - est.sigma_min)  # SpectralForgetting
     par[K.P_KEEP] = 1.0 - est.forgetting_rate * lre.dt  # UniformForgetting
     par[K.P_RANK_THRESHOLD] = lre.config.rank_threshold
+    par[K.P_ETA], par[K.P_PERIOD] = est.eta, est.attenuation_period  # PeriodicAttenuation
     tau_bound2 = bounds.torque_bound**2
     par[K.P_EST_BOUND2] = bounds.estimate_bound**2
     par[K.P_VEL_BOUND2] = bounds.velocity_bound**2
@@ -373,6 +390,10 @@ def _write_back(controller: CompositeLearningController, lay: Layout, ist: np.nd
     )
     if isinstance(lre, SpectralForgetting):
         lre.forgetting_rates = lay.view(K.O_BETA, p).copy()
+    if isinstance(lre, PeriodicAttenuation):
+        lre.restore_schedule(
+            int(ist[K.I_NEXT]), int(ist[K.I_ATTENUATIONS]), bool(ist[K.I_ATTENUATED])
+        )
     controller.regressor_filter.value[:] = lay.view(K.O_PHIF, (p, n))
     controller.torque_filter.value[:] = lay.view(K.O_TAUF, n)
     controller.max_step_growth = float(lay.view(K.O_GROWTH, 1)[0])

@@ -9,9 +9,9 @@ times the arithmetic. The kernels below do the same work in three compiled calls
 
 * :func:`errors` — e, ė, e_f, v, v̇ (controller);
 * :func:`command` — τ = −k_q e_f + Y θ̂ and the recorded row of sample k;
-* :func:`learn` — the composite law, the regression filters, the LRE step (forgetting of the
-  ``none`` / ``uniform`` / ``spectral`` variants, the single ``eigh``, rank) and the
-  divergence checks.
+* :func:`learn` — the composite law, the regression filters, the LRE step (forgetting or
+  attenuation of the ``none`` / ``uniform`` / ``spectral`` / ``periodic`` variants, the
+  single ``eigh``, rank) and the divergence checks.
 
 **Bit-identity.** Every operation is the reference's, in the reference's order: element-wise
 arithmetic is IEEE (no ``fastmath``, no contraction into FMA), and every product that NumPy
@@ -103,12 +103,14 @@ LAY_FIXED = 67
     P_EST_BOUND2,
     P_VEL_BOUND2,
     P_SEMI_SCALE,
-) = range(15)
-N_PAR = 15
+    P_ETA,
+    P_PERIOD,
+) = range(17)
+N_PAR = 17
 # -- `ist` (int64, mutable) -----------------------------------------------------------------
-I_RANK, I_STEPS = 0, 1
+I_RANK, I_STEPS, I_NEXT, I_ATTENUATIONS, I_ATTENUATED = 0, 1, 2, 3, 4  # periodic: 2-4
 # variants
-VARIANT_CODES = {"none": 0, "uniform": 1, "spectral": 2}
+VARIANT_CODES = {"none": 0, "uniform": 1, "spectral": 2, "periodic": 3}
 # learn() status
 OK, THETA_BOUND, W_NOT_FINITE, VELOCITY_BOUND, PLANT_UNSTABLE = 0, 1, 2, 3, 4
 
@@ -579,6 +581,75 @@ def _command(
 
 
 @njit(cache=True)
+def _symmetrise(w: np.ndarray, tmp: np.ndarray) -> None:
+    """``w ← (w + wᵀ)·0.5`` through ``tmp``, exactly symmetric (``(a+b)/2 = (b+a)/2``)."""
+    p = w.shape[0]
+    for i in range(p):
+        for j in range(p):
+            tmp[i, j] = w[i, j] + w[j, i]
+    for i in range(p):
+        for j in range(p):
+            w[i, j] = tmp[i, j] * 0.5
+
+
+@njit(cache=True)
+def _update_rank(lam: np.ndarray, mask: np.ndarray, ist: np.ndarray, threshold: float) -> None:
+    """Rank and unexcited mask from ascending ``lam`` (``LinearRegressionEquation``)."""
+    p = lam.shape[0]
+    n_unexcited = np.searchsorted(lam, threshold)
+    if n_unexcited != p - ist[I_RANK]:  # the mask changes with the rank only
+        for i in range(p):
+            mask[i] = 1.0 if i < n_unexcited else 0.0
+    ist[I_RANK] = p - n_unexcited
+
+
+@njit(cache=True)
+def _attenuate(vec: np.ndarray, par: np.ndarray, lay: np.ndarray, ist: np.ndarray) -> None:
+    """``periodic`` (Remark 3): cap the eigenvalues at η if this step ended at an instant.
+
+    :meth:`arm_clac.estimators.periodic.PeriodicAttenuation._after_decomposition`:
+    ``Z ← V diag(min(λ, η)/λ) Vᵀ Z``, ``W ← V diag(min(λ, η)) Vᵀ`` (symmetrised), on the
+    step's eigendecomposition.
+    """
+    p = lay[L_P]
+    dt, period, eta = par[P_DT], par[P_PERIOD], par[P_ETA]
+    t_end = ist[I_STEPS] * dt + 1e-9 * dt
+    attenuated = t_end >= ist[I_NEXT] * period
+    ist[I_ATTENUATED] = 1 if attenuated else 0
+    if not attenuated:
+        return
+    ist[I_ATTENUATIONS] += 1
+    ist[I_NEXT] = math.floor(t_end / period) + 1
+    lam = vec[lay[O_LAM] : lay[O_LAM] + p]
+    over = False
+    for i in range(p):
+        if lam[i] > eta:
+            over = True
+    if not over:
+        return
+    z = vec[lay[O_Z] : lay[O_Z] + p]
+    w = vec[lay[O_W] : lay[O_W] + p * p].reshape((p, p))
+    veig = vec[lay[O_V_EIG] : lay[O_V_EIG] + p * p].reshape((p, p))
+    t2 = vec[lay[O_TMPV2] : lay[O_TMPV2] + p]
+    capped = vec[lay[O_TMPV4] : lay[O_TMPV4] + p]
+    tmpm = vec[lay[O_TMPM] : lay[O_TMPM] + p * p].reshape((p, p))
+    tmpm2 = vec[lay[O_TMPM2] : lay[O_TMPM2] + p * p].reshape((p, p))
+    np.dot(veig.T, z, t2)
+    for i in range(p):
+        ratio = eta / lam[i] if lam[i] > eta else 1.0
+        t2[i] = ratio * t2[i]
+        capped[i] = _np_minimum(lam[i], eta)
+    np.dot(veig, t2, z)
+    for i in range(p):
+        for j in range(p):
+            tmpm2[i, j] = veig[i, j] * capped[j]
+    np.dot(tmpm2, veig.T, w)
+    _symmetrise(w, tmpm)
+    lam[:] = capped
+    _update_rank(lam, vec[lay[O_MASK] : lay[O_MASK] + p], ist, par[P_RANK_THRESHOLD])
+
+
+@njit(cache=True)
 def _project_unexcited_into(
     out: np.ndarray, v: np.ndarray, mask: np.ndarray, x: np.ndarray, tmp: np.ndarray
 ) -> None:
@@ -782,12 +853,7 @@ def learn(
     w += tmpm
     for i in range(p):
         z[i] += dz[i]
-    for i in range(p):
-        for j in range(p):
-            tmpm[i, j] = w[i, j] + w[j, i]
-    for i in range(p):
-        for j in range(p):
-            w[i, j] = tmpm[i, j] * 0.5
+    _symmetrise(w, tmpm)
     ist[I_STEPS] += 1
     finite = True
     for i in range(p):
@@ -801,11 +867,9 @@ def learn(
     else:  # LAPACK is not called on a non-finite W; the run stops below
         lam[:] = math.nan
         veig[:, :] = math.nan
-    n_unexcited = np.searchsorted(lam, par[P_RANK_THRESHOLD])
-    if n_unexcited != p - rank:
-        for i in range(p):
-            mask[i] = 1.0 if i < n_unexcited else 0.0
-    ist[I_RANK] = p - n_unexcited
+    _update_rank(lam, mask, ist, par[P_RANK_THRESHOLD])
+    if variant == 3:
+        _attenuate(vec, par, lay, ist)
     # -- divergence checks (at t_{k+1}) ----------------------------------------------------
     if not np.dot(th, th) <= par[P_EST_BOUND2]:
         return THETA_BOUND

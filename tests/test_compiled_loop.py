@@ -47,7 +47,7 @@ def _assert_identical(runs: dict[str, VariantResult]) -> None:
     assert json.dumps(ma, sort_keys=True) == json.dumps(mb, sort_keys=True)
 
 
-@pytest.mark.parametrize("variant", ["none", "uniform", "spectral"])
+@pytest.mark.parametrize("variant", ["none", "uniform", "spectral", "periodic"])
 @pytest.mark.parametrize("regressor", ["paper", "base", "standard"])
 @pytest.mark.parametrize("update", ["explicit", "semi-implicit"])
 def test_compiled_loop_equals_the_reference(variant: str, regressor: str, update: str) -> None:
@@ -61,6 +61,18 @@ def test_compiled_loop_equals_the_reference(variant: str, regressor: str, update
         },
     )
     _assert_identical(runs)
+
+
+def test_periodic_attenuation_equals_the_reference_across_instants() -> None:
+    """Δt = 0.05 s: 60 attenuation instants in 3 s, with eigenvalues above η at many."""
+    runs = _run(
+        "case_a.toml",
+        "periodic",
+        **{"simulation.duration": 3.0, "estimator.attenuation_period": 0.05},
+    )
+    _assert_identical(runs)
+    assert runs["compiled"].result.divergence is None
+    assert runs["compiled"].result.trace["eigenvalues"].max() > 10.0  # above η: capped
 
 
 def test_compiled_loop_equals_the_reference_through_forgetting_and_rank_changes() -> None:
@@ -177,10 +189,8 @@ def test_final_controller_state_is_written_back() -> None:
         np.testing.assert_array_equal(a, b)
 
 
-@pytest.mark.parametrize("variant", ["periodic"])
-def test_runs_without_a_kernel_take_the_reference_loop(variant: str) -> None:
+def test_runs_without_a_kernel_take_the_reference_loop() -> None:
     cfg = with_overrides(load_config(experiment("case_a.toml")), **{"simulation.duration": 0.2})
-    assert run_variant(prepare(cfg), variant).result.loop == "reference"
     floor = with_overrides(cfg, **{"estimator.noise_floor": 1.0})
     assert run_variant(prepare(floor), "spectral").result.loop == "reference"
     assert run_variant(prepare(floor), "uniform").result.loop == "compiled"

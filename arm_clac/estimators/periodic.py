@@ -37,6 +37,17 @@ class PeriodicAttenuation(LinearRegressionEquation):
         self._next_instant = 1
         self._ratio = np.ones(self.n_params)
 
+    @property
+    def next_instant(self) -> int:
+        """Index i of the next attenuation instant ``T_i = i Δt``."""
+        return self._next_instant
+
+    def restore_schedule(self, next_instant: int, attenuations: int, attenuated: bool) -> None:
+        """Set the attenuation schedule's state (with :meth:`set_state`; the compiled loop)."""
+        self._next_instant = int(next_instant)
+        self.attenuations = int(attenuations)
+        self.attenuated = bool(attenuated)
+
     def _forget(self, regressor: np.ndarray) -> None:
         """No forgetting between attenuation instants."""
 
