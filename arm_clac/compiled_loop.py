@@ -3,8 +3,8 @@
 :func:`arm_clac.simulation.run_closed_loop` runs this loop when
 ``SimulationConfig.loop = "compiled"`` (the default) and the run is one it covers:
 every registered variant (``none``, ``uniform``, ``spectral``, ``periodic``), either
-discretisation of the law, without Remark 7's weights (``noise_floor = 0``). Everything
-else — a noise floor, a variant class of one's own, ``loop = "reference"``, or a build
+discretisation of the law, with or without Remark 7's weights (``noise_floor``). Anything
+else — a variant class of one's own, ``loop = "reference"``, or a build
 whose BLAS rounds unlike NumPy's (:func:`unsupported_reason`) — runs the reference loop,
 whose arithmetic this one reproduces bit for bit (:mod:`arm_clac.kernels`;
 ``tests/test_compiled_loop.py`` and ``tests/test_golden.py`` check it).
@@ -66,8 +66,6 @@ def unsupported_reason(controller: CompositeLearningController) -> str | None:
     """Why the compiled loop cannot run this controller (None: it can)."""
     if type(controller.estimator) not in _VARIANTS:
         return f"variant {controller.estimator.name!r} has no compiled kernel"
-    if controller.law.noise_floor > 0:
-        return "Remark 7's noise floor has no compiled kernel"
     if not _hypot_matches_python():
         return "the compiled hypot differs from this Python's math.hypot"
     if not _linear_algebra_matches_numpy():
@@ -159,6 +157,7 @@ def run_compiled(
     variant = _VARIANTS[type(lre)]
     lay[K.L_VARIANT] = K.VARIANT_CODES[variant]
     lay[K.L_SEMI] = int(law.config.discretisation == "semi-implicit")
+    lay[K.L_WEIGHTED] = int(law.noise_floor > 0)
     switch = scenario.plant_switch if scenario is not None else None
     noise = scenario.sensor_noise if scenario is not None else None
     disturbance = scenario.disturbance if scenario is not None else None
@@ -229,6 +228,7 @@ def run_compiled(
     par[K.P_KEEP] = 1.0 - est.forgetting_rate * lre.dt  # UniformForgetting
     par[K.P_RANK_THRESHOLD] = lre.config.rank_threshold
     par[K.P_ETA], par[K.P_PERIOD] = est.eta, est.attenuation_period  # PeriodicAttenuation
+    par[K.P_NOISE_FLOOR] = law.noise_floor  # Remark 7
     tau_bound2 = bounds.torque_bound**2
     par[K.P_EST_BOUND2] = bounds.estimate_bound**2
     par[K.P_VEL_BOUND2] = bounds.velocity_bound**2

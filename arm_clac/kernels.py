@@ -85,7 +85,8 @@ L_BAD = 54  # 3 MuJoCo warning codes that mean an unstable plant
 O_W1, O_W2, O_ROWS, O_ROWSF, O_STACK, O_STACKF, O_YFULL = range(57, 64)
 L_NI = 64  # inertial columns of one Pinocchio regressor (10 per body)
 L_NCOLS, L_COLS = 65, 66  # standard/base regressor: kept columns (count, start in lay)
-LAY_FIXED = 67
+L_WEIGHTED = 67  # Remark 7's direction weights in the composite term (noise_floor > 0)
+LAY_FIXED = 68
 # -- `par` (float64) --------------------------------------------------------------------------
 (
     P_DT,
@@ -105,8 +106,9 @@ LAY_FIXED = 67
     P_SEMI_SCALE,
     P_ETA,
     P_PERIOD,
-) = range(17)
-N_PAR = 17
+    P_NOISE_FLOOR,
+) = range(18)
+N_PAR = 18
 # -- `ist` (int64, mutable) -----------------------------------------------------------------
 I_RANK, I_STEPS, I_NEXT, I_ATTENUATIONS, I_ATTENUATED = 0, 1, 2, 3, 4  # periodic: 2-4
 # variants
@@ -765,10 +767,18 @@ def learn(
     for i in range(p):
         track[i] *= gain
     cg, mu = par[P_COMPOSITE], par[P_MU]
+    # Remark 7: s_k = 1 where λ_k ≥ noise_floor, else 0 (CompositeAdaptiveLaw.direction_weights)
+    weighted, floor = lay[L_WEIGHTED] == 1, par[P_NOISE_FLOOR]
     if lay[L_SEMI] == 0:
-        np.dot(w, th, t2)  # r = Z − W θ̂, then ·γk_θ, + tracking, − μ W⊥ θ̂
+        np.dot(w, th, t2)  # r = Z − W θ̂ [weighted: V s Vᵀ r], ·γk_θ, + tracking, − μ W⊥ θ̂
         for i in range(p):
             t2[i] = z[i] - t2[i]
+        if weighted:
+            np.dot(veig.T, t2, t3)
+            for i in range(p):
+                t3[i] = (1.0 if lam[i] >= floor else 0.0) * t3[i]
+            np.dot(veig, t3, t2)
+        for i in range(p):
             t2[i] *= cg
             t2[i] += track[i]
         if rank < p:
@@ -778,8 +788,18 @@ def learn(
         for i in range(p):
             th[i] += dt * t2[i]
     else:
-        for i in range(p):  # rhs = θ̂ + dt (γk_θ Z + tracking − μ W⊥ θ̂)
-            t2[i] = cg * z[i]
+        # rhs = θ̂ + dt (γk_θ Z + tracking − μ W⊥ θ̂)   [weighted: V s Vᵀ Z for Z]
+        if weighted:
+            np.dot(veig.T, z, t3)
+            for i in range(p):
+                t3[i] = (1.0 if lam[i] >= floor else 0.0) * t3[i]
+            np.dot(veig, t3, t2)
+            for i in range(p):
+                t2[i] *= cg
+        else:
+            for i in range(p):
+                t2[i] = cg * z[i]
+        for i in range(p):
             t2[i] += track[i]
         if rank < p:
             _project_unexcited_into(t1, veig, mask, th, t3)
@@ -788,10 +808,14 @@ def learn(
         for i in range(p):
             t2[i] *= dt
             t2[i] += th[i]
-        np.dot(veig.T, t2, t3)  # θ̂ = V diag(1/(1 + dt γ k_θ λ)) Vᵀ rhs
+        np.dot(veig.T, t2, t3)  # θ̂ = V diag(1/(1 + dt γ k_θ [s] λ)) Vᵀ rhs
         scale = par[P_SEMI_SCALE]
         for i in range(p):
-            t3[i] = t3[i] / (1.0 + scale * lam[i])
+            if weighted:
+                shift = (scale * (1.0 if lam[i] >= floor else 0.0)) * lam[i]
+            else:
+                shift = scale * lam[i]
+            t3[i] = t3[i] / (1.0 + shift)
         np.dot(veig, t3, th)
     # -- regression filters (LowPassFilter.update, x ← (x − u)·decay + u) ----------------
     dr, dtau = par[P_DECAY_REG], par[P_DECAY_TAU]

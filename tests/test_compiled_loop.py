@@ -189,11 +189,32 @@ def test_final_controller_state_is_written_back() -> None:
         np.testing.assert_array_equal(a, b)
 
 
-def test_runs_without_a_kernel_take_the_reference_loop() -> None:
-    cfg = with_overrides(load_config(experiment("case_a.toml")), **{"simulation.duration": 0.2})
-    floor = with_overrides(cfg, **{"estimator.noise_floor": 1.0})
-    assert run_variant(prepare(floor), "spectral").result.loop == "reference"
-    assert run_variant(prepare(floor), "uniform").result.loop == "compiled"
+@pytest.mark.parametrize("update", ["explicit", "semi-implicit"])
+def test_remark_7_noise_floor_equals_the_reference(update: str) -> None:
+    """A floor between the weak and strong eigenvalues: some directions get s_k = 0."""
+    overrides = {
+        "simulation.duration": 3.0,
+        "estimator.noise_floor": 2.0,
+        "adaptive_law.discretisation": update,
+    }
+    runs = _run("case_a.toml", "spectral", **overrides)
+    _assert_identical(runs)
+    eig = runs["compiled"].result.trace["eigenvalues"]
+    assert np.any((eig > 0.01) & (eig < 2.0)) and eig.max() > 2.0  # both weights occur
+
+
+def test_an_estimator_class_without_a_kernel_takes_the_reference_loop() -> None:
+    from arm_clac.estimators.uniform import UniformForgetting
+
+    class MyUniform(UniformForgetting):
+        name = "my_uniform"
+
+    from arm_clac.compiled_loop import unsupported_reason
+
+    setup = prepare(with_overrides(load_config(experiment("case_a.toml"))))
+    ctl = type("C", (), {})()
+    ctl.estimator = MyUniform(7, 0.001, setup.config.estimator)
+    assert "no compiled kernel" in str(unsupported_reason(ctl))
 
 
 def test_unknown_loop_is_refused() -> None:
