@@ -652,6 +652,22 @@ def _attenuate(vec: np.ndarray, par: np.ndarray, lay: np.ndarray, ist: np.ndarra
 
 
 @njit(cache=True)
+def _weigh(
+    out: np.ndarray,
+    v: np.ndarray,
+    lam: np.ndarray,
+    floor: float,
+    x: np.ndarray,
+    tmp: np.ndarray,
+) -> None:
+    """``out = v @ (s * (v.T @ x))``, Remark 7's ``s_k = [λ_k ≥ floor]`` (adaptive_law)."""
+    np.dot(v.T, x, tmp)
+    for i in range(tmp.shape[0]):
+        tmp[i] = (1.0 if lam[i] >= floor else 0.0) * tmp[i]
+    np.dot(v, tmp, out)
+
+
+@njit(cache=True)
 def _project_unexcited_into(
     out: np.ndarray, v: np.ndarray, mask: np.ndarray, x: np.ndarray, tmp: np.ndarray
 ) -> None:
@@ -774,10 +790,7 @@ def learn(
         for i in range(p):
             t2[i] = z[i] - t2[i]
         if weighted:
-            np.dot(veig.T, t2, t3)
-            for i in range(p):
-                t3[i] = (1.0 if lam[i] >= floor else 0.0) * t3[i]
-            np.dot(veig, t3, t2)
+            _weigh(t2, veig, lam, floor, t2.copy(), t3)
         for i in range(p):
             t2[i] *= cg
             t2[i] += track[i]
@@ -790,10 +803,7 @@ def learn(
     else:
         # rhs = θ̂ + dt (γk_θ Z + tracking − μ W⊥ θ̂)   [weighted: V s Vᵀ Z for Z]
         if weighted:
-            np.dot(veig.T, z, t3)
-            for i in range(p):
-                t3[i] = (1.0 if lam[i] >= floor else 0.0) * t3[i]
-            np.dot(veig, t3, t2)
+            _weigh(t2, veig, lam, floor, z, t3)
             for i in range(p):
                 t2[i] *= cg
         else:
