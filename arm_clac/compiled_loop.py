@@ -35,9 +35,10 @@ from arm_clac.estimators.uniform import UniformForgetting
 
 if TYPE_CHECKING:
     from arm_clac.controller import CompositeLearningController
+    from arm_clac.estimators.base import LinearRegressionEquation
     from arm_clac.scenarios import ScenarioHooks
     from arm_clac.simulation import ClosedLoopResult, DivergenceConfig, SimulationConfig
-    from arm_clac.trace import SignalSpec
+    from arm_clac.trace import SignalSpec, TraceBuffer
 
 REFERENCE_CHUNK = 1000
 """Periods of the reference evaluated at once when it has ``evaluate_many``."""
@@ -146,103 +147,29 @@ def run_compiled(
     n_steps = sim.n_steps
     buf, points = allocate_records(sim, specs, len(joint_ids))
     anchors, site, tool_body = joint_ids, m.nsite - 1, m.nbody - 1
-    lre, law, cfg = controller.estimator, controller.law, controller.config
     n, p = len(q0), len(theta_true)
     paper = controller.regressor.paper_terms()
     columns = controller.regressor.column_terms() if paper is None else None
-    ni = paper.n_inertial if paper is not None else 0
-    n_cols = len(columns.columns) if columns is not None else 0
-    lay_obj = Layout(n, p, 2 * n + len(anchors) + n_cols, ni)
-    vec, lay = lay_obj.vec, lay_obj.lay
-    variant = _VARIANTS[type(lre)]
-    lay[K.L_VARIANT] = K.VARIANT_CODES[variant]
-    lay[K.L_SEMI] = int(law.config.discretisation == "semi-implicit")
-    lay[K.L_WEIGHTED] = int(law.noise_floor > 0)
     switch = scenario.plant_switch if scenario is not None else None
     noise = scenario.sensor_noise if scenario is not None else None
     disturbance = scenario.disturbance if scenario is not None else None
-    lay[K.L_NOISE] = int(noise is not None)
-    lay[K.L_NA] = len(anchors)
-    base = K.LAY_FIXED
-    lay[K.L_QIDX], lay[K.L_VIDX], lay[K.L_ANCHORS] = base, base + n, base + 2 * n
-    lay[base : base + n] = qpos_index
-    lay[base + n : base + 2 * n] = qvel_index
-    lay[base + 2 * n : base + 2 * n + len(anchors)] = anchors
-    lay[K.L_COLS], lay[K.L_NCOLS] = base + 2 * n + len(anchors), n_cols
-    if columns is not None:
-        lay[base + 2 * n + len(anchors) :] = columns.columns
-    for slot, name in (
-        (K.C_Q, "q"),
-        (K.C_QR, "q_ref"),
-        (K.C_E, "error"),
-        (K.C_TAU, "tau"),
-        (K.C_HH, "H_hat"),
-        (K.C_H, "H"),
-        (K.C_TH, "theta_hat"),
-        (K.C_EIG, "eigenvalues"),
-        (K.C_RANK, "rank"),
-        (K.C_PERR, "param_error"),
-    ):
-        lay[slot] = buf.columns[name]
-    # State: the Python objects' initial values.
-    view = lay_obj.view
+    lay_obj = _layout(
+        controller, theta_true, buf, qpos_index, qvel_index, anchors, noise is not None
+    )
+    vec, lay, view = lay_obj.vec, lay_obj.lay, lay_obj.view
     q, qd, qdd = view(K.O_Q, n), view(K.O_QD, n), view(K.O_QDD, n)
     q_r, qd_r, qdd_r = view(K.O_QR, n), view(K.O_QDR, n), view(K.O_QDDR, n)
     v, vd, tau = view(K.O_V, n), view(K.O_VD, n), view(K.O_TAU, n)
-    view(K.O_KQ, n)[:] = cfg.k_q
-    theta, tht = view(K.O_TH, p), view(K.O_THT, p)
-    theta[:] = law.theta_hat
-    tht[:] = theta_true
-    z, w = view(K.O_Z, p), view(K.O_W, (p, p))
-    z[:], w[:] = lre.Z, lre.W
-    lam, veig, mask = view(K.O_LAM, p), view(K.O_V_EIG, (p, p)), view(K.O_MASK, p)
-    lam[:], veig[:], mask[:] = lre.eigenvalues, lre.eigenvectors, lre.unexcited_mask
-    phif, tauf = view(K.O_PHIF, (p, n)), view(K.O_TAUF, n)
-    phif[:] = controller.regressor_filter.value
-    tauf[:] = controller.torque_filter.value
-    view(K.O_GROWTH, 1)[0] = controller.max_step_growth
-    if paper is not None:
-        view(K.O_STACK, paper.stack_call.shape)[:] = paper.stack_call
-        view(K.O_STACKF, paper.stack_full.shape)[:] = paper.stack_full
-    w1, w2 = view(K.O_W1, n), view(K.O_W2, n)
-    periodic = lre if isinstance(lre, PeriodicAttenuation) else None
-    ist = np.array(
-        [lre.rank, lre.steps]
-        + (
-            [periodic.next_instant, periodic.attenuations, int(periodic.attenuated)]
-            if periodic is not None
-            else [1, 0, 0]
-        ),
-        dtype=np.int64,
-    )
-    par = np.zeros(K.N_PAR)
-    par[K.P_DT], par[K.P_KF] = sim.dt, cfg.k_f
-    par[K.P_TRACK_GAIN] = controller.tracking_gain
-    par[K.P_COMPOSITE], par[K.P_MU] = law.composite_gain, law.config.mu
-    par[K.P_SEMI_SCALE] = law.dt * law.composite_gain
-    par[K.P_DECAY_REG] = controller.regressor_filter.decay
-    par[K.P_DECAY_TAU] = controller.torque_filter.decay
-    par[K.P_SMIN] = lre.config.sigma_min
-    est = lre.config  # the same expressions as the estimators' own constants
-    par[K.P_INV_BAND] = 1.0 / (est.sigma_max - est.sigma_min)  # SpectralForgetting
-    par[K.P_KEEP] = 1.0 - est.forgetting_rate * lre.dt  # UniformForgetting
-    par[K.P_RANK_THRESHOLD] = lre.config.rank_threshold
-    par[K.P_ETA], par[K.P_PERIOD] = est.eta, est.attenuation_period  # PeriodicAttenuation
-    par[K.P_NOISE_FLOOR] = law.noise_floor  # Remark 7
+    w1, w2, tht = view(K.O_W1, n), view(K.O_W2, n), view(K.O_THT, p)
+    ist = _integer_state(controller.estimator)
+    par = _parameters(controller, sim, bounds)
     tau_bound2 = bounds.torque_bound**2
-    par[K.P_EST_BOUND2] = bounds.estimate_bound**2
-    par[K.P_VEL_BOUND2] = bounds.velocity_bound**2
     switch_step = switch.step if switch is not None else -1
     rec_q = buf["q"]
     rec_theta = buf["theta_true"] if switch is not None else None
     rec_qm = buf["q_measured"] if noise is not None else rec_q
     rec_dist = buf["disturbance"] if disturbance is not None else None
     theta_now = np.array(theta_true, dtype=float)
-    lay[K.L_BAD : K.L_BAD + 3] = (
-        int(mujoco.mjtWarning.mjWARN_BADQPOS),
-        int(mujoco.mjtWarning.mjWARN_BADQVEL),
-        int(mujoco.mjtWarning.mjWARN_BADQACC),
-    )
     warnings = d.warning.number
     messages = {
         K.THETA_BOUND: f"‖θ̂‖ beyond {bounds.estimate_bound:g} or not finite",
@@ -374,6 +301,112 @@ def run_compiled(
     reached = (n_samples - 1) * sim.dt
     trace = buf.finish(n_samples, {k: v for k, v in (events or {}).items() if v <= reached})
     return ClosedLoopResult(trace, points[:n_samples].copy(), divergence, wall, "compiled")
+
+
+def _layout(
+    controller: CompositeLearningController,
+    theta_true: np.ndarray,
+    buf: TraceBuffer,
+    qpos_index: np.ndarray,
+    qvel_index: np.ndarray,
+    anchors: np.ndarray,
+    noise: bool,
+) -> Layout:
+    """The kernels' layout (flags, offsets, record columns, index lists) and initial state.
+
+    The state is the Python objects' current one: θ̂, Z, W and its eigendecomposition,
+    the filters, the regressor's maps.
+    """
+    lre, law, cfg = controller.estimator, controller.law, controller.config
+    n, p = len(qpos_index), len(theta_true)
+    paper = controller.regressor.paper_terms()
+    columns = controller.regressor.column_terms() if paper is None else None
+    ni = paper.n_inertial if paper is not None else 0
+    n_cols = len(columns.columns) if columns is not None else 0
+    out = Layout(n, p, 2 * n + len(anchors) + n_cols, ni)
+    lay, view = out.lay, out.view
+    lay[K.L_VARIANT] = K.VARIANT_CODES[_VARIANTS[type(lre)]]
+    lay[K.L_SEMI] = int(law.config.discretisation == "semi-implicit")
+    lay[K.L_WEIGHTED] = int(law.noise_floor > 0)
+    lay[K.L_NOISE] = int(noise)
+    lay[K.L_NA] = len(anchors)
+    lay[K.L_BAD : K.L_BAD + 3] = (
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+    )
+    base = K.LAY_FIXED
+    lay[K.L_QIDX], lay[K.L_VIDX], lay[K.L_ANCHORS] = base, base + n, base + 2 * n
+    lay[base : base + n] = qpos_index
+    lay[base + n : base + 2 * n] = qvel_index
+    lay[base + 2 * n : base + 2 * n + len(anchors)] = anchors
+    lay[K.L_COLS], lay[K.L_NCOLS] = base + 2 * n + len(anchors), n_cols
+    if columns is not None:
+        lay[base + 2 * n + len(anchors) :] = columns.columns
+    for slot, name in (
+        (K.C_Q, "q"),
+        (K.C_QR, "q_ref"),
+        (K.C_E, "error"),
+        (K.C_TAU, "tau"),
+        (K.C_HH, "H_hat"),
+        (K.C_H, "H"),
+        (K.C_TH, "theta_hat"),
+        (K.C_EIG, "eigenvalues"),
+        (K.C_RANK, "rank"),
+        (K.C_PERR, "param_error"),
+    ):
+        lay[slot] = buf.columns[name]
+    view(K.O_KQ, n)[:] = cfg.k_q
+    view(K.O_TH, p)[:] = law.theta_hat
+    view(K.O_THT, p)[:] = theta_true
+    view(K.O_Z, p)[:] = lre.Z
+    view(K.O_W, (p, p))[:] = lre.W
+    view(K.O_LAM, p)[:] = lre.eigenvalues
+    view(K.O_V_EIG, (p, p))[:] = lre.eigenvectors
+    view(K.O_MASK, p)[:] = lre.unexcited_mask
+    view(K.O_PHIF, (p, n))[:] = controller.regressor_filter.value
+    view(K.O_TAUF, n)[:] = controller.torque_filter.value
+    view(K.O_GROWTH, 1)[0] = controller.max_step_growth
+    if paper is not None:
+        view(K.O_STACK, paper.stack_call.shape)[:] = paper.stack_call
+        view(K.O_STACKF, paper.stack_full.shape)[:] = paper.stack_full
+    return out
+
+
+def _integer_state(lre: LinearRegressionEquation) -> np.ndarray:
+    """``ist``: rank, steps and the periodic variant's schedule."""
+    periodic = lre if isinstance(lre, PeriodicAttenuation) else None
+    schedule = (
+        [periodic.next_instant, periodic.attenuations, int(periodic.attenuated)]
+        if periodic is not None
+        else [1, 0, 0]
+    )
+    return np.array([lre.rank, lre.steps, *schedule], dtype=np.int64)
+
+
+def _parameters(
+    controller: CompositeLearningController, sim: SimulationConfig, bounds: DivergenceConfig
+) -> np.ndarray:
+    """``par``: the gains and constants, computed by the same expressions as the objects'."""
+    lre, law, cfg = controller.estimator, controller.law, controller.config
+    est = lre.config
+    par = np.zeros(K.N_PAR)
+    par[K.P_DT], par[K.P_KF] = sim.dt, cfg.k_f
+    par[K.P_TRACK_GAIN] = controller.tracking_gain
+    par[K.P_COMPOSITE], par[K.P_MU] = law.composite_gain, law.config.mu
+    par[K.P_SEMI_SCALE] = law.dt * law.composite_gain
+    par[K.P_DECAY_REG] = controller.regressor_filter.decay
+    par[K.P_DECAY_TAU] = controller.torque_filter.decay
+    par[K.P_SMIN] = est.sigma_min
+    par[K.P_INV_BAND] = 1.0 / (est.sigma_max - est.sigma_min)  # SpectralForgetting
+    par[K.P_KEEP] = 1.0 - est.forgetting_rate * lre.dt  # UniformForgetting
+    par[K.P_RANK_THRESHOLD] = est.rank_threshold
+    par[K.P_ETA], par[K.P_PERIOD] = est.eta, est.attenuation_period  # PeriodicAttenuation
+    par[K.P_NOISE_FLOOR] = law.noise_floor  # Remark 7
+    par[K.P_TAU_BOUND2] = bounds.torque_bound**2
+    par[K.P_EST_BOUND2] = bounds.estimate_bound**2
+    par[K.P_VEL_BOUND2] = bounds.velocity_bound**2
+    return par
 
 
 def _write_back(controller: CompositeLearningController, lay: Layout, ist: np.ndarray) -> None:
