@@ -5,7 +5,7 @@ Three figures per arm, each a real-time factor ``RTF = simulated seconds / wall 
 * **bare loop** — per step only what any implementation must do: one ``mj_step``, three
   ``pinocchio.computeJointTorqueRegressor`` calls (two for ``Y(q, q̇, v, v̇)``, one for
   the regression sample) and one LAPACK eigendecomposition of a p×p symmetric matrix,
-  called the cheapest way available: from compiled code (:func:`arm_clac.kernels.eigh`,
+  called the cheapest way available: from compiled code (:func:`arm_clac.kernel_numerics.eigh`,
   the routine ``numpy.linalg.eigh`` calls, without its ~5 µs of Python overhead). The same
   floor with ``numpy.linalg.eigh`` is reported as ``bare_numpy_rtf``;
 * **closed loop** — :func:`arm_clac.cases.case_a.run_variant` for each variant, recording
@@ -33,7 +33,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from arm_clac import kernels
+from arm_clac import kernel_numerics
 from arm_clac.cases.case_a import ArmExperimentConfig, prepare, run_variant, with_overrides
 from arm_clac.config import check_int_range, check_positive
 from arm_clac.metrics import write_metrics
@@ -124,7 +124,7 @@ def bare_loop_rtf(
     """RTF of the floor: mj_step, three Pinocchio regressor calls, one p×p ``eigh`` per step.
 
     The arm is driven by a zero torque from a mid-range posture; the eigendecomposition is
-    of a fixed symmetric positive definite p×p matrix, by :func:`arm_clac.kernels.eigh`
+    of a fixed symmetric positive definite p×p matrix, by :func:`arm_clac.kernel_numerics.eigh`
     (or ``numpy.linalg.eigh`` with ``numpy_eigh``).
     """
     m = robot.mj_model  # only stepped, never modified
@@ -138,7 +138,7 @@ def bare_loop_rtf(
     regressor = pin.computeJointTorqueRegressor
     convert = robot.pin_configuration
     n_steps = max(1, round(duration / dt))
-    eigh = np.linalg.eigh if numpy_eigh else kernels.eigh
+    eigh = np.linalg.eigh if numpy_eigh else kernel_numerics.eigh
     eigh(w)  # load the compiled kernel before timing
     start = time.perf_counter()
     for _ in range(n_steps):

@@ -27,6 +27,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from arm_clac import kernel_numerics
 from arm_clac import kernels as K
 from arm_clac.estimators.none import NoForgetting
 from arm_clac.estimators.periodic import PeriodicAttenuation
@@ -54,13 +55,13 @@ _VARIANTS = {
 @functools.cache
 def _hypot_matches_python() -> bool:
     """The kernels' hypot is this Python's ``math.hypot`` (checked once per process)."""
-    return K.hypot_matches_python()
+    return kernel_numerics.hypot_matches_python()
 
 
 @functools.cache
 def _linear_algebra_matches_numpy() -> bool:
     """The kernels' BLAS/LAPACK round like NumPy's (checked once per process)."""
-    return K.linear_algebra_matches_numpy()
+    return kernel_numerics.linear_algebra_matches_numpy()
 
 
 def unsupported_reason(controller: CompositeLearningController) -> str | None:

@@ -17,11 +17,10 @@ times the arithmetic. The kernels below do the same work in three compiled calls
 arithmetic is IEEE (no ``fastmath``, no contraction into FMA), and every product that NumPy
 hands to BLAS/LAPACK (``@``, ``eigh``, ``eigvalsh``) is handed by Numba to the same routines
 (SciPy's OpenBLAS build; ``tests/test_compiled_loop.py`` checks the results are identical,
-and so does the bit-identity test of ``metrics.json``). Python's ``math.hypot`` is not the C
-library's: :func:`py_hypot` is CPython's algorithm (correctly rounded in practice), checked
-against ``math.hypot`` by :func:`hypot_matches_python` before the compiled loop is used.
-Python's ``min``/``max`` and NumPy's ``minimum``/``maximum`` differ on NaN; each is mirrored
-where the reference uses it.
+and so does the bit-identity test of ``metrics.json``). Where Python or NumPy round or
+treat NaN in their own way — ``math.hypot``, ``min``/``max`` against
+``minimum``/``maximum``, ``A @ A.T`` by ``dsyrk`` — :mod:`arm_clac.kernel_numerics`
+mirrors them.
 
 The state lives in one float64 vector ``vec`` sliced by the offsets in ``lay`` (one
 argument instead of thirty: a Numba call costs ~0.1 µs per argument).
@@ -31,15 +30,16 @@ from __future__ import annotations
 
 import math
 
-import llvmlite.binding as llvm
 import numpy as np
-from numba import njit, types
-from numba.extending import get_cython_function_address
+from numba import njit
 
-# BLAS dsyrk (Fortran interface) from SciPy, bound by symbol name so that the kernels
-# calling it can be cached on disk (a ctypes pointer cannot).
-llvm.add_symbol("arm_clac_dsyrk", get_cython_function_address("scipy.linalg.cython_blas", "dsyrk"))
-_dsyrk = types.ExternalFunction("arm_clac_dsyrk", types.void(*(types.voidptr,) * 10))
+from arm_clac.kernel_numerics import (
+    gram_max_eigenvalue,
+    np_maximum,
+    np_minimum,
+    py_max,
+    syrk,
+)
 
 # -- layout of `lay` (int64): constants -----------------------------------------------------
 L_N, L_P, L_VARIANT, L_SEMI, L_NOISE, L_NA = 0, 1, 2, 3, 4, 5
@@ -115,257 +115,6 @@ I_RANK, I_STEPS, I_NEXT, I_ATTENUATIONS, I_ATTENUATED = 0, 1, 2, 3, 4  # periodi
 VARIANT_CODES = {"none": 0, "uniform": 1, "spectral": 2, "periodic": 3}
 # learn() status
 OK, THETA_BOUND, W_NOT_FINITE, VELOCITY_BOUND, PLANT_UNSTABLE = 0, 1, 2, 3, 4
-
-_T27 = 134217729.0  # 2**27 + 1, Dekker's split constant
-
-
-@njit(cache=True)
-def _py_max(a: float, b: float) -> float:
-    """Python's ``max(a, b)``: ``b`` only if ``b > a`` (so a NaN ``a`` is returned)."""
-    return b if b > a else a
-
-
-@njit(cache=True)
-def _py_min(a: float, b: float) -> float:
-    """Python's ``min(a, b)``: ``b`` only if ``b < a``."""
-    return b if b < a else a
-
-
-@njit(cache=True)
-def _np_maximum(a: float, b: float) -> float:
-    """NumPy's ``maximum``: NaN if either is NaN."""
-    if a != a:
-        return a
-    if b != b:
-        return b
-    return a if a >= b else b
-
-
-@njit(cache=True)
-def _np_minimum(a: float, b: float) -> float:
-    """NumPy's ``minimum``: NaN if either is NaN."""
-    if a != a:
-        return a
-    if b != b:
-        return b
-    return a if a <= b else b
-
-
-@njit(cache=True)
-def py_hypot(x: float, y: float) -> float:
-    """``math.hypot(x, y)`` exactly as CPython 3.10–3.11 compute it (``vector_norm``).
-
-    ``√(x² + y²)`` scaled to [0.5, 1), with the squares split à la Dekker and summed with
-    error compensation, then one Newton correction. The C library's ``hypot`` differs from
-    it in ~0.1 % of the last bits.
-    """
-    ax, ay = abs(x), abs(y)
-    if ax != ax or ay != ay:
-        if math.isinf(ax) or math.isinf(ay):
-            return math.inf
-        return math.nan
-    mx = ax if ax > ay else ay
-    if math.isinf(mx):
-        return mx
-    if mx == 0.0:
-        return mx
-    _, max_e = math.frexp(mx)
-    csum, frac1, frac2, frac3 = 1.0, 0.0, 0.0, 0.0
-    if max_e >= -1023:
-        scale = math.ldexp(1.0, -max_e)
-        for i in range(2):
-            v = ax if i == 0 else ay
-            v *= scale
-            t = v * _T27
-            hi = t - (t - v)
-            lo = v - hi
-            s = hi * hi
-            old = csum
-            csum += s
-            frac1 += (old - csum) + s
-            s = 2.0 * hi * lo
-            old = csum
-            csum += s
-            frac2 += (old - csum) + s
-            frac3 += lo * lo
-        h = math.sqrt(csum - 1.0 + (frac1 + frac2 + frac3))
-        t = h * _T27
-        hi = t - (t - h)
-        lo = h - hi
-        s = -hi * hi
-        old = csum
-        csum += s
-        frac1 += (old - csum) + s
-        s = -2.0 * hi * lo
-        old = csum
-        csum += s
-        frac2 += (old - csum) + s
-        s = -lo * lo
-        old = csum
-        csum += s
-        frac3 += (old - csum) + s
-        s = csum - 1.0 + (frac1 + frac2 + frac3)
-        return (h + s / (2.0 * h)) / scale
-    for i in range(2):
-        v = (ax if i == 0 else ay) / mx
-        v = v * v
-        old = csum
-        csum += v
-        frac1 += (old - csum) + v
-    return mx * math.sqrt(csum - 1.0 + frac1)
-
-
-@njit(cache=True)
-def _py_hypot_all(xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
-    out = np.empty(xs.shape[0])
-    for i in range(xs.shape[0]):
-        out[i] = py_hypot(xs[i], ys[i])
-    return out
-
-
-def hypot_matches_python(samples: int = 20000, seed: int = 0) -> bool:
-    """True when :func:`py_hypot` equals ``math.hypot`` bit for bit on random and edge inputs."""
-    rng = np.random.default_rng(seed)
-    edge = [0.0, -0.0, 1e-310, 5e-324, 1e308, 1.0, 3.0, 4.0, math.inf, -math.inf, math.nan]
-    xs = np.concatenate(
-        [rng.standard_normal(samples) * 10.0 ** rng.integers(-8, 8, samples), np.repeat(edge, 11)]
-    )
-    ys = np.concatenate(
-        [rng.standard_normal(samples) * 10.0 ** rng.integers(-8, 8, samples), np.tile(edge, 11)]
-    )
-    ref = np.array([math.hypot(a, b) for a, b in zip(xs.tolist(), ys.tolist(), strict=True)])
-    return bool(np.array_equal(ref, _py_hypot_all(xs, ys), equal_nan=True))
-
-
-@njit(cache=True)
-def _syrk(a: np.ndarray, out: np.ndarray, transpose: bool) -> None:
-    """``out = a @ a.T`` (or ``a.T @ a``) as NumPy computes it for a C-contiguous ``a``.
-
-    NumPy recognises ``a @ a.T`` and calls BLAS ``dsyrk`` for the upper triangle (row
-    major), then mirrors it; a general product (``dgemm``) can differ in the last bit. The
-    same ``dsyrk`` is called here through SciPy's BLAS (row-major upper = column-major
-    lower, with the transposition flipped), and mirrored the same way.
-    """
-    rows, cols = a.shape
-    size, inner = (cols, rows) if transpose else (rows, cols)
-    flags = np.array([ord("L"), ord("N") if transpose else ord("T")], dtype=np.uint8)
-    dims = np.array([size, inner, cols], dtype=np.int32)
-    scalars = np.array([1.0, 0.0])
-    _dsyrk(  # type: ignore[call-overload]  # a Numba external function
-        flags[0:].ctypes,
-        flags[1:].ctypes,
-        dims[0:].ctypes,
-        dims[1:].ctypes,
-        scalars[0:].ctypes,
-        a.ctypes,
-        dims[2:].ctypes,
-        scalars[1:].ctypes,
-        out.ctypes,
-        dims[0:].ctypes,
-    )
-    for i in range(size):
-        for j in range(i + 1, size):
-            out[j, i] = out[i, j]
-
-
-@njit(cache=True)
-def _products(
-    a: np.ndarray, b: np.ndarray, x: np.ndarray, phi: np.ndarray
-) -> tuple[np.ndarray, ...]:
-    """The kinds of products the kernels compute, for :func:`linear_algebra_matches_numpy`."""
-    m = a.shape[0]
-    aat, ata = np.empty((m, m)), np.empty((phi.shape[1], phi.shape[1]))
-    _syrk(phi, aat, False)
-    _syrk(phi, ata, True)
-    lam, vec = np.linalg.eigh(b)
-    out = np.empty(m)
-    np.dot(a.T, x, out)
-    return (
-        a @ x,
-        x @ a,
-        out,
-        a @ b.T,
-        np.array([np.dot(x, x)]),
-        aat,
-        ata,
-        lam,
-        vec,
-        np.linalg.eigvalsh(phi.T @ phi),
-    )
-
-
-def linear_algebra_matches_numpy(seed: int = 0) -> bool:
-    """True when the kernels' BLAS/LAPACK products equal NumPy's bit for bit here.
-
-    The kernels call SciPy's BLAS/LAPACK and NumPy calls its own; with the wheels of
-    PyPI both are the same OpenBLAS, but another build of either (MKL, a distribution's
-    BLAS) may round differently. Checked on random inputs of the sizes arms have.
-    """
-    rng = np.random.default_rng(seed)
-    for p in (2, 3, 7, 8, 18, 22, 42, 50):
-        for m in (2, 3, 6, 7):
-            a = rng.standard_normal((p, p))
-            b = a @ a.T
-            x, phi = rng.standard_normal(p), rng.standard_normal((p, m))
-            gram = phi.T @ phi
-            expected = (
-                a @ x,
-                x @ a,
-                a.T @ x,
-                a @ b.T,
-                np.array([x @ x]),
-                phi @ phi.T,
-                gram,
-                *np.linalg.eigh(b),
-                np.linalg.eigvalsh(gram),
-            )
-            got = _products(a, b, x, phi)
-            if not all(np.array_equal(e, g) for e, g in zip(expected, got, strict=True)):
-                return False
-    return True
-
-
-@njit(cache=True)
-def _symmetric3_max_eigenvalue(a: np.ndarray) -> float:
-    """:func:`arm_clac.estimators.base._symmetric3_max_eigenvalue`, same operations."""
-    a00, a01, a02 = a[0, 0], a[0, 1], a[0, 2]
-    a11, a12, a22 = a[1, 1], a[1, 2], a[2, 2]
-    off = a01 * a01 + a02 * a02 + a12 * a12
-    q = (a00 + a11 + a22) / 3.0
-    d0, d1, d2 = a00 - q, a11 - q, a22 - q
-    p2 = d0 * d0 + d1 * d1 + d2 * d2 + 2.0 * off
-    if p2 <= 1e-300 or off <= 1e-32 * p2:
-        return _py_max(_py_max(a00, a11), a22)
-    p = math.sqrt(p2 / 6.0)
-    det = d0 * (d1 * d2 - a12 * a12) - a01 * (a01 * d2 - a12 * a02) + a02 * (a01 * a12 - d1 * a02)
-    r = _py_min(1.0, _py_max(-1.0, det / (2.0 * p * p * p)))
-    return q + 2.0 * p * math.cos(math.acos(r) / 3.0)
-
-
-@njit(cache=True)
-def gram_max_eigenvalue(phi: np.ndarray) -> float:
-    """:func:`arm_clac.estimators.base.regressor_gram_max_eigenvalue` of a (p, m) Φ."""
-    p, m = phi.shape
-    if m == 1:  # NumPy's (1, p) @ (p, 1) is a dot product
-        column = phi[:, 0].copy()
-        return np.dot(column, column)
-    size = min(p, m)
-    gram = np.empty((size, size))
-    _syrk(phi, gram, m <= p)
-    if size == 1:
-        return gram[0, 0]
-    if size == 2:
-        a, b, c = gram[0, 0], gram[0, 1], gram[1, 1]
-        return 0.5 * (a + c) + py_hypot(0.5 * (a - c), b)
-    if size == 3:
-        return _symmetric3_max_eigenvalue(gram)
-    return np.linalg.eigvalsh(gram)[-1]
-
-
-@njit(cache=True)
-def eigh(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``numpy.linalg.eigh(w)`` through the same LAPACK routine (for the bench's floor)."""
-    return np.linalg.eigh(w)
 
 
 @njit(cache=True)
@@ -571,7 +320,7 @@ def _command(
             proj[i] = mask[i] * proj[i]
         unexcited = v @ proj
         u2 = np.dot(unexcited, unexcited)
-        row[cp], row[cp + 1] = math.sqrt(_py_max(total - u2, 0.0)), math.sqrt(u2)
+        row[cp], row[cp + 1] = math.sqrt(py_max(total - u2, 0.0)), math.sqrt(u2)
     na = lay[L_NA]
     for j in range(na):
         a = lay[lay[L_ANCHORS] + j]
@@ -640,7 +389,7 @@ def _attenuate(vec: np.ndarray, par: np.ndarray, lay: np.ndarray, ist: np.ndarra
     for i in range(p):
         ratio = eta / lam[i] if lam[i] > eta else 1.0
         t2[i] = ratio * t2[i]
-        capped[i] = _np_minimum(lam[i], eta)
+        capped[i] = np_minimum(lam[i], eta)
     np.dot(veig, t2, z)
     for i in range(p):
         for j in range(p):
@@ -864,12 +613,12 @@ def learn(
             gram_max = gram_max_eigenvalue(phif)
             dec, ratio = t4, t5
             for i in range(p):
-                excess = _np_maximum(lam[i] - smin, 0.0)
-                bi = _np_minimum(excess * par[P_INV_BAND], 1.0)
+                excess = np_maximum(lam[i] - smin, 0.0)
+                bi = np_minimum(excess * par[P_INV_BAND], 1.0)
                 bi *= gram_max
                 beta[i] = bi
-                dec[i] = _np_minimum(dt * bi, excess)
-                ratio[i] = dec[i] / _np_maximum(lam[i], smin)
+                dec[i] = np_minimum(dt * bi, excess)
+                ratio[i] = dec[i] / np_maximum(lam[i], smin)
             for i in range(p):  # W −= (V diag(d)) Vᵀ
                 for j in range(p):
                     tmpm2[i, j] = veig[i, j] * dec[j]
@@ -880,7 +629,7 @@ def learn(
                 t2[i] = ratio[i] * t2[i]
             np.dot(veig, t2, t3)
             z -= t3
-    _syrk(phif, tmpm, False)
+    syrk(phif, tmpm, False)
     for i in range(p):
         for j in range(p):
             tmpm[i, j] *= dt

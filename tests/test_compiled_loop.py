@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from arm_clac import kernels
+from arm_clac import kernel_numerics as numerics
 from arm_clac.cases.case_a import VariantResult, load_config, prepare, run_variant, with_overrides
 from arm_clac.errors import ConfigError
 from arm_clac.metrics import WALL_CLOCK_FIELDS
@@ -223,10 +223,10 @@ def test_unknown_loop_is_refused() -> None:
 
 
 def test_hypot_is_pythons() -> None:
-    assert kernels.hypot_matches_python(samples=200_000, seed=3)
+    assert numerics.hypot_matches_python(samples=200_000, seed=3)
     for a, b in [(3.0, 4.0), (1e-320, 1e-321), (1e300, 1e300), (-0.0, 0.0), (math.inf, math.nan)]:
-        assert kernels.py_hypot(a, b) == math.hypot(a, b)
-    assert math.isnan(kernels.py_hypot(math.nan, 1.0))
+        assert numerics.py_hypot(a, b) == math.hypot(a, b)
+    assert math.isnan(numerics.py_hypot(math.nan, 1.0))
 
 
 @pytest.mark.parametrize("p", [1, 2, 3, 7, 8, 18, 22, 50])
@@ -238,13 +238,13 @@ def test_gram_products_and_eigenvalue_equal_numpys(p: int, m: int) -> None:
     for _ in range(5):
         phi = rng.standard_normal((p, m)) * 10.0 ** rng.integers(-3, 3)
         out = np.empty((p, p))
-        kernels._syrk(phi, out, False)
+        numerics.syrk(phi, out, False)
         np.testing.assert_array_equal(out, phi @ phi.T)
         out = np.empty((m, m))
-        kernels._syrk(phi, out, True)
+        numerics.syrk(phi, out, True)
         if m > 1:
             np.testing.assert_array_equal(out, phi.T @ phi)
-        assert kernels.gram_max_eigenvalue(phi) == regressor_gram_max_eigenvalue(phi)
+        assert numerics.gram_max_eigenvalue(phi) == regressor_gram_max_eigenvalue(phi)
 
 
 def test_sinusoid_reference_evaluated_many_at_once_is_the_same() -> None:
@@ -261,7 +261,7 @@ def test_sinusoid_reference_evaluated_many_at_once_is_the_same() -> None:
 
 
 def test_kernels_linear_algebra_is_numpys_here() -> None:
-    assert kernels.linear_algebra_matches_numpy(seed=5)
+    assert numerics.linear_algebra_matches_numpy(seed=5)
 
 
 @pytest.mark.parametrize("check", ["_hypot_matches_python", "_linear_algebra_matches_numpy"])
