@@ -392,3 +392,25 @@ def test_clamped_torques_feed_the_regression_what_was_applied(tmp_path: Path) ->
         if path == str(model):
             assert m["saturated_samples"] > 100  # the clamp is really active
         assert m["lre_residual_final"] < 1e-9
+
+
+@pytest.mark.parametrize("command", ["case-a", "run"])
+def test_errors_found_with_the_arm_name_the_config_file(
+    command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A k_q of the wrong length is only known once the arm is loaded; the file is named."""
+    from arm_clac.paths import experiment
+
+    text = experiment("case_a.toml").read_text()
+    lines = [
+        "k_q = [1.0, 2.0, 3.0]" if line.startswith("k_q = ") else line
+        for line in text.splitlines()
+    ]
+    cfg = tmp_path / "three_gains.toml"
+    cfg.write_text("\n".join(lines) + "\n")
+    args = ["case-a", "--config", str(cfg)] if command == "case-a" else ["run", str(cfg)]
+    assert main([*args, "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "three_gains.toml: controller.k_q must have 2 entries, got 3" in err[0]
+    assert not (tmp_path / "o").exists()

@@ -552,6 +552,7 @@ def run_comparison(
     overwrite: bool = False,
     progress: bool = False,
     jobs: int = 1,
+    source: str | Path | None = None,
 ) -> tuple[dict[str, Any], str]:
     """Run every variant of ``config`` and write the outputs into the folder ``out``.
 
@@ -564,11 +565,18 @@ def run_comparison(
         overwrite: Replace a non-empty ``out``.
         progress: Show progress on stderr (when it is a terminal).
         jobs: Worker processes for the variants (:func:`run_variants`).
+        source: The config file ``config`` was read from: named in the errors of
+            :func:`prepare` (those that need the arm, e.g. a ``k_q`` of the wrong length).
 
     Returns:
         The metrics object written to ``metrics.json`` and the summary table.
     """
-    setup = prepare(config)
+    try:
+        setup = prepare(config)
+    except ConfigError as exc:
+        if source is None or str(exc).startswith(f"{Path(source).name}:"):
+            raise
+        raise ConfigError(f"{Path(source).name}: {exc}") from None
     check_output_dir(out, overwrite)
     with staged_output(out, overwrite) as stage:
         results = run_variants(setup, jobs=jobs, progress=progress)

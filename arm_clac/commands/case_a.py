@@ -105,15 +105,20 @@ def shipped_scenario(name: str) -> dict[str, Any]:
     return table
 
 
-def execute(config: ArmExperimentConfig, args: argparse.Namespace) -> int:
-    """Run a validated comparison into ``--out`` and print the table."""
+def execute(
+    config: ArmExperimentConfig, args: argparse.Namespace, source: str | Path | None = None
+) -> int:
+    """Run a validated comparison into ``--out`` and print the table.
+
+    ``source``: the config file, named in errors found once the arm is loaded.
+    """
     jobs = getattr(args, "jobs", None)
     if jobs is None:
         jobs = default_jobs(len(config.variants))
     check_int_range("--jobs", jobs, 1, 64)
     out = args.out if args.out is not None else default_run_dir(config.experiment)
     _, table = run_comparison(
-        config, out, overwrite=args.overwrite, progress=not args.quiet, jobs=jobs
+        config, out, overwrite=args.overwrite, progress=not args.quiet, jobs=jobs, source=source
     )
     if not args.quiet:
         print(table)
@@ -136,4 +141,4 @@ def run(args: argparse.Namespace) -> int:
     else:
         path = experiment("case_a.toml")
     config = load_config(path)
-    return execute(with_overrides(config, **overrides(args)), args)
+    return execute(with_overrides(config, **overrides(args)), args, source=path)

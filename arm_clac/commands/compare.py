@@ -99,4 +99,4 @@ def run(args: argparse.Namespace) -> int:
         config = default_config(args.model)
     else:
         raise ConfigError("give a MODEL (URDF/MJCF file) or --config FILE")
-    return execute(with_overrides(config, **compare_overrides(args)), args)
+    return execute(with_overrides(config, **compare_overrides(args)), args, source=args.config)

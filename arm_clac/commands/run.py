@@ -56,4 +56,4 @@ def run(args: argparse.Namespace) -> int:
     from arm_clac.cases.case_a import load_config
     from arm_clac.commands.case_a import execute
 
-    return execute(load_config(args.file), args)
+    return execute(load_config(args.file), args, source=args.file)
