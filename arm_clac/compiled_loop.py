@@ -37,6 +37,7 @@ from arm_clac.estimators.uniform import UniformForgetting
 if TYPE_CHECKING:
     from arm_clac.controller import CompositeLearningController
     from arm_clac.estimators.base import LinearRegressionEquation
+    from arm_clac.regressor import ColumnTerms, PaperTerms
     from arm_clac.scenarios import ScenarioHooks
     from arm_clac.simulation import ClosedLoopResult, DivergenceConfig, SimulationConfig
     from arm_clac.trace import SignalSpec, TraceBuffer
@@ -87,7 +88,7 @@ class Layout:
         ni = n_inertial
         self.lay = np.zeros(K.LAY_FIXED + extra_ints, dtype=np.int64)
         sizes = {
-            **{o: n for o in range(K.O_Q, K.O_TAUREC + 1)},
+            **{o: n for o in range(K.O_Q, K.O_TAUF + 1)},
             **{o: p for o in range(K.O_TH, K.O_TMPV5 + 1)},
             K.O_W: p * p,
             K.O_V_EIG: p * p,
@@ -155,7 +156,7 @@ def run_compiled(
     noise = scenario.sensor_noise if scenario is not None else None
     disturbance = scenario.disturbance if scenario is not None else None
     lay_obj = _layout(
-        controller, theta_true, buf, qpos_index, qvel_index, anchors, noise is not None
+        controller, paper, columns, theta_true, buf, qpos_index, qvel_index, anchors, noise
     )
     vec, lay, view = lay_obj.vec, lay_obj.lay, lay_obj.view
     q, qd, qdd = view(K.O_Q, n), view(K.O_QD, n), view(K.O_QDD, n)
@@ -192,35 +193,51 @@ def run_compiled(
     errors, step = K.errors, mujoco.mj_step
     pin_regressor = pin.computeJointTorqueRegressor
     zeros = np.zeros(n)
-    read = noise is None
+    read = noise is None  # else q, q̇ are read (and made noisy) here, before errors()
 
-    # One command and one learning step per period, for the regressor's kind: `paper` and
-    # `standard`/`base` are assembled from Pinocchio's terms in the kernels, anything else
-    # (continuous joints) is the Regressor's own.
-    def command(v_: np.ndarray, i_: np.ndarray, b_: np.ndarray, p_: np.ndarray, k: int) -> bool:
-        pose = (xanchor, tool, tool_index, tau_bound2)
-        if paper is not None:
-            m0, d0, m1, d1 = paper.model0, paper.data0, paper.model, paper.data
+    # One command and one learning step per period, chosen once for the regressor's kind:
+    # `paper` and `standard`/`base` are assembled from Pinocchio's terms in the kernels,
+    # anything else (continuous joints) is the Regressor's own. The plant's arrays
+    # (xanchor, tool, qvel, warnings) are read from this scope: a plant switch replaces them.
+    Command = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int], bool]
+    Learn = Callable[[np.ndarray, np.ndarray, np.ndarray], int]
+    command: Command
+    learn: Learn
+    if paper is not None:
+        m0, d0, m1, d1 = paper.model0, paper.data0, paper.model, paper.data
+
+        def command(v_: np.ndarray, i_: np.ndarray, b_: np.ndarray, p_: np.ndarray, k: int) -> bool:
             r1 = pin_regressor(m0, d0, q, w1, vd)
             r0 = pin_regressor(m1, d1, q, zeros, zeros)
             r2 = pin_regressor(m0, d0, q, w2, zeros)
+            pose = (xanchor, tool, tool_index, tau_bound2)
             return K.command_paper(v_, lay, i_, r1, r0, r2, k, b_, p_, *pose)
-        if columns is not None:
-            m2, d2, m1, d1 = columns.model_2g, columns.data_2g, columns.model, columns.data
-            r1, r2 = pin_regressor(m2, d2, q, w1, vd), pin_regressor(m1, d1, q, w2, zeros)
-            return K.command_columns(v_, lay, i_, r1, r2, k, b_, p_, *pose)
-        y = controller.regressor(q, qd, v, vd)
-        return K.command(v_, lay, i_, y, k, b_, p_, *pose)
 
-    def learn(v_: np.ndarray, i_: np.ndarray, applied: np.ndarray) -> int:
-        if paper is not None:
-            r = pin_regressor(paper.model0, paper.data0, q, qd, qdd)
+        def learn(v_: np.ndarray, i_: np.ndarray, applied: np.ndarray) -> int:
+            r = pin_regressor(m0, d0, q, qd, qdd)
             return K.learn_paper(v_, par, lay, i_, r, applied, qvel, warnings)
-        if columns is not None:
-            r = pin_regressor(columns.model, columns.data, q, qd, qdd)
+
+    elif columns is not None:
+        m2, d2, m1, d1 = columns.model_2g, columns.data_2g, columns.model, columns.data
+
+        def command(v_: np.ndarray, i_: np.ndarray, b_: np.ndarray, p_: np.ndarray, k: int) -> bool:
+            r1, r2 = pin_regressor(m2, d2, q, w1, vd), pin_regressor(m1, d1, q, w2, zeros)
+            pose = (xanchor, tool, tool_index, tau_bound2)
+            return K.command_columns(v_, lay, i_, r1, r2, k, b_, p_, *pose)
+
+        def learn(v_: np.ndarray, i_: np.ndarray, applied: np.ndarray) -> int:
+            r = pin_regressor(m1, d1, q, qd, qdd)
             return K.learn_columns(v_, par, lay, i_, r, applied, qvel, warnings)
-        yfull = controller.regressor.full(q, qd, qdd)
-        return K.learn(v_, par, lay, i_, yfull, applied, qvel, warnings)
+
+    else:
+
+        def command(v_: np.ndarray, i_: np.ndarray, b_: np.ndarray, p_: np.ndarray, k: int) -> bool:
+            y = controller.regressor(q, qd, v, vd)
+            return K.command(v_, lay, i_, y, k, b_, p_, xanchor, tool, tool_index, tau_bound2)
+
+        def learn(v_: np.ndarray, i_: np.ndarray, applied: np.ndarray) -> int:
+            yfull = controller.regressor.full(q, qd, qdd)
+            return K.learn(v_, par, lay, i_, yfull, applied, qvel, warnings)
 
     # Load the kernels (from Numba's cache, or compile them) before the clock starts: one
     # step on copies of the state, so the run itself is untouched.
@@ -246,7 +263,7 @@ def run_compiled(
             theta_now = np.array(switch.theta_true, dtype=float)
             tht[:] = theta_now
         t = t_next
-        if not read and noise is not None:
+        if noise is not None:
             q[:] = qpos[qpos_index]
             qd[:] = qvel[qvel_index]
             rec_q[k] = q
@@ -306,12 +323,14 @@ def run_compiled(
 
 def _layout(
     controller: CompositeLearningController,
+    paper: PaperTerms | None,
+    columns: ColumnTerms | None,
     theta_true: np.ndarray,
     buf: TraceBuffer,
     qpos_index: np.ndarray,
     qvel_index: np.ndarray,
     anchors: np.ndarray,
-    noise: bool,
+    noise: object | None,
 ) -> Layout:
     """The kernels' layout (flags, offsets, record columns, index lists) and initial state.
 
@@ -320,8 +339,6 @@ def _layout(
     """
     lre, law, cfg = controller.estimator, controller.law, controller.config
     n, p = len(qpos_index), len(theta_true)
-    paper = controller.regressor.paper_terms()
-    columns = controller.regressor.column_terms() if paper is None else None
     ni = paper.n_inertial if paper is not None else 0
     n_cols = len(columns.columns) if columns is not None else 0
     out = Layout(n, p, 2 * n + len(anchors) + n_cols, ni)
@@ -329,7 +346,7 @@ def _layout(
     lay[K.L_VARIANT] = K.VARIANT_CODES[_VARIANTS[type(lre)]]
     lay[K.L_SEMI] = int(law.config.discretisation == "semi-implicit")
     lay[K.L_WEIGHTED] = int(law.noise_floor > 0)
-    lay[K.L_NOISE] = int(noise)
+    lay[K.L_NOISE] = int(noise is not None)
     lay[K.L_NA] = len(anchors)
     lay[K.L_BAD : K.L_BAD + 3] = (
         int(mujoco.mjtWarning.mjWARN_BADQPOS),
@@ -404,7 +421,6 @@ def _parameters(
     par[K.P_RANK_THRESHOLD] = est.rank_threshold
     par[K.P_ETA], par[K.P_PERIOD] = est.eta, est.attenuation_period  # PeriodicAttenuation
     par[K.P_NOISE_FLOOR] = law.noise_floor  # Remark 7
-    par[K.P_TAU_BOUND2] = bounds.torque_bound**2
     par[K.P_EST_BOUND2] = bounds.estimate_bound**2
     par[K.P_VEL_BOUND2] = bounds.velocity_bound**2
     return par
@@ -433,9 +449,10 @@ def _write_back(controller: CompositeLearningController, lay: Layout, ist: np.nd
     controller.max_step_growth = float(lay.view(K.O_GROWTH, 1)[0])
     controller.Y = lay.view(K.O_Y, (n, p)).copy()
     controller.tau[:] = lay.view(K.O_TAU, n)
-    for name in ("e", "ed", "ef", "v", "vd"):
-        slot = {"e": K.O_E, "ed": K.O_ED, "ef": K.O_EF, "v": K.O_V, "vd": K.O_VD}[name]
-        getattr(controller.errors, name)[:] = lay.view(slot, n)
+    err = controller.errors
+    for array, slot in ((err.e, K.O_E), (err.ed, K.O_ED), (err.ef, K.O_EF), (err.v, K.O_V)):
+        array[:] = lay.view(slot, n)
+    err.vd[:] = lay.view(K.O_VD, n)
     controller.q_r[:] = lay.view(K.O_QR, n)
     controller.qd_r[:] = lay.view(K.O_QDR, n)
     controller.qdd_r[:] = lay.view(K.O_QDDR, n)

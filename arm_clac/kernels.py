@@ -60,8 +60,7 @@ L_N, L_P, L_VARIANT, L_SEMI, L_NOISE, L_NA = 0, 1, 2, 3, 4, 5
     O_APPLIED,
     O_KQ,
     O_TAUF,
-    O_TAUREC,
-) = range(6, 22)
+) = range(6, 21)
 (
     O_TH,
     O_THT,
@@ -75,18 +74,18 @@ L_N, L_P, L_VARIANT, L_SEMI, L_NOISE, L_NA = 0, 1, 2, 3, 4, 5
     O_TMPV3,
     O_TMPV4,
     O_TMPV5,
-) = range(22, 34)
-O_W, O_V_EIG, O_TMPM, O_TMPM2, O_Y, O_PHIF, O_GROWTH = range(34, 41)
+) = range(21, 33)
+O_W, O_V_EIG, O_TMPM, O_TMPM2, O_Y, O_PHIF, O_GROWTH = range(33, 40)
 # record columns (into the trace block)
-C_Q, C_QR, C_E, C_TAU, C_HH, C_H, C_TH, C_EIG, C_RANK, C_PERR = range(41, 51)
-L_QIDX, L_VIDX, L_ANCHORS = 51, 52, 53  # starts of the index lists (n, n, na entries)
-L_BAD = 54  # 3 MuJoCo warning codes that mean an unstable plant
+C_Q, C_QR, C_E, C_TAU, C_HH, C_H, C_TH, C_EIG, C_RANK, C_PERR = range(40, 50)
+L_QIDX, L_VIDX, L_ANCHORS = 50, 51, 52  # starts of the index lists (n, n, na entries)
+L_BAD = 53  # 3 MuJoCo warning codes that mean an unstable plant
 # the `paper` regressor assembled in the kernels (Regressor.paper_terms)
-O_W1, O_W2, O_ROWS, O_ROWSF, O_STACK, O_STACKF, O_YFULL = range(57, 64)
-L_NI = 64  # inertial columns of one Pinocchio regressor (10 per body)
-L_NCOLS, L_COLS = 65, 66  # standard/base regressor: kept columns (count, start in lay)
-L_WEIGHTED = 67  # Remark 7's direction weights in the composite term (noise_floor > 0)
-LAY_FIXED = 68
+O_W1, O_W2, O_ROWS, O_ROWSF, O_STACK, O_STACKF, O_YFULL = range(56, 63)
+L_NI = 63  # inertial columns of one Pinocchio regressor (10 per body)
+L_NCOLS, L_COLS = 64, 65  # standard/base regressor: kept columns (count, start in lay)
+L_WEIGHTED = 66  # Remark 7's direction weights in the composite term (noise_floor > 0)
+LAY_FIXED = 67
 # -- `par` (float64) --------------------------------------------------------------------------
 (
     P_DT,
@@ -100,15 +99,14 @@ LAY_FIXED = 68
     P_INV_BAND,
     P_KEEP,
     P_RANK_THRESHOLD,
-    P_TAU_BOUND2,
     P_EST_BOUND2,
     P_VEL_BOUND2,
     P_SEMI_SCALE,
     P_ETA,
     P_PERIOD,
     P_NOISE_FLOOR,
-) = range(18)
-N_PAR = 18
+) = range(17)
+N_PAR = 17
 # -- `ist` (int64, mutable) -----------------------------------------------------------------
 I_RANK, I_STEPS, I_NEXT, I_ATTENUATIONS, I_ATTENUATED = 0, 1, 2, 3, 4  # periodic: 2-4
 # variants
