@@ -87,18 +87,15 @@ class SinusoidReference:
         object.__setattr__(self, "n", int(shape[0]))
 
     def evaluate(self, t: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> None:
-        """Write q_r(t), q̇_r(t), q̈_r(t)."""
-        arg = self.frequency * t + self.phase
-        s, c = np.sin(arg), np.cos(arg)
-        q[:] = self.centre + np.sum(self.amplitude * s, axis=1)
-        qd[:] = np.sum(self.amplitude * self.frequency * c, axis=1)
-        qdd[:] = -np.sum(self.amplitude * self.frequency**2 * s, axis=1)
+        """Write q_r(t), q̇_r(t), q̈_r(t) (:meth:`evaluate_many` at the one time ``t``)."""
+        many = self.evaluate_many(np.array([t]))
+        q[:], qd[:], qdd[:] = many[0][0], many[1][0], many[2][0]
 
     def evaluate_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(T, n) q_r, q̇_r, q̈_r at each of ``times`` [s]: :meth:`evaluate`, vectorised.
+        """(T, n) q_r, q̇_r, q̈_r at each of ``times`` [s].
 
-        The same operations on a leading time axis (sums over the same contiguous rows),
-        so each row equals what :meth:`evaluate` writes at that time, bit for bit.
+        Element-wise operations and sums over contiguous rows, so a row does not depend on
+        how many times are evaluated together (the compiled loop evaluates 1000 at once).
         """
         arg = self.frequency * np.asarray(times, dtype=float)[:, None, None] + self.phase
         s, c = np.sin(arg), np.cos(arg)
