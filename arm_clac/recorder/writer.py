@@ -1,7 +1,4 @@
-"""Rerun recordings of a comparison: every run of an experiment in one ``.rrd`` file.
-
-This is the only module of arm_clac that imports :mod:`rerun` (its API moves between
-releases; this is the one place to adapt).
+"""Writing a comparison: every run of an experiment, and its viewer layout, to one ``.rrd``.
 
 Layout of a recording written by :func:`write_recording`::
 
@@ -23,10 +20,8 @@ would truncate and put some stamps 1 ns early). All data are sent with
 ``send_columns``, one call per entity over the whole array: logging costs ≈ 1.5 µs per
 sample instead of ≈ 40 µs per entity and step for ``rr.log``.
 
-The default blueprint (:func:`build_blueprint`) is stored in the file: one time-series
-view per quantity overlaying every run, a 3-D view of the arms, and the event log; when
-the traces carry events (e.g. a payload switch) the time panel's selection spans from the
-first event to the end, so every plot shades the time after it.
+The default blueprint (:func:`~arm_clac.recorder.blueprint.build_blueprint`) is stored
+in the file.
 """
 
 from __future__ import annotations
@@ -38,11 +33,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
 import rerun as rr
-import rerun.blueprint as rrb
 
 from arm_clac.errors import ConfigError, OutputError
+from arm_clac.recorder.blueprint import build_blueprint, entity_name, entity_names
 from arm_clac.trace import SignalSpec, Trace
 
 RUN_COLORS: tuple[tuple[int, int, int], ...] = (
@@ -85,79 +79,6 @@ class ArmGeometry:
     steps: Mapping[str, np.ndarray] | None = None
 
 
-@dataclass(frozen=True)
-class RecordedSignal:
-    """One signal of one run read back from a recording.
-
-    Attributes:
-        step: (N,) int64 control steps.
-        time_ns: (N,) int64 times [ns] of the ``time`` timeline.
-        values: (N, width) float64 samples.
-    """
-
-    step: np.ndarray
-    time_ns: np.ndarray
-    values: np.ndarray
-
-    def __len__(self) -> int:
-        return int(self.step.shape[0])
-
-
-@dataclass(frozen=True)
-class RecordedRun:
-    """Everything of one run read back from a recording.
-
-    Attributes:
-        name: Original run name (e.g. ``"B.I"``).
-        entity: Its entity-path part (e.g. ``"B_I"``).
-        dt: Sampling period [s] stored with the run.
-        signals: Signal name → :class:`RecordedSignal` (static vectors included, as two
-            samples at the run's first and last step).
-        labels: Signal name → series names as shown in the viewer (``"B.I: q1"``, ...).
-        events: Event name → time [s].
-        arm: The logged arm pose as a :class:`RecordedSignal` whose ``values`` are
-            (M, n_points · 3) positions [m] (float32 in the file), or None.
-    """
-
-    name: str
-    entity: str
-    dt: float
-    signals: dict[str, RecordedSignal]
-    labels: dict[str, tuple[str, ...]]
-    events: dict[str, float]
-    arm: RecordedSignal | None
-
-    def __getitem__(self, signal: str) -> RecordedSignal:
-        return self.signals[signal]
-
-
-def entity_name(run_name: str) -> str:
-    """The entity-path part of a run: every character but ``[A-Za-z0-9_-]`` becomes ``_``.
-
-    ``"B.I"`` → ``"B_I"``, ``"spectral"`` → ``"spectral"``.
-    """
-    return re.sub(r"[^A-Za-z0-9_\-]", "_", run_name) or "_"
-
-
-def entity_names(run_names: Sequence[str]) -> dict[str, str]:
-    """Run name → entity-path part, refusing names that collide after sanitising.
-
-    Raises:
-        ConfigError: Two run names map to the same entity name.
-    """
-    out: dict[str, str] = {}
-    seen: dict[str, str] = {}
-    for name in run_names:
-        ent = entity_name(name)
-        if ent in seen:
-            raise ConfigError(
-                f"run names {seen[ent]!r} and {name!r} both become entity {ent!r}; rename one"
-            )
-        seen[ent] = name
-        out[name] = ent
-    return out
-
-
 def _check_signal_name(name: str) -> None:
     if not _ENTITY_PART.fullmatch(name) or name in RESERVED_ENTITIES:
         raise ConfigError(
@@ -191,82 +112,6 @@ def _shade(color: tuple[int, int, int], k: int, n: int) -> tuple[int, int, int]:
     c = np.asarray(color, dtype=float)
     c = c + f * (255.0 - c) if f > 0 else c * (1.0 + f)
     return (round(c[0]), round(c[1]), round(c[2]))
-
-
-def _views(
-    signal_specs: Mapping[str, SignalSpec], overlay: Sequence[str | Sequence[str]] | None
-) -> list[tuple[str, ...]]:
-    """The groups of signals shown together, one group per time-series view."""
-    if overlay is None:
-        return [(name,) for name in signal_specs]
-    groups = [(item,) if isinstance(item, str) else tuple(item) for item in overlay]
-    for group in groups:
-        for name in group:
-            if name not in signal_specs:
-                raise ConfigError(
-                    f"overlay names unknown signal {name!r}; choose from: "
-                    + ", ".join(signal_specs)
-                )
-    return groups
-
-
-def build_blueprint(
-    run_names: Sequence[str],
-    signal_specs: Mapping[str, SignalSpec],
-    overlay: Sequence[str | Sequence[str]] | None = None,
-    *,
-    arm: bool = False,
-    events: bool = False,
-    columns: int = 3,
-    mark: tuple[float, float] | None = None,
-) -> rrb.Blueprint:
-    """The default viewer layout of a comparison.
-
-    One :class:`~rerun.blueprint.TimeSeriesView` per quantity, each overlaying that
-    quantity under every run (``/{run}/{signal}`` for all runs), laid out in a grid;
-    left of it a :class:`~rerun.blueprint.Spatial3DView` of the arms (when ``arm``); below
-    it a text-log view of the events (when ``events``). The time panel starts on the
-    ``time`` timeline.
-
-    Args:
-        run_names: Run names (original, unsanitised), in display order.
-        signal_specs: Signal name → spec of every signal that may be shown.
-        overlay: Views in order; each item is a signal name, or a sequence of names drawn
-            in the same plot (e.g. ``("q", "q_ref")``). None: one view per signal.
-        arm: Add the 3-D view of ``/{run}/arm``.
-        events: Add the event log view of ``/{run}/events``.
-        columns: Number of grid columns of the time-series views.
-        mark: ``(start, end)`` [s]: a time selection of the time panel, shaded in every
-            time-series view (the recording marks from its first event to its end).
-
-    Raises:
-        ConfigError: ``overlay`` names a signal not in ``signal_specs``, or two run names
-            collide after sanitising.
-    """
-    ents = list(entity_names(run_names).values())
-    plots: list[rrb.View] = []
-    for group in _views(signal_specs, overlay):
-        units = sorted({signal_specs[s].unit for s in group if signal_specs[s].unit})
-        title = ", ".join(group) + (f" [{', '.join(units)}]" if units else "")
-        contents = [f"+ /{e}/{s}" for s in group for e in ents]
-        plots.append(rrb.TimeSeriesView(origin="/", contents=contents, name=title))
-    main: rrb.Container | rrb.View = rrb.Grid(
-        *plots, grid_columns=max(1, min(columns, len(plots))), name="signals"
-    )
-    if events:
-        log = rrb.TextLogView(origin="/", contents=[f"+ /{e}/events" for e in ents], name="events")
-        main = rrb.Vertical(main, log, row_shares=[6, 1])
-    if arm:
-        space = rrb.Spatial3DView(
-            origin="/", contents=["+ /"] + [f"+ /{e}/arm/**" for e in ents], name="arm"
-        )
-        main = rrb.Horizontal(space, main, column_shares=[1, 2])
-    selection = None
-    if mark is not None:
-        start_ns, end_ns = (round(t * 1e9) for t in mark)
-        selection = rrb.components.AbsoluteTimeRange(min=start_ns, max=max(start_ns, end_ns))
-    panel = rrb.TimePanel(timeline="time", time_selection=selection)
-    return rrb.Blueprint(main, panel, collapse_panels=False)
 
 
 def _time_indexes(step: np.ndarray, dt_ns: int) -> list[rr.TimeColumn]:
@@ -471,115 +316,3 @@ def _log_arm(
             columns=rr.LineStrips3D.columns(strips=points[keep]),
             strict=True,
         )
-
-
-def _list_values(column: pa.Array, rows: int, where: str) -> np.ndarray:
-    """(rows, width) float64 from an Arrow list<double> column of equal-length lists."""
-    lengths = column.value_lengths().to_numpy(zero_copy_only=False)
-    if rows and not np.all(lengths == lengths[0]):
-        raise ConfigError(f"{where}: rows of different widths; not written by arm_clac")
-    flat = column.flatten().to_numpy(zero_copy_only=False).astype(np.float64, copy=False)
-    return flat.reshape(rows, -1) if rows else np.zeros((0, 0))
-
-
-def read_recording(path: Path) -> dict[str, RecordedRun]:
-    """Read a recording written by :func:`write_recording` back into arrays.
-
-    Values round-trip exactly (float64 in, float64 out); the arm pose is stored as
-    float32 by Rerun.
-
-    Args:
-        path: The ``.rrd`` file.
-
-    Returns:
-        Original run name → :class:`RecordedRun`, in the order the runs were written.
-
-    Raises:
-        ConfigError: ``path`` does not exist or is not a recording of arm_clac.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: no such recording")
-    try:
-        chunks = list(rr.chunk.RrdReader(path).stream())
-    except (ValueError, OSError, RuntimeError) as exc:
-        raise ConfigError(f"{path}: cannot read as a Rerun recording: {exc}") from None
-    info: dict[str, tuple[int, str, float]] = {}
-    parts: dict[tuple[str, str], list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
-    labels: dict[tuple[str, str], tuple[str, ...]] = {}
-    events: dict[str, dict[str, float]] = {}
-    for chunk in chunks:
-        pieces = chunk.entity_path.strip("/").split("/")
-        if len(pieces) != 2:
-            continue
-        ent, leaf = pieces
-        batch = chunk.to_record_batch()
-        names = batch.schema.names
-        if chunk.is_static:
-            if leaf == "run_info" and "run_name" in names:
-                info[ent] = (
-                    int(batch.column("index")[0][0].as_py()),
-                    batch.column("run_name")[0][0].as_py(),
-                    float(batch.column("dt")[0][0].as_py()),
-                )
-            elif "SeriesLines:names" in names:
-                labels[(ent, leaf)] = tuple(batch.column("SeriesLines:names")[0].as_py())
-            continue
-        if "step" not in names or "time" not in names:
-            continue
-        step = batch.column("step").to_numpy().astype(np.int64)
-        time_ns = batch.column("time").cast(pa.int64()).to_numpy()
-        where = f"{path}: {chunk.entity_path}"
-        if "Scalars:scalars" in names:
-            vals = _list_values(batch.column("Scalars:scalars"), batch.num_rows, where)
-            parts.setdefault((ent, leaf), []).append((step, time_ns, vals))
-        elif "LineStrips3D:strips" in names:
-            col = batch.column("LineStrips3D:strips").flatten().flatten()
-            vals = _list_values(col, batch.num_rows, where)
-            parts.setdefault((ent, "\0arm"), []).append((step, time_ns, vals))
-        elif "TextLog:text" in names:
-            texts = batch.column("TextLog:text").to_pylist()
-            for t, text in zip(time_ns, texts, strict=True):
-                events.setdefault(ent, {})[text[0]] = int(t) * 1e-9
-    if not info:
-        raise ConfigError(f"{path}: no arm_clac runs in this recording")
-    out: dict[str, RecordedRun] = {}
-    for ent, (_, name, dt) in sorted(info.items(), key=lambda item: item[1][0]):
-        signals: dict[str, RecordedSignal] = {}
-        arm_signal = None
-        for (e, leaf), pieces_ in parts.items():
-            if e != ent:
-                continue
-            step = np.concatenate([p[0] for p in pieces_])
-            order = np.argsort(step, kind="stable")
-            sig = RecordedSignal(
-                step=step[order],
-                time_ns=np.concatenate([p[1] for p in pieces_])[order],
-                values=np.concatenate([p[2] for p in pieces_])[order],
-            )
-            if leaf == "\0arm":
-                arm_signal = sig
-            elif not len(sig) and (ent, leaf) in labels:
-                empty = np.zeros((0, len(labels[(ent, leaf)])))
-                signals[leaf] = RecordedSignal(sig.step, sig.time_ns, empty)
-            else:
-                signals[leaf] = sig
-        out[name] = RecordedRun(
-            name=name,
-            entity=ent,
-            dt=float(dt),
-            signals=signals,
-            labels={leaf: lab for (e, leaf), lab in labels.items() if e == ent},
-            events=events.get(ent, {}),
-            arm=arm_signal,
-        )
-    return out
-
-
-def has_blueprint(path: Path) -> bool:
-    """True if the ``.rrd`` file at ``path`` carries a blueprint store with a viewport."""
-    reader = rr.chunk.RrdReader(Path(path))
-    for store in reader.blueprints():
-        if any(chunk.entity_path == "/viewport" for chunk in reader.stream(store=store)):
-            return True
-    return False
