@@ -25,6 +25,7 @@ from typing import Any, Literal
 import numpy as np
 
 from arm_clac.adaptive_law import AdaptiveLawConfig, CompositeAdaptiveLaw
+from arm_clac.cases.presentation import scenario_figure_panels, scenario_views
 from arm_clac.config import dump_toml, from_mapping, load_toml, to_mapping
 from arm_clac.controller import CompositeLearningController, ControllerConfig
 from arm_clac.errors import ConfigError
@@ -431,7 +432,9 @@ def write_outputs(
     figures: list[tuple[Callable[..., None], tuple[Any, ...]]] = []
     if cfg.output.figures:
         p = len(setup.theta_true)
-        panels = figure_panels(p) + (setup.scenario.figure_panels() if setup.scenario else [])
+        panels = figure_panels(p) + (
+            scenario_figure_panels(setup.scenario) if setup.scenario else []
+        )
         for v, trace in traces.items():
             figures.append((plot_run, (out / f"{name}_{v}.png", trace, panels, f"{name}: {v}")))
         figures.append((plot_comparison, (out / f"{name}_eigenvalues.png", traces, "eigenvalues")))
@@ -466,7 +469,7 @@ def _write_recording(
             f"arm_clac_{name}",
             traces,
             arm=ArmGeometry(points={v: r.result.arm_points for v, r in results.items()}),
-            overlay=RECORDING_VIEWS + (setup.scenario.views() if setup.scenario else ()),
+            overlay=RECORDING_VIEWS + (scenario_views(setup.scenario) if setup.scenario else ()),
             static={}
             if setup.scenario and setup.scenario.config.payload
             else {"theta_true": setup.theta_true},

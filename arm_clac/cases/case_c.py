@@ -8,49 +8,16 @@ Plant (paper eq. simu_model), ``x ∈ R³``, scalar ``u``::
 
 ``f_j = 0``, reference ``x_r = sin t``, ``x(0) = [0.1, 0.9, 0.1]``, ``θ̂(0) = 0``.
 
-RBF network (eq. RBFNN): ``ψ_j ≈ φ_jᵀ θ_j*`` with ``p_j = 5`` Gaussians
-``φ_{j,l} = exp(−(s − μ_l)²/η²)`` per subsystem, centres ``μ = −4, −2, 0, 2, 4``, width
-``η = 4`` (the paper's ``/η²``, no factor 2). The argument ``s`` (``rbf_input``):
+The RBF network ``ψ_j ≈ φ_jᵀ θ_j*`` (eq. RBFNN), its compact form ``Φ = blockdiag(φ1, φ2,
+φ3)`` and the ideal weights θ* of the metrics are in :mod:`arm_clac.cases.rbf`; the dynamic
+surface control (Table III: surfaces z_j, virtual controls α_j, filters ᾱ_j, u) and the sign
+check of its ``dsc_coupling`` are in :mod:`arm_clac.cases.dsc`.
 
-* ``"own_state"`` (default): ``φ_j(x_j)``. ψ_j of §IV-C depends on ``x_j`` only and the
-  paper's centres are scalars, so this is the network the simulation describes.
-* ``"leading_states"``: ``φ_j(x̄_j)``, ``x̄_j = [x1 … x_j]``, as eq. RBFNN is written, with
-  the scalar centres read as points ``μ_l·1_j`` on the diagonal:
-  ``φ_{j,l}(x̄_j) = Π_{i≤j} exp(−(x_i − μ_l)²/η²)``.
-
-Compact form (eq. compactform): ``ẋ = F(x, u) + Φ(x)ᵀ θ* + Δ``, ``F = [x2, x3, u]``,
-``Φ = blockdiag(φ1, φ2, φ3)`` of shape (15, 3) (column j holds φ_j in rows 5j … 5j+4),
-``θ* = [θ1*; θ2*; θ3*]``.
-
-Dynamic surface control (Table III, eqs. z_i, filter, CE_controller, adaptive-law-h),
-``j = 1 … n``, ``x_r^{(j)}`` the reference derivatives::
-
-    z1 = x1 − x_r,   z_j = x_j − ᾱ_{j−1} − x_r^{(j−1)},
-    ᾱ̇_j = ι (α_j − ᾱ_j) + c z_j,   α̃_j = ᾱ_j − α_j            (j ≤ n − 1, ι: a gain [1/s])
-    α1 = −k1 z1 − Φ1ᵀθ̂,   α_j = −a z_{j−1} − k_j z_j − Φ_jᵀθ̂ − ι α̃_{j−1},
-    u = α_n + x_r^{(n)},
-
-with the filters started at ``ᾱ_j(0) = α_j(0)``. Weight updates: C.I ``θ̂' = γ Φ z − σ θ̂``
-(σ-modification), C.II ``θ̂' = γ Φ z + γ k_θ (Z − W θ̂) − μ W⊥ θ̂`` with the registered
-``spectral`` LRE (eqs. Zh, Wh) fed by Remark 1's increment (no ẋ)::
+Weight updates: C.I ``θ̂' = γ Φ z − σ θ̂`` (σ-modification), C.II ``θ̂' = γ Φ z + γ k_θ
+(Z − W θ̂) − μ W⊥ θ̂`` with the registered ``spectral`` LRE (eqs. Zh, Wh) fed by Remark 1's
+increment (no ẋ)::
 
     ΔZ = Φ(x_k) [(x_{k+1} − x_k) − F(x_k, u_k) dt],    ΔW = dt Φ(x_k) Φ(x_k)ᵀ.
-
-**Sign check** (``dsc_coupling``). With ``ψ_j = φ_jᵀθ* + δ_j``, ``θ̃ = θ* − θ̂`` and the
-closed loop above, ``V = ½Σz_j² + ½Σα̃_j² + ½γ⁻¹θ̃ᵀθ̃`` gives, exactly,
-
-    V̇ = −Σ k_j z_j² − Σ ι α̃_j² + Σ z_j (δ_j + d_j) − Σ α̃_j α̇_j − γ⁻¹θ̃ᵀ(θ̂' − γ Φ z)
-        + (1 − a − c) Σ_{j≥2} z_{j−1} z_j + (1 + c) Σ_{j≤n−1} z_j α̃_j.
-
-The paper's proof (eq. dot-V-h-1) has no cross terms, which needs ``a + c = 1`` and
-``c = −1``: ``a = 2, c = −1`` (``"lyapunov"``, default). The printed Table III has
-``a = 1, c = +1`` (``"printed"``), which leaves ``−Σ z_{j−1}z_j + 2Σ z_j α̃_j``; the
-classical DSC filter ``ᾱ̇ = ι(α − ᾱ)`` is ``a = 1, c = 0`` (``"standard"``), which leaves
-``Σ z_j α̃_j`` (bounded by Young's inequality in the DSC literature). So the printed
-filter's ``+ z_j`` had to become ``− z_j`` and α_j's ``−z_{j−1}`` had to become
-``−2 z_{j−1}``. The weight-update signs are right as printed: ``+γ Φ z`` cancels
-``Σ z_j Φ_jᵀθ̃`` (u enters with ``−Φ_jᵀθ̂``, as in Case B), and ``γ k_θ(Z − Wθ̂) =
-γ k_θ(Wθ̃ + Δ_Φ)`` gives ``−k_θ θ̃ᵀWθ̃``. All three couplings stay bounded in simulation.
 
 Sampled-data implementation, period ``dt`` (1 ms): at ``t_k`` the controller reads
 ``x_k``, computes ``z, α, u_k`` (u held over the period) and updates θ̂ (forward Euler for
@@ -64,30 +31,43 @@ LRE takes the increment above. The left-rectangle ``x_{j+1,k} dt`` of ``∫x_{j+
 C.I runs the same LRE as a passive monitor (it does not enter the C.I update), so both
 runs report W's eigenvalues and the excited/unexcited split with one definition.
 
-**θ_true.** The network has no true weights. The metrics' ``theta_true`` is the
-least-squares best fit ``θ_j* = argmin Σ_g (φ_j(s_g)ᵀθ_j − ψ_j(s_g))²`` over a uniform grid
-of ``ideal_weight_grid`` points per axis on the compact set ``Ω = ideal_weight_interval``
-(per state; ``Ω^j`` for ``"leading_states"``), i.e. eq. RBFNN's optimal weights with δ_j
-the residual. The Gaussians overlap heavily, so θ* is large and ill-determined along weak
-directions; the primary estimation metric is therefore ``psi_estimation_rms``: the RMS of
-``ψ̂_j − ψ_j`` along the trajectory over ``t ≥ t_end/2``, per subsystem.
+**θ_true.** The network has no true weights; the metrics' ``theta_true`` is the
+least-squares best fit of :func:`~arm_clac.cases.rbf.ideal_weights`, and the primary
+estimation metric is ``psi_estimation_rms``: the RMS of ``ψ̂_j − ψ_j`` along the trajectory
+over ``t ≥ t_end/2``, per subsystem.
 """
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, NamedTuple
+from typing import Any, Literal
 
 import numpy as np
 
 from arm_clac import cases
 from arm_clac.adaptive_law import AdaptiveLawConfig, CompositeAdaptiveLaw
 from arm_clac.cases import check_ode_settings
+from arm_clac.cases.dsc import (
+    COUPLINGS,
+    DscCoupling,
+    initial_filter_state,
+    reference_derivatives,
+    surface_control,
+)
+from arm_clac.cases.rbf import (
+    N_STATES,
+    THETA_TRUE_DEFINITION,
+    IdealWeights,
+    RbfInput,
+    block_regressor,
+    ideal_weights,
+    rbf_features,
+    unknown_function,
+)
 from arm_clac.config import (
     check_finite,
     check_int_range,
@@ -106,27 +86,8 @@ from arm_clac.metrics import RunMetrics, summarize_run
 from arm_clac.ode import rk4
 from arm_clac.trace import SignalSpec, Trace, TraceBuffer
 
-N_STATES = 3
-"""n, the order of the plant."""
-
 RUNS: dict[str, str] = {"C.I": "sigma-modification", "C.II": "composite"}
 """Run name → weight update law, in run order (paper Cases C.I and C.II)."""
-
-RbfInput = Literal["own_state", "leading_states"]
-DscCoupling = Literal["lyapunov", "printed", "standard"]
-
-COUPLINGS: dict[DscCoupling, tuple[float, float]] = {
-    "lyapunov": (2.0, -1.0),
-    "printed": (1.0, 1.0),
-    "standard": (1.0, 0.0),
-}
-"""``dsc_coupling`` → ``(a, c)``: weight of ``z_{j−1}`` in α_j and of ``z_j`` in the filter."""
-
-THETA_TRUE_DEFINITION = (
-    "least-squares best-fit RBF weights of psi_j on a uniform grid over the compact set "
-    "ideal_weight_interval (per state; its j-th power for rbf_input='leading_states'); "
-    "the network has no true weights, psi_estimation_rms is the primary estimation metric"
-)
 
 
 def _default_law() -> AdaptiveLawConfig:
@@ -148,7 +109,7 @@ class CaseCConfig:
         sigma_modification: σ of C.I's update ``θ̂' = γ Φ z − σ θ̂`` [1/s].
         dsc_coupling: ``"lyapunov"`` (``a = 2, c = −1``, the paper's eq. dot-V-h-1),
             ``"printed"`` (Table III as printed, ``a = 1, c = 1``) or ``"standard"``
-            (``a = 1, c = 0``); see the module docstring.
+            (``a = 1, c = 0``); see :mod:`arm_clac.cases.dsc`.
         rbf_input: ``"own_state"`` (``φ_j(x_j)``) or ``"leading_states"`` (``φ_j(x̄_j)``).
         rbf_centres: Centres μ_l of the Gaussians of every subsystem, strictly increasing.
         rbf_width: Width η of every Gaussian.
@@ -156,7 +117,8 @@ class CaseCConfig:
         theta_hat0: θ̂(0), ``n · len(rbf_centres)`` entries (subsystem-major).
         disturbance_amplitudes: Amplitudes of ``d1 = A1 sin 2t, d2 = A2 cos 3t,
             d3 = A3 sin 4t`` (paper: 0.05 each).
-        ideal_weight_interval: Ω = [lo, hi] per state, where θ* is fitted (see module).
+        ideal_weight_interval: Ω = [lo, hi] per state, where θ* is fitted (see
+            :mod:`arm_clac.cases.rbf`).
         ideal_weight_grid: Grid points per axis of that fit.
         divergence_bound: A run is stopped and marked diverged once ``|x|``, ``|u|``,
             ``|ᾱ|`` or ``|θ̂|`` exceeds this or becomes non-finite.
@@ -262,16 +224,6 @@ def config_from_mapping(data: Mapping[str, Any], where: str = "") -> CaseCConfig
 # -- plant ----------------------------------------------------------------------------------
 
 
-def unknown_function(j: int, s: np.ndarray | float) -> np.ndarray:
-    """ψ_j of §IV-C evaluated at ``s = x_j`` (vectorised; ``j`` is 0-based).
-
-    ``ψ1 = 0.1 s² + 0.5 sin s``, ``ψ2 = 0.1 s² + 0.5 cos s``, ``ψ3 = 0.1 s² + 0.5 sin s``.
-    """
-    s = np.asarray(s, dtype=float)
-    trig = np.cos(s) if j == 1 else np.sin(s)
-    return 0.1 * s * s + 0.5 * trig
-
-
 def _rate(
     x1: float, x2: float, x3: float, u: float, t: float, amp: tuple[float, float, float]
 ) -> tuple[float, float, float]:
@@ -304,196 +256,6 @@ def plant_rate(
         (3,) state derivative.
     """
     return np.array(_rate(float(x[0]), float(x[1]), float(x[2]), float(u), t, amplitudes))
-
-
-# -- RBF regressor --------------------------------------------------------------------------
-
-
-def rbf_features(
-    x: np.ndarray,
-    centres: np.ndarray,
-    width: float,
-    rbf_input: RbfInput = "own_state",
-    out: np.ndarray | None = None,
-) -> np.ndarray:
-    """The RBF regressors φ_j of every subsystem, as rows (eq. RBFNN).
-
-    ``own_state``: ``φ_{j,l} = exp(−(x_j − μ_l)²/η²)``; ``leading_states``:
-    ``φ_{j,l}(x̄_j) = exp(−‖x̄_j − μ_l 1_j‖²/η²) = Π_{i≤j} exp(−(x_i − μ_l)²/η²)``.
-
-    Args:
-        x: (n,) state, or (..., n) states.
-        centres: (p_j,) centres μ_l.
-        width: η.
-        rbf_input: Argument of φ_j (see the module docstring).
-        out: Optional preallocated (n, p_j) array for a single state (no allocation).
-
-    Returns:
-        (n, p_j) array (``(..., n, p_j)`` for stacked states), row j = φ_j.
-    """
-    d = np.asarray(x, dtype=float)[..., :, None] - centres
-    if out is None:
-        out = np.empty(d.shape)
-    np.multiply(d, d, out=out)
-    out *= -1.0 / (width * width)
-    np.exp(out, out=out)
-    if rbf_input == "leading_states":
-        np.cumprod(out, axis=-2, out=out)
-    return out
-
-
-def block_regressor(features: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """``Φ = blockdiag(φ1, …, φn)`` (eq. compactform), (n p_j, n): column j holds φ_j.
-
-    Args:
-        features: (n, p_j) rows φ_j (from :func:`rbf_features`).
-        out: Optional preallocated (n p_j, n) array whose off-block entries are zero.
-
-    Returns:
-        Φ, so that ``Φᵀθ = [φ1ᵀθ1, …, φnᵀθn]`` and ``Φ z = [φ1 z1; …; φn zn]``.
-    """
-    n, pj = features.shape
-    if out is None:
-        out = np.zeros((n * pj, n))
-    np.put(out, _block_index(n, pj), features)
-    return out
-
-
-@functools.cache
-def _block_index(n: int, pj: int) -> np.ndarray:
-    """Flat indices of Φ[j p_j + l, j] in a C-ordered (n p_j, n) array, row-major in (j, l)."""
-    row = np.arange(n * pj)
-    return row * n + row // pj
-
-
-class IdealWeights(NamedTuple):
-    """θ* of the metrics and how well it fits.
-
-    Attributes:
-        theta: (n p_j,) least-squares weights on the grid over Ω.
-        fit_rms: (n,) RMS of ``φ_jᵀθ_j* − ψ_j`` on that grid (the δ_j of eq. RBFNN).
-        fit_max: (n,) max ``|φ_jᵀθ_j* − ψ_j|`` on that grid.
-    """
-
-    theta: np.ndarray
-    fit_rms: np.ndarray
-    fit_max: np.ndarray
-
-
-def ideal_weights(config: CaseCConfig) -> IdealWeights:
-    """θ* = least-squares RBF weights of ψ_j on a uniform grid over Ω (see the module).
-
-    For ``own_state`` the grid is ``ideal_weight_grid`` points on Ω; for ``leading_states``
-    it is their j-fold product (φ_j depends on x̄_j, ψ_j on its last entry).
-    """
-    lo, hi = config.ideal_weight_interval
-    axis = np.linspace(lo, hi, config.ideal_weight_grid)
-    centres = np.asarray(config.rbf_centres, dtype=float)
-    theta, rms, worst = [], [], []
-    for j in range(N_STATES):
-        dims = 1 if config.rbf_input == "own_state" else j + 1
-        grid = np.stack(np.meshgrid(*([axis] * dims), indexing="ij"), axis=-1).reshape(-1, dims)
-        gauss = rbf_features(grid, centres, config.rbf_width)  # (G, dims, p_j)
-        basis = np.prod(gauss, axis=1)
-        target = unknown_function(j, grid[:, -1])
-        th, *_ = np.linalg.lstsq(basis, target, rcond=None)
-        resid = basis @ th - target
-        theta.append(th)
-        rms.append(float(np.sqrt(np.mean(resid * resid))))
-        worst.append(float(np.abs(resid).max()))
-    return IdealWeights(np.concatenate(theta), np.array(rms), np.array(worst))
-
-
-# -- dynamic surface control ----------------------------------------------------------------
-
-
-class SurfaceControl(NamedTuple):
-    """The DSC quantities at one sample (Table III), 0-based subsystem index.
-
-    Attributes:
-        z: (n,) error surfaces z_j.
-        alpha: (n,) virtual controls α_j (α_n is u without the reference term).
-        alpha_tilde: (n − 1,) filter errors ``α̃_j = ᾱ_j − α_j``.
-        u: Control input ``α_n + x_r^{(n)}``.
-        alpha_bar_rate: (n − 1,) filter derivatives ``ᾱ̇_j = ι(α_j − ᾱ_j) + c z_j``.
-    """
-
-    z: tuple[float, ...]
-    alpha: tuple[float, ...]
-    alpha_tilde: tuple[float, ...]
-    u: float
-    alpha_bar_rate: tuple[float, ...]
-
-
-def reference_derivatives(t: float, order: int) -> tuple[float, ...]:
-    """``(x_r, ẋ_r, …, x_r^{(order)})`` of ``x_r = sin t``."""
-    s, c = math.sin(t), math.cos(t)
-    cycle = (s, c, -s, -c)
-    return tuple(cycle[i % 4] for i in range(order + 1))
-
-
-def surface_control(
-    t: float,
-    x: np.ndarray | tuple[float, ...],
-    alpha_bar: np.ndarray | tuple[float, ...],
-    psi_hat: np.ndarray | tuple[float, ...],
-    gains: tuple[float, ...],
-    filter_gain: float,
-    coupling: DscCoupling = "lyapunov",
-) -> SurfaceControl:
-    """Evaluate Table III's surfaces, virtual controls, u and filter rates (f_j = 0).
-
-    ``z1 = x1 − x_r``, ``z_j = x_j − ᾱ_{j−1} − x_r^{(j−1)}``, ``α1 = −k1 z1 − ψ̂1``,
-    ``α_j = −a z_{j−1} − k_j z_j − ψ̂_j − ι α̃_{j−1}``, ``u = α_n + x_r^{(n)}``,
-    ``ᾱ̇_j = ι(α_j − ᾱ_j) + c z_j`` with ``(a, c) = COUPLINGS[coupling]``.
-
-    Args:
-        t: Time [s].
-        x: (n,) state.
-        alpha_bar: (n − 1,) filter states ᾱ_j.
-        psi_hat: (n,) network outputs ``ψ̂_j = Φ_jᵀθ̂ = φ_jᵀθ̂_j``.
-        gains: (n,) k_j.
-        filter_gain: ι [1/s].
-        coupling: Key of :data:`COUPLINGS`.
-
-    Returns:
-        The :class:`SurfaceControl` quantities.
-    """
-    a, c = COUPLINGS[coupling]
-    n = len(x)
-    ref = reference_derivatives(t, n)
-    z = [float(x[0]) - ref[0]]
-    alpha = [-gains[0] * z[0] - float(psi_hat[0])]
-    tilde: list[float] = []
-    for j in range(1, n):
-        tilde.append(float(alpha_bar[j - 1]) - alpha[j - 1])
-        z.append(float(x[j]) - float(alpha_bar[j - 1]) - ref[j])
-        alpha.append(
-            -a * z[j - 1] - gains[j] * z[j] - float(psi_hat[j]) - filter_gain * tilde[j - 1]
-        )
-    rate = tuple(-filter_gain * tilde[j] + c * z[j] for j in range(n - 1))
-    return SurfaceControl(tuple(z), tuple(alpha), tuple(tilde), alpha[-1] + ref[n], rate)
-
-
-def initial_filter_state(
-    t: float,
-    x: np.ndarray | tuple[float, ...],
-    psi_hat: np.ndarray | tuple[float, ...],
-    gains: tuple[float, ...],
-    filter_gain: float,
-    coupling: DscCoupling = "lyapunov",
-) -> np.ndarray:
-    """``ᾱ_j(0) = α_j(0)`` (paper §IV-C), built in order j = 1 … n−1 (α_j needs ᾱ_{j−1}).
-
-    Returns:
-        (n − 1,) filter states with every ``α̃_j(0) = 0``.
-    """
-    n = len(x)
-    alpha_bar = np.zeros(n - 1)
-    for j in range(n - 1):
-        sc = surface_control(t, x, alpha_bar, psi_hat, gains, filter_gain, coupling)
-        alpha_bar[j] = sc.alpha[j]
-    return alpha_bar
 
 
 # -- simulation -----------------------------------------------------------------------------
@@ -823,3 +585,31 @@ def run_case_c(config: CaseCConfig, out_dir: Path) -> dict[str, Any]:
     plot_comparison(out_dir / COMPARISON_FIGURES[1], traces, "psi_error",
                     title="estimation error ψ̂_j − ψ_j")  # fmt: skip
     return metrics
+
+
+__all__ = [
+    "COMPARISON_FIGURES",
+    "COUPLINGS",
+    "N_STATES",
+    "RUNS",
+    "THETA_TRUE_DEFINITION",
+    "CaseCConfig",
+    "CaseCRun",
+    "DscCoupling",
+    "IdealWeights",
+    "RbfInput",
+    "block_regressor",
+    "config_from_mapping",
+    "figure_name",
+    "ideal_weights",
+    "initial_filter_state",
+    "plant_rate",
+    "rbf_features",
+    "reference_derivatives",
+    "run_case_c",
+    "signal_specs",
+    "simulate_case_c",
+    "simulate_run",
+    "surface_control",
+    "unknown_function",
+]
