@@ -5,12 +5,12 @@ Three figures per arm, each a real-time factor ``RTF = simulated seconds / wall 
 * **bare loop** — per step only what any implementation must do: one ``mj_step``, three
   ``pinocchio.computeJointTorqueRegressor`` calls (two for ``Y(q, q̇, v, v̇)``, one for
   the regression sample) and one LAPACK eigendecomposition of a p×p symmetric matrix,
-  called the cheapest way available: from compiled code (:func:`arm_clac.kernel_numerics.eigh`,
-  the routine ``numpy.linalg.eigh`` calls, without its ~5 µs of Python overhead). The same
-  floor with ``numpy.linalg.eigh`` is reported as ``bare_numpy_rtf``;
+  called the cheapest way available: from compiled code (:func:`compiled_eigh`, the routine
+  ``numpy.linalg.eigh`` calls, without its ~5 µs of Python overhead). The same floor with
+  ``numpy.linalg.eigh`` is reported as ``bare_numpy_rtf``;
 * **closed loop** — :func:`arm_clac.cases.case_a.run_variant` for each variant, recording
-  into the preallocated trace but writing nothing (the loop that ran, ``compiled`` or
-  ``reference``, is reported; one untimed warm-up run per variant first loads the compiled
+  into the preallocated trace but writing nothing (the period that ran, ``compiled`` or
+  ``python``, is reported; one untimed warm-up run per variant first loads the compiled
   kernels);
 * **recorded** — the closed loop plus the common metrics and the Rerun recording of the
   run (as ``arm-clac case-a`` writes it, figures excluded).
@@ -33,9 +33,9 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from arm_clac import kernel_numerics
 from arm_clac.cases.case_a import ArmExperimentConfig, prepare, run_variant, with_overrides
 from arm_clac.config import check_int_range, check_positive
+from arm_clac.jit import kernel
 from arm_clac.metrics import write_metrics
 from arm_clac.recorder import ArmGeometry, write_recording
 from arm_clac.robot import RobotModel
@@ -65,7 +65,7 @@ class VariantBench:
         recording_share: Share of the recorded run's wall time spent writing outputs.
         reached: Simulated seconds actually reached (a diverged run stops early).
         status: ``"ok"`` or ``"diverged"``.
-        loop_kind: The loop that ran: ``"compiled"`` or ``"reference"``.
+        loop_kind: The period that ran: ``"compiled"`` or ``"python"``.
     """
 
     loop: Timing
@@ -118,13 +118,19 @@ class BenchResult:
         }
 
 
+@kernel
+def compiled_eigh(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """LAPACK's symmetric eigendecomposition called from compiled code."""
+    return np.linalg.eigh(w)
+
+
 def bare_loop_rtf(
     robot: RobotModel, n_params: int, duration: float, dt: float, *, numpy_eigh: bool = False
 ) -> float:
     """RTF of the floor: mj_step, three Pinocchio regressor calls, one p×p ``eigh`` per step.
 
     The arm is driven by a zero torque from a mid-range posture; the eigendecomposition is
-    of a fixed symmetric positive definite p×p matrix, by :func:`arm_clac.kernel_numerics.eigh`
+    of a fixed symmetric positive definite p×p matrix, by :func:`compiled_eigh`
     (or ``numpy.linalg.eigh`` with ``numpy_eigh``).
     """
     m = robot.mj_model  # only stepped, never modified
@@ -138,7 +144,7 @@ def bare_loop_rtf(
     regressor = pin.computeJointTorqueRegressor
     convert = robot.pin_configuration
     n_steps = max(1, round(duration / dt))
-    eigh = np.linalg.eigh if numpy_eigh else kernel_numerics.eigh
+    eigh = np.linalg.eigh if numpy_eigh else compiled_eigh
     eigh(w)  # load the compiled kernel before timing
     start = time.perf_counter()
     for _ in range(n_steps):

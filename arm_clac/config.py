@@ -110,6 +110,9 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], where: str = "") -> T:
     """
     if not isinstance(data, Mapping):
         raise ConfigError(f"{where or cls.__name__}: expected a table, got {type(data).__name__}")
+    custom = getattr(cls, "from_table", None)
+    if custom is not None:  # a table whose keys are not fixed (e.g. one sub-table per memory)
+        return custom(data, where or cls.__name__)  # type: ignore[no-any-return]
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}  # type: ignore[arg-type]
     unknown = sorted(set(data) - set(fields))
@@ -195,6 +198,8 @@ def _convert(tp: Any, value: Any, path: str) -> Any:
 
 def to_mapping(obj: Any) -> Any:
     """Turn a (nested) config dataclass back into plain dicts/lists (for the resolved config)."""
+    if hasattr(obj, "to_table") and not isinstance(obj, type):
+        return obj.to_table()
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         return {f.name: to_mapping(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
     if isinstance(obj, tuple | list):

@@ -10,8 +10,8 @@ and, once the plant has moved under that torque and the acceleration ``q̈`` of 
 is measured, the regression and the parameter update::
 
     Φ_f = a/(s+a) Y(q, q̇, q̇, q̈)^T,   τ_f = a/(s+a) τ                 (paper eq. LPFs)
-    LRE step:  Z, W  ←  (Φ_f, τ_f)                                      (the chosen variant)
-    θ̂' = −γ Y(q,q̇,v,v̇)^T e_f + γ k_θ (Z − W θ̂) − μ W⊥ θ̂
+    memory step:  Z, W  ←  (Φ_f, τ_f)
+    law step:     θ̂' = −γ Y(q,q̇,v,v̇)^T e_f + γ k_θ (Z − W θ̂) − μ W⊥ θ̂
 
 **Sign.** Table IV of the paper prints ``+γ Φ e_f``. With ``q̇ = e_f + v`` the plant
 ``M q̈ + C q̇ + D q̇ + g = τ`` becomes ``M ė_f + C e_f = τ − Y θ``, and with the control law
@@ -20,6 +20,10 @@ is measured, the regression and the parameter update::
 ``V̇ = −k_q ‖e_f‖² − θ̃ᵀ (Yᵀ e_f + γ⁻¹ θ̂')``, so the cross term cancels only with
 ``θ̂' = −γ Yᵀ e_f``. The printed sign makes the loop diverge within a fraction of a
 second; ``tracking_sign = "printed"`` reproduces it.
+
+The controller's arithmetic is in the kernels below (state and parameters: one vector
+each, :func:`controller_views`); :mod:`arm_clac.period` composes them with the regressor's,
+the law's and the memory's into the three compiled calls of a period.
 """
 
 from __future__ import annotations
@@ -29,14 +33,16 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
-from arm_clac.adaptive_law import CompositeAdaptiveLaw
 from arm_clac.config import check_choice, check_positive
 from arm_clac.errors import ConfigError
-from arm_clac.estimators import LinearRegressionEquation
-from arm_clac.filters import LowPassFilter
-from arm_clac.reference import Reference
+from arm_clac.filters import lowpass
+from arm_clac.jit import kernel, views
+from arm_clac.linalg import matvec
 
 if TYPE_CHECKING:
+    from arm_clac.laws import Law
+    from arm_clac.memory import Memory
+    from arm_clac.reference import Reference
     from arm_clac.regressor import Regressor
 
 
@@ -44,9 +50,8 @@ if TYPE_CHECKING:
 class ControllerConfig:
     """Feedback and regression-filter gains of the arm controller (paper Case A defaults).
 
-    The adaptive-law gains (γ, k_θ, μ, discretisation) live in
-    :class:`~arm_clac.adaptive_law.AdaptiveLawConfig`, the LRE's in
-    :class:`~arm_clac.estimators.EstimatorConfig`.
+    The law's gains (γ, k_θ, μ, discretisation) live in
+    :class:`~arm_clac.laws.AdaptiveLawConfig`, the memory's in its own table.
 
     Attributes:
         k_q: Feedback gain on the filtered error e_f [N·m·s/rad]: one number, or one per
@@ -77,54 +82,126 @@ class ControllerConfig:
         check_choice("controller.tracking_sign", self.tracking_sign, ("printed", "stable"))
 
 
-@dataclass
-class ErrorSignals:
-    """Preallocated per-step error signals of the controller (all (n,) arrays)."""
+VECTORS = ("q", "qd", "q_r", "qd_r", "qdd_r", "e", "ed", "ef", "v", "vd", "w1", "w2", "tau")
+"""The (n,) entries of the controller's state, in order (then Y, Y_full, Φ_f, τ_f, …)."""
 
-    e: np.ndarray
-    ed: np.ndarray
-    ef: np.ndarray
-    v: np.ndarray
-    vd: np.ndarray
 
-    @classmethod
-    def zeros(cls, n: int) -> ErrorSignals:
-        """Allocate the buffers for an ``n``-joint arm."""
-        return cls(*(np.zeros(n) for _ in range(5)))
+@views
+def controller_views(state: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Views of the controller's state (shared memory), in the order of :data:`VECTORS`, then
+    ``Y`` (n, p), ``Y_fullᵀ`` (p, n; transposed, as it is filtered into Φ_f), ``Φ_f`` (p, n),
+    ``τ_f`` (n), applied τ (n), q̈ (n) and the largest step growth ``dt‖Φ_f‖²`` (1).
 
-    def update(
-        self,
-        k_f: float,
-        q: np.ndarray,
-        qd: np.ndarray,
-        q_r: np.ndarray,
-        qd_r: np.ndarray,
-        qdd_r: np.ndarray,
-    ) -> None:
-        """Compute e, ė, e_f = ė + k_f e, v = q̇_r − k_f e, v̇ = q̈_r − k_f ė in place."""
-        np.subtract(q, q_r, out=self.e)
-        np.subtract(qd, qd_r, out=self.ed)
-        np.multiply(self.e, k_f, out=self.ef)
-        self.ef += self.ed
-        np.multiply(self.e, -k_f, out=self.v)
-        self.v += qd_r
-        np.multiply(self.ed, -k_f, out=self.vd)
-        self.vd += qdd_r
+    ``params = [n, p, k_f, dt, tracking gain ∓γ, filter decay e^{−a dt}, k_q (n)]``.
+    """
+    n, p = int(params[0]), int(params[1])
+    nv = len(VECTORS) * n
+    vec = state[:nv]
+    y = state[nv : nv + n * p].reshape((n, p))
+    yfull_t = state[nv + n * p : nv + 2 * n * p].reshape((p, n))
+    phif = state[nv + 2 * n * p : nv + 3 * n * p].reshape((p, n))
+    rest = state[nv + 3 * n * p :]
+    return (
+        vec[0:n], vec[n : 2 * n], vec[2 * n : 3 * n], vec[3 * n : 4 * n], vec[4 * n : 5 * n],
+        vec[5 * n : 6 * n], vec[6 * n : 7 * n], vec[7 * n : 8 * n], vec[8 * n : 9 * n],
+        vec[9 * n : 10 * n], vec[10 * n : 11 * n], vec[11 * n : 12 * n], vec[12 * n : 13 * n],
+        y, yfull_t, phif, rest[:n], rest[n : 2 * n], rest[2 * n : 3 * n], rest[3 * n : 3 * n + 1],
+    )  # fmt: skip
+
+
+def state_size(n: int, p: int) -> int:
+    """Length of the controller's state vector."""
+    return len(VECTORS) * n + 3 * n * p + 3 * n + 1
+
+
+@kernel
+def errors(
+    state: np.ndarray,
+    params: np.ndarray,
+    reference: tuple[np.ndarray, np.ndarray, np.ndarray],
+    row: int,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    qpos_index: np.ndarray,
+    qvel_index: np.ndarray,
+    read: bool,
+) -> None:
+    """Take q_r, q̇_r, q̈_r from ``reference[·][row]`` and (if ``read``) q, q̇ from the plant.
+
+    Then ``e = q − q_r``, ``ė = q̇ − q̇_r``, ``e_f = ė + k_f e``, ``v = q̇_r − k_f e``,
+    ``v̇ = q̈_r − k_f ė``, and the polarised velocities ``w1 = (q̇ + v)/2``, ``w2 = w1 − v``
+    every regressor uses.
+    """
+    q, qd, q_r, qd_r, qdd_r, e, ed, ef, v, vd, w1, w2 = controller_views(state, params)[:12]
+    k_f = params[2]
+    for i in range(q.shape[0]):
+        q_r[i], qd_r[i], qdd_r[i] = reference[0][row, i], reference[1][row, i], reference[2][row, i]
+        if read:
+            q[i], qd[i] = qpos[qpos_index[i]], qvel[qvel_index[i]]
+        e[i] = q[i] - q_r[i]
+        ed[i] = qd[i] - qd_r[i]
+        ef[i] = e[i] * k_f + ed[i]
+        v[i] = e[i] * -k_f + qd_r[i]
+        vd[i] = ed[i] * -k_f + qdd_r[i]
+        w1[i] = (qd[i] + v[i]) * 0.5
+        w2[i] = w1[i] - v[i]
+
+
+@kernel
+def torque(
+    tau: np.ndarray, y: np.ndarray, theta: np.ndarray, k_q: np.ndarray, ef: np.ndarray
+) -> None:
+    """``τ = Y θ̂ − k_q e_f`` [N·m]."""
+    tau[:] = matvec(y, theta)
+    for i in range(tau.shape[0]):
+        tau[i] -= k_q[i] * ef[i]
+
+
+@kernel
+def tracking(gain: float, ef: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The law's Lyapunov term ``∓γ Yᵀ e_f`` (``gain`` carries the sign of ``tracking_sign``)."""
+    return gain * matvec(y.T, ef)
+
+
+@kernel
+def filter_regression(
+    phif: np.ndarray,
+    tauf: np.ndarray,
+    yfull_t: np.ndarray,
+    applied: np.ndarray,
+    growth: np.ndarray,
+    decay: float,
+    dt: float,
+) -> np.ndarray:
+    """``Φ_f ← a/(s+a) Y_fullᵀ``, ``τ_f ← a/(s+a) τ_applied``; returns ``dt Φ_f τ_f``.
+
+    Also keeps in ``growth[0]`` the largest ``dt‖Φ_f‖_F²``, an upper bound on one step's
+    eigenvalue growth ``dt λ_max(Φ_f Φ_fᵀ)``.
+    """
+    lowpass(phif, yfull_t, decay)
+    lowpass(tauf, applied, decay)
+    step_growth = 0.0
+    for i in range(phif.shape[0]):
+        for j in range(phif.shape[1]):
+            step_growth += phif[i, j] * phif[i, j]
+    step_growth *= dt
+    if step_growth > growth[0]:
+        growth[0] = step_growth
+    return dt * matvec(phif, tauf)
 
 
 class CompositeLearningController:
     """Certainty-equivalence torque plus composite parameter learning for one arm.
 
-    The simulation loop calls :meth:`command` at each sample ``t_k`` and, after the plant
-    moved for one period under the held torque, :meth:`learn` with the measured state and
-    acceleration of ``t_k``. All work arrays are allocated here, once.
+    Holds the components of one run — the regressor, the reference, the memory (the LRE
+    ``Z = W θ``) and the law (θ̂) — and the controller's own state and parameter vectors.
+    The simulation loop drives it through :class:`arm_clac.period.Period`.
 
     Args:
-        regressor: The Slotine–Li regressor; ``regressor(q, q̇, v, v̇)`` and
-            ``regressor.full(q, q̇, q̈)`` return (n, p) arrays with ``Y θ = H``.
+        regressor: The Slotine–Li regressor (``Y θ = H``).
         reference: Joint reference q_r(t).
-        estimator: The LRE variant (``Z = W θ``), stepped once per period.
-        law: The composite adaptive law holding θ̂.
+        memory: The memory, stepped once per period.
+        law: The law holding θ̂.
         config: Feedback and filter gains.
         dt: Control period [s].
     """
@@ -133,74 +210,41 @@ class CompositeLearningController:
         self,
         regressor: Regressor,
         reference: Reference,
-        estimator: LinearRegressionEquation,
-        law: CompositeAdaptiveLaw,
+        memory: Memory,
+        law: Law,
         config: ControllerConfig,
         dt: float,
     ) -> None:
-        n, p = reference.n, estimator.n_params
+        n, p = reference.n, memory.n_params
         self.regressor = regressor
         self.reference = reference
-        self.estimator = estimator
+        self.memory = memory
         self.law = law
         self.config = config
         self.dt = float(dt)
-        self.errors = ErrorSignals.zeros(n)
-        self.q_r, self.qd_r, self.qdd_r = np.zeros(n), np.zeros(n), np.zeros(n)
-        self.Y = np.zeros((n, p))
-        self.tau = np.zeros(n)
-        self.regressor_filter = LowPassFilter(config.a, dt, (p, n))
-        self.torque_filter = LowPassFilter(config.a, dt, n)
         sign = -1.0 if config.tracking_sign == "stable" else 1.0
-        self._tracking_gain = sign * law.config.gamma
-        self._tracking = np.zeros(p)
-        self.max_step_growth = 0.0
+        k_q = np.broadcast_to(np.asarray(config.k_q, dtype=float), (n,))
+        decay = float(np.exp(-config.a * self.dt))
+        self.params = np.array([n, p, config.k_f, self.dt, sign * law.gamma, decay, *k_q])
+        self.state = np.zeros(state_size(n, p))
+        views = controller_views(self.state, self.params)
+        self.q, self.qd, self.q_r, self.qd_r, self.qdd_r = views[:5]
+        self.e, self.ed, self.ef, self.v, self.vd, self.w1, self.w2 = views[5:12]
+        self.tau, self.Y, self.phi_f, self.tau_f = views[12], views[13], views[15], views[16]
+        self.Y_full = views[14].T  # (n, p) view of the transposed storage
+        self.tau_applied, self.qdd, self._growth = views[17], views[18], views[19]
 
     @property
     def tracking_gain(self) -> float:
         """The factor of ``Yᵀ e_f`` in θ̂': −γ (``stable``) or +γ (``printed``)."""
-        return self._tracking_gain
+        return float(self.params[4])
 
     @property
     def theta_hat(self) -> np.ndarray:
-        """(p,) the current estimate θ̂ (the adaptive law's array)."""
+        """(p,) the current estimate θ̂ (the law's array)."""
         return self.law.theta_hat
 
-    def command(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """τ = −k_q e_f + Y(q, q̇, v, v̇) θ̂ at time ``t`` [s]; returns :attr:`tau` [N·m]."""
-        self.reference.evaluate(t, self.q_r, self.qd_r, self.qdd_r)
-        err = self.errors
-        err.update(self.config.k_f, q, qd, self.q_r, self.qd_r, self.qdd_r)
-        self.Y = self.regressor(q, qd, err.v, err.vd)  # a fresh (n, p) array
-        np.matmul(self.Y, self.law.theta_hat, out=self.tau)
-        self.tau -= self.config.k_q * err.ef
-        return self.tau
-
-    def learn(
-        self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, tau_applied: np.ndarray
-    ) -> None:
-        """Advance θ̂, the filters and the LRE by one period.
-
-        θ̂ takes one step of the composite law with the LRE of ``t_k``
-        (``θ̂⁺ = θ̂ + dt(∓γ Yᵀ e_f + γ k_θ (Z − W θ̂) − μ W⊥ θ̂)``, or its semi-implicit
-        form); then the sample ``(Y(q, q̇, q̇, q̈), τ_applied)`` of ``t_k`` is filtered and
-        collected by the LRE.
-
-        Args:
-            q: (n,) joint positions at t_k [rad].
-            qd: (n,) joint velocities at t_k [rad/s].
-            qdd: (n,) joint accelerations over the period under the held τ [rad/s²].
-            tau_applied: (n,) the joint torque the actuators applied over the period
-                [N·m]: the command τ, or its clamped value where an effort limit cut it.
-                The regression ``τ_applied = Y(q, q̇, q̇, q̈) θ`` holds for this one.
-        """
-        np.matmul(self.errors.ef, self.Y, out=self._tracking)
-        self._tracking *= self._tracking_gain
-        self.law.step(self._tracking, self.estimator)
-        phi_f = self.regressor_filter.update(self.regressor.full(q, qd, qdd).T)
-        tau_f = self.torque_filter.update(tau_applied)
-        # dt‖Φ_f‖_F² ≥ dt λ_max(Φ_f Φ_fᵀ): an upper bound on one step's eigenvalue growth.
-        growth = self.dt * float(np.vdot(phi_f, phi_f))
-        if growth > self.max_step_growth:
-            self.max_step_growth = growth
-        self.estimator.step(phi_f, tau_f)
+    @property
+    def max_step_growth(self) -> float:
+        """The largest ``dt‖Φ_f‖_F²`` so far (bounds one step's eigenvalue growth)."""
+        return float(self._growth[0])

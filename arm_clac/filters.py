@@ -17,6 +17,15 @@ import math
 import numpy as np
 
 from arm_clac.config import check_positive
+from arm_clac.jit import kernel
+
+
+@kernel
+def lowpass(state: np.ndarray, signal: np.ndarray, decay: float) -> None:
+    """One exact-ZOH period of ``a/(s+a)``: ``x_f ← e^{−a dt} (x_f − u) + u`` in place."""
+    x, u = state.reshape(-1), signal.reshape(-1)  # both C-contiguous, of one shape
+    for i in range(x.shape[0]):
+        x[i] = (x[i] - u[i]) * decay + u[i]
 
 
 class LowPassFilter:
@@ -59,11 +68,8 @@ class LowPassFilter:
 
         Computed as ``x_f ← e^{−a dt} (x_f − u) + u``, the same map as above.
         """
-        x = self.value
-        x -= signal
-        x *= self.decay
-        x += signal
-        return x
+        lowpass(self.value, np.ascontiguousarray(signal, dtype=float), self.decay)
+        return self.value
 
     def reset(self, value: float | np.ndarray = 0.0) -> None:
         """Set the filter state to ``value`` (broadcast)."""
@@ -96,6 +102,6 @@ def substitution_increment(
 
     Returns:
         (p,) the increment, to pass to
-        :meth:`~arm_clac.estimators.LinearRegressionEquation.step_increment`.
+        :meth:`~arm_clac.memory.Memory.step_increment`.
     """
     return regressor @ ((next_state - state) - dt * known_rate)

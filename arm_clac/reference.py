@@ -24,7 +24,7 @@ ReferenceKind = Literal["paper", "sinusoids"]
 
 
 class Reference(Protocol):
-    """A joint reference: ``evaluate(t, q, qd, qdd)`` fills q_r, q̇_r, q̈_r at time t [s]."""
+    """A joint reference q_r(t): :meth:`evaluate_many` at many times, :meth:`evaluate` at one."""
 
     @property
     def n(self) -> int:
@@ -33,6 +33,10 @@ class Reference(Protocol):
 
     def evaluate(self, t: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> None:
         """Write q_r(t) [rad], q̇_r(t) [rad/s], q̈_r(t) [rad/s²] into the given arrays."""
+        ...
+
+    def evaluate_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(T, n) q_r, q̇_r, q̈_r at each of ``times`` [s]."""
         ...
 
 
@@ -50,13 +54,20 @@ class PaperCaseAReference:
     n: int = 2
 
     def evaluate(self, t: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> None:
-        """Write q_r(t), q̇_r(t), q̈_r(t)."""
-        w = 1.0 if t < self.switch_time else 2.0
-        s, c = math.sin(w * t), math.cos(w * t)
+        """Write q_r(t), q̇_r(t), q̈_r(t) (:meth:`evaluate_many` at the one time ``t``)."""
+        many = self.evaluate_many(np.array([t]))
+        q[:], qd[:], qdd[:] = many[0][0], many[1][0], many[2][0]
+
+    def evaluate_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(T, 2) q_r, q̇_r, q̈_r at each of ``times`` [s]."""
+        t = np.asarray(times, dtype=float)
+        w = np.where(t < self.switch_time, 1.0, 2.0)
+        s, c = np.sin(w * t), np.cos(w * t)
         a = self.amplitude
-        q[0], q[1] = a * s, a * c
-        qd[0], qd[1] = a * w * c, -a * w * s
-        qdd[0], qdd[1] = -a * w * w * s, -a * w * w * c
+        q = np.stack([a * s, a * c], axis=1)
+        qd = np.stack([a * w * c, -a * w * s], axis=1)
+        qdd = np.stack([-a * w * w * s, -a * w * w * c], axis=1)
+        return q, qd, qdd
 
 
 @dataclass(frozen=True)

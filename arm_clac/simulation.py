@@ -28,6 +28,10 @@ A divergence — a non-finite state, torque or estimate, a MuJoCo instability wa
 value beyond the bounds of :class:`DivergenceConfig` — stops the run cleanly: everything up
 to the last good sample stays recorded, with the time and the reason. It is a result, not
 an exception.
+
+The controller's arithmetic of a period is three compiled calls (:mod:`arm_clac.period`);
+what stays in Python here is the plant, the Pinocchio calls and the scenario hooks. The
+reference is evaluated :data:`REFERENCE_CHUNK` periods at a time.
 """
 
 from __future__ import annotations
@@ -42,15 +46,28 @@ from typing import Literal
 import mujoco
 import numpy as np
 
+from arm_clac import period as P
 from arm_clac.config import check_choice, check_int_range, check_positive, check_steps
-from arm_clac.controller import CompositeLearningController
+from arm_clac.controller import CompositeLearningController, errors
 from arm_clac.errors import ConfigError
+from arm_clac.jit import bind
 from arm_clac.scenarios import PlantSwitch, ScenarioHooks
 from arm_clac.trace import SignalSpec, Trace, TraceBuffer
 
+REFERENCE_CHUNK = 1000
+"""Periods of the reference evaluated at once (``evaluate_many``; constant memory)."""
+
+BAD_WARNINGS = np.array(
+    [
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+    ],
+    dtype=np.int64,
+)
+"""MuJoCo warnings that mean an unstable plant."""
+
 Integrator = Literal["Euler", "implicit", "implicitfast", "RK4"]
-LoopKind = Literal["compiled", "reference"]
-LOOPS: tuple[str, ...] = ("compiled", "reference")
 INTEGRATORS: dict[str, int] = {
     "Euler": int(mujoco.mjtIntegrator.mjINT_EULER),
     "implicit": int(mujoco.mjtIntegrator.mjINT_IMPLICIT),
@@ -70,24 +87,18 @@ class SimulationConfig:
         integrator: MuJoCo integrator of the plant: ``Euler`` (semi-implicit Euler with
             implicit joint damping), ``implicitfast`` (default; MuJoCo's recommendation),
             ``implicit`` or ``RK4``.
-        loop: ``compiled`` (default): the controller's arithmetic in compiled kernels
-            (:mod:`arm_clac.compiled_loop`) where they cover the run, else the reference
-            loop; ``reference``: always the plain NumPy loop. Both give the same results
-            bit for bit; the compiled one is several times faster.
     """
 
     duration: float = 20.0
     dt: float = 0.001
     substeps: int = 1
     integrator: Integrator = "implicitfast"
-    loop: LoopKind = "compiled"
 
     def __post_init__(self) -> None:
         check_positive("simulation.duration", self.duration)
         check_positive("simulation.dt", self.dt)
         check_int_range("simulation.substeps", self.substeps, 1, 1000)
         check_choice("simulation.integrator", self.integrator, INTEGRATORS)
-        check_choice("simulation.loop", self.loop, LOOPS)
         if self.duration < self.dt:
             raise ConfigError(
                 f"simulation.duration must be at least one period dt={self.dt}, got {self.duration}"
@@ -137,14 +148,16 @@ class ClosedLoopResult:
             point at every recorded sample (for the 3-D view).
         divergence: Set when the run was stopped early.
         wall_time: Wall-clock seconds spent in the loop.
-        loop: The loop that ran: ``"compiled"`` or ``"reference"`` (same results).
+        loop: The period that ran: ``"compiled"`` or ``"python"`` (same arithmetic).
+        loop_reason: Why the Python period ran (None when compiled).
     """
 
     trace: Trace
     arm_points: np.ndarray
     divergence: Divergence | None
     wall_time: float
-    loop: str = "reference"
+    loop: str = "compiled"
+    loop_reason: str | None = None
 
 
 def arm_signal_specs(
@@ -270,13 +283,13 @@ def run_closed_loop(
         qpos_index: (n,) qpos addresses of the controlled joints.
         qvel_index: (n,) qvel addresses of the controlled joints.
         joint_ids: (n,) MuJoCo joint ids (for the drawn anchors).
-        controller: The controller (fresh: its estimator and θ̂ at their initial values).
+        controller: The controller (fresh: its memory and θ̂ at their initial values).
         theta_true: (p,) the plant's true θ in the controller's parameterisation.
         q0: (n,) initial joint positions [rad].
         qd0: (n,) initial joint velocities [rad/s].
         sim: Time settings.
         bounds: Divergence bounds.
-        specs: The recorded signals (:func:`arm_signal_specs`).
+        specs: The recorded signals, :func:`arm_signal_specs` first (in that order).
         progress: Called now and then with the fraction of the run done.
         events: Named instants [s] to mark in the recording and figures.
         scenario: Payload switch, sensor noise and disturbance to apply (see the module
@@ -286,142 +299,135 @@ def run_closed_loop(
     Returns:
         The trace, the arm points, the divergence (if any) and the wall time.
     """
-    if sim.loop == "compiled":
-        from arm_clac.compiled_loop import run_compiled, unsupported_reason
-
-        if unsupported_reason(controller) is None:
-            return run_compiled(
-                model,
-                qpos_index,
-                qvel_index,
-                joint_ids,
-                controller,
-                theta_true,
-                q0,
-                qd0,
-                sim,
-                bounds,
-                specs,
-                progress,
-                events,
-                scenario,
-            )
+    period = P.Period(controller)
+    period.warn()
     m, d = start_plant(model, qpos_index, qvel_index, q0, qd0, sim)
     forward_first = sim.substeps > 1 or sim.integrator == "RK4"
     n_steps = sim.n_steps
     buf, points = allocate_records(sim, specs, len(joint_ids))
     # Drawn points: the controlled joints' anchors, then the tool (last site, else last body).
-    anchors, site, tool_body = joint_ids, m.nsite - 1, m.nbody - 1
-    lre, theta_hat, err = controller.estimator, controller.theta_hat, controller.errors
-    n, p = len(q0), len(theta_true)
-    q, qd, qdd, applied = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
-    theta_err = np.zeros(p)
-    k_q = controller.config.k_q
-    # Row views of the preallocated trace (no dict look-ups in the loop).
-    rec_q, rec_qr, rec_e, rec_tau = buf["q"], buf["q_ref"], buf["error"], buf["tau"]
-    rec_hh, rec_h, rec_th = buf["H_hat"], buf["H"], buf["theta_hat"]
-    rec_eig, rec_rank, rec_perr = buf["eigenvalues"], buf["rank"], buf["param_error"]
+    anchors, site, tool_body = np.asarray(joint_ids, dtype=np.int64), m.nsite - 1, m.nbody - 1
+    qidx = np.asarray(qpos_index, dtype=np.int64)
+    vidx = np.asarray(qvel_index, dtype=np.int64)
+    c, law, mem, reg = controller, controller.law, controller.memory, controller.regressor
+    ctrl, ctrl_params, theta, law_params = c.state, c.params, law.theta_hat, law.params
+    lre, lre_params, consts = mem.state, mem.params, reg.consts
+    q, qd, qdd, applied, tau = c.q, c.qd, c.qdd, c.tau_applied, c.tau
+    vd, w1, w2 = c.vd, c.w1, c.w2
+    command_terms, learn_terms = reg.command_terms, reg.learn_terms
+    block = buf.block
     switch = scenario.plant_switch if scenario is not None else None
     noise = scenario.sensor_noise if scenario is not None else None
     disturbance = scenario.disturbance if scenario is not None else None
     switch_step = switch.step if switch is not None else -1
+    rec_q = buf["q"]
     rec_theta = buf["theta_true"] if switch is not None else None
     rec_qm = buf["q_measured"] if noise is not None else rec_q
     rec_dist = buf["disturbance"] if disturbance is not None else None
-    if rec_theta is not None:
-        theta_true = np.array(theta_true, dtype=float)
-    warnings = d.warning
-    bad = (
-        int(mujoco.mjtWarning.mjWARN_BADQPOS),
-        int(mujoco.mjtWarning.mjWARN_BADQVEL),
-        int(mujoco.mjtWarning.mjWARN_BADQACC),
-    )
+    theta_now = np.array(theta_true, dtype=float)
     # Bounds compared on squared 2-norms: a NaN fails every `<=` and is caught too.
-    tau_bound2 = bounds.torque_bound**2
-    est_bound2 = bounds.estimate_bound**2
-    vel_bound2 = bounds.velocity_bound**2
+    squares = np.array([bounds.torque_bound, bounds.estimate_bound, bounds.velocity_bound]) ** 2
+    messages = {
+        P.THETA_BOUND: f"‖θ̂‖ beyond {bounds.estimate_bound:g} or not finite",
+        P.W_NOT_FINITE: "excitation matrix not finite",
+        P.VELOCITY_BOUND: f"‖q̇‖ beyond {bounds.velocity_bound:g}",
+        P.PLANT_UNSTABLE: "MuJoCo instability warning (bad qacc/qpos/qvel)",
+    }
     divergence: Divergence | None = None
     report_every = max(1, n_steps // 100)
-    xanchor, site_xpos, xpos = d.xanchor, d.site_xpos, d.xpos
-    t_next = 0.0  # [s]; each sample time is round(k·dt, 12), computed once per step
+    read = noise is None  # else q, q̇ are read (and made noisy) here, before errors()
+    read_learn = read and not forward_first  # else q̈ and the applied τ are read here
+    reference = controller.reference.evaluate_many
+
+    def times(first: int, stop: int) -> np.ndarray:  # each sample time is round(k·dt, 12)
+        return np.array([round(i * sim.dt, 12) for i in range(first, min(stop, n_steps + 1))])
+
+    chunk_start, chunk = 0, reference(times(0, REFERENCE_CHUNK))
+    step = mujoco.mj_step
+
+    def plant_arrays(d: mujoco.MjData, site: int, tool_body: int) -> tuple[np.ndarray, ...]:
+        tool, row = (d.site_xpos, site) if site >= 0 else (d.xpos, tool_body)
+        return d.qpos, d.qvel, d.qacc, d.qfrc_actuator, d.warning.number, d.xanchor, tool, row
+
+    qpos, qvel, qacc, qfrc, warn, xanchor, tool, tool_row = plant_arrays(d, site, tool_body)
+    # Compile (or load) the kernels before the clock starts, and bind the loop's calls to
+    # their entry points for these argument types (jit.bind): one period on copies.
+    dry_ctrl, dry_theta, dry_lre = ctrl.copy(), theta.copy(), lre.copy()
+    dry_errors = (dry_ctrl, ctrl_params, chunk, 0, qpos, qvel, qidx, vidx, True)
+    errors_call = bind(errors, *dry_errors)
+    errors_call(*dry_errors)
+    dry_terms = command_terms(q, vd, w1, w2)
+    dry_command = (
+        dry_ctrl, ctrl_params, consts, dry_terms, dry_theta, theta_now, dry_lre, lre_params,
+        block.copy()[:1], 0, not read, squares, points[:1].copy(), xanchor, anchors, tool, tool_row,
+    )  # fmt: skip
+    command = bind(period.command, *dry_command)
+    command(*dry_command)
+    dry_learn = (
+        dry_ctrl, ctrl_params, consts, learn_terms(q, qd, qdd, dry_terms), dry_theta, law_params,
+        dry_lre, lre_params, qvel, qacc, qfrc, vidx, True, warn, BAD_WARNINGS, squares,
+    )  # fmt: skip
+    learn = bind(period.learn, *dry_learn)
+    learn(*dry_learn)
     start = time.perf_counter()
     k = 0
     for k in range(n_steps + 1):
         if k == switch_step and switch is not None:
             m, d, site, tool_body = switched_plant(m, d, switch, sim, site, tool_body)
-            warnings, xanchor, site_xpos, xpos = d.warning, d.xanchor, d.site_xpos, d.xpos
-            theta_true = np.array(switch.theta_true, dtype=float)
-        t = t_next
-        q[:] = d.qpos[qpos_index]
-        qd[:] = d.qvel[qvel_index]
+            qpos, qvel, qacc, qfrc, warn, xanchor, tool, tool_row = plant_arrays(
+                d, site, tool_body
+            )
+            theta_now = np.array(switch.theta_true, dtype=float)
+        if k - chunk_start >= REFERENCE_CHUNK:
+            chunk_start = k
+            chunk = reference(times(k, k + REFERENCE_CHUNK))
         if noise is not None:
+            q[:] = qpos[qidx]
+            qd[:] = qvel[vidx]
             rec_q[k] = q
             noise.measure(k, q, qd)
             rec_qm[k] = q
-        tau = controller.command(t, q, qd)
-        # -- record sample k ---------------------------------------------------------------
-        rec_qr[k] = controller.q_r
-        if noise is None:
-            rec_q[k] = q
-            rec_e[k] = err.e
-        else:
-            np.subtract(rec_q[k], controller.q_r, out=rec_e[k])
-        rec_tau[k] = tau
+        errors_call(ctrl, ctrl_params, chunk, k - chunk_start, qpos, qvel, qidx, vidx, read)
         if rec_theta is not None:
-            rec_theta[k] = theta_true
+            rec_theta[k] = theta_now
         if rec_dist is not None and disturbance is not None:
             rec_dist[k] = disturbance.at(k)
-        np.multiply(err.ef, k_q, out=rec_hh[k])
-        rec_hh[k] += tau
-        np.matmul(controller.Y, theta_true, out=rec_h[k])
-        rec_th[k] = theta_hat
-        rec_eig[k] = lre.eigenvalues
-        rec_rank[k, 0] = lre.rank
-        np.subtract(theta_true, theta_hat, out=theta_err)
-        total = float(theta_err @ theta_err)
-        if lre.rank == p:
-            rec_perr[k, 0], rec_perr[k, 1] = math.sqrt(total), 0.0
-        else:
-            unexcited = lre.project_unexcited(theta_err)
-            u2 = float(unexcited @ unexcited)
-            rec_perr[k, 0], rec_perr[k, 1] = math.sqrt(max(total - u2, 0.0)), math.sqrt(u2)
-        points[k, :-1] = xanchor[anchors]
-        points[k, -1] = site_xpos[site] if site >= 0 else xpos[tool_body]
+        terms = command_terms(q, vd, w1, w2)
+        tau_ok = command(
+            ctrl, ctrl_params, consts, terms, theta, theta_now, lre, lre_params, block, k,
+            not read, squares, points, xanchor, anchors, tool, tool_row,
+        )  # fmt: skip
         if k == n_steps:
             break
-        if not float(tau @ tau) <= tau_bound2:
-            divergence = Divergence(t, f"‖τ‖ beyond {bounds.torque_bound:g} or not finite")
+        if not tau_ok:
+            divergence = Divergence(
+                round(k * sim.dt, 12), f"‖τ‖ beyond {bounds.torque_bound:g} or not finite"
+            )
             break
         # -- plant: hold τ_k for one control period ------------------------------------------
         d.ctrl[:] = tau
         if rec_dist is not None:
-            d.qfrc_applied[qvel_index] = rec_dist[k]
-        if forward_first:
+            d.qfrc_applied[vidx] = rec_dist[k]
+        if forward_first:  # q̈ and the applied τ at (q_k, q̇_k, τ_k), before the substeps
             mujoco.mj_forward(m, d)
-            qdd[:] = d.qacc[qvel_index]
-            applied[:] = d.qfrc_actuator[qvel_index]
+            qdd[:] = qacc[vidx]
+            applied[:] = qfrc[vidx]
             for _ in range(sim.substeps):
-                mujoco.mj_step(m, d)
+                step(m, d)
         else:
-            mujoco.mj_step(m, d)
-            qdd[:] = d.qacc[qvel_index]
-            applied[:] = d.qfrc_actuator[qvel_index]
+            step(m, d)
+            if noise is not None:
+                qdd[:] = qacc[vidx]
+                applied[:] = qfrc[vidx]
         if noise is not None:
             noise.measure_acceleration(k, qdd)
-        t_next = round((k + 1) * sim.dt, 12)
-        counts = warnings.number
-        if counts[bad[0]] or counts[bad[1]] or counts[bad[2]] or not math.isfinite(qdd @ qdd):
-            divergence = Divergence(t_next, "MuJoCo instability warning (bad qacc/qpos/qvel)")
-            break
-        controller.learn(q, qd, qdd, applied)
-        # -- divergence checks (at t_{k+1}) --------------------------------------------------
-        if not float(theta_hat @ theta_hat) <= est_bound2:
-            divergence = Divergence(t_next, f"‖θ̂‖ beyond {bounds.estimate_bound:g} or not finite")
-        elif not math.isfinite(lre.eigenvalues[-1]):
-            divergence = Divergence(t_next, "excitation matrix not finite")
-        elif not float(d.qvel @ d.qvel) <= vel_bound2:
-            divergence = Divergence(t_next, f"‖q̇‖ beyond {bounds.velocity_bound:g}")
-        if divergence is not None:
+        terms = learn_terms(q, qd, qdd if not read_learn else qacc[vidx], terms)
+        status = learn(
+            ctrl, ctrl_params, consts, terms, theta, law_params, lre, lre_params, qvel, qacc,
+            qfrc, vidx, read_learn, warn, BAD_WARNINGS, squares,
+        )  # fmt: skip
+        if status:
+            divergence = Divergence(round((k + 1) * sim.dt, 12), messages[status])
             break
         if progress is not None and k % report_every == 0:
             progress(k / n_steps)
@@ -431,4 +437,6 @@ def run_closed_loop(
     n_samples = k + 1
     reached = (n_samples - 1) * sim.dt
     trace = buf.finish(n_samples, {k: v for k, v in (events or {}).items() if v <= reached})
-    return ClosedLoopResult(trace, points[:n_samples].copy(), divergence, wall)
+    return ClosedLoopResult(
+        trace, points[:n_samples].copy(), divergence, wall, period.loop, period.reason
+    )

@@ -83,7 +83,7 @@ class TraceBuffer:
         self.specs = {s.name: s for s in specs}
         self.step = np.arange(capacity, dtype=np.int64)
         # One (capacity, Σ widths) block, one column range per signal: the compiled loop
-        # writes a sample's row in one call (arm_clac.compiled_loop).
+        # writes a sample's row in one call (arm_clac.period.record_sample).
         self.block = np.full((capacity, sum(s.width for s in specs)), np.nan)
         self.columns: dict[str, int] = {}
         self.arrays: dict[str, np.ndarray] = {}

@@ -38,7 +38,7 @@ from typing import Any, Literal
 import numpy as np
 
 from arm_clac import cases
-from arm_clac.adaptive_law import AdaptiveLawConfig, CompositeAdaptiveLaw
+from arm_clac.laws import AdaptiveLawConfig
 from arm_clac.cases import check_ode_settings
 from arm_clac.config import (
     check_finite,
@@ -46,10 +46,10 @@ from arm_clac.config import (
     from_mapping,
 )
 from arm_clac.errors import ConfigError
-from arm_clac.estimators import EstimatorConfig, make_estimator
 from arm_clac.metrics import RunMetrics, summarize_run
 from arm_clac.ode import rk4
 from arm_clac.trace import SignalSpec, Trace, TraceBuffer
+from arm_clac.variants import EstimatorConfig, build_estimator, check_variant
 
 N_STATES = 3
 N_PARAMS = 3
@@ -145,7 +145,7 @@ class CaseBConfig:
         if not isinstance(self.estimator, EstimatorConfig):
             raise ConfigError("estimator must be an EstimatorConfig")
         # Variant-specific limits that depend on dt (e.g. uniform: β·dt < 1).
-        make_estimator(self.variant, N_PARAMS, self.estimator, dt=self.dt)
+        check_variant(self.variant, self.estimator, self.dt)
 
     @property
     def n_steps(self) -> int:
@@ -229,8 +229,14 @@ def simulate_run(config: CaseBConfig, name: str, initial_state: tuple[float, ...
     law_cfg = config.adaptive_law
     theta = tuple(float(v) for v in config.theta)
     theta_arr = np.array(theta)
-    lre = make_estimator(config.variant, N_PARAMS, config.estimator, dt=dt)
-    law = CompositeAdaptiveLaw(N_PARAMS, dt, law_cfg, np.array(config.theta_hat0, dtype=float))
+    lre, law = build_estimator(
+        config.variant,
+        N_PARAMS,
+        dt,
+        config.estimator,
+        law_cfg,
+        np.array(config.theta_hat0, dtype=float),
+    )
     th_hat = law.theta_hat
     buf = TraceBuffer(dt, n_steps + 1, SIGNALS)
     rec = buf.arrays

@@ -21,7 +21,7 @@ increment (no ẋ)::
 
 Sampled-data implementation, period ``dt`` (1 ms): at ``t_k`` the controller reads
 ``x_k``, computes ``z, α, u_k`` (u held over the period) and updates θ̂ (forward Euler for
-C.I; the shared :class:`~arm_clac.adaptive_law.CompositeAdaptiveLaw` for C.II) and ᾱ
+C.I; the shared :class:`~arm_clac.laws.CompositeAdaptiveLaw` for C.II) and ᾱ
 (exact zero-order hold of ``ᾱ̇ = ι((α + c z/ι) − ᾱ)``, the shared
 :class:`~arm_clac.filters.LowPassFilter`); the plant is integrated to ``t_{k+1}`` by
 ``plant_substeps`` RK4 steps with ``u_k`` held (``d_j(t)`` evaluated inside RK4); then the
@@ -49,7 +49,7 @@ from typing import Any, Literal
 import numpy as np
 
 from arm_clac import cases
-from arm_clac.adaptive_law import AdaptiveLawConfig, CompositeAdaptiveLaw
+from arm_clac.laws import AdaptiveLawConfig
 from arm_clac.cases import check_ode_settings
 from arm_clac.cases.dsc import (
     COUPLINGS,
@@ -76,15 +76,12 @@ from arm_clac.config import (
     from_mapping,
 )
 from arm_clac.errors import ConfigError
-from arm_clac.estimators import (
-    EstimatorConfig,
-    LinearRegressionEquation,
-    make_estimator,
-)
 from arm_clac.filters import LowPassFilter, substitution_increment
 from arm_clac.metrics import RunMetrics, summarize_run
 from arm_clac.ode import rk4
+from arm_clac.memory import Memory
 from arm_clac.trace import SignalSpec, Trace, TraceBuffer
+from arm_clac.variants import EstimatorConfig, build_estimator, check_variant
 
 RUNS: dict[str, str] = {"C.I": "sigma-modification", "C.II": "composite"}
 """Run name → weight update law, in run order (paper Cases C.I and C.II)."""
@@ -187,7 +184,7 @@ class CaseCConfig:
         if not isinstance(self.estimator, EstimatorConfig):
             raise ConfigError("estimator must be an EstimatorConfig")
         # Variant-specific limits that depend on dt (e.g. uniform: β·dt < 1).
-        make_estimator(self.variant, self.n_params, self.estimator, dt=self.dt)
+        check_variant(self.variant, self.estimator, self.dt)
 
     @property
     def n_centres(self) -> int:
@@ -297,7 +294,7 @@ class CaseCRun:
             eigenvalue of W (the σ_max bound's tolerance).
         metrics: The common metrics of the run.
         estimator: The LRE object of the run (built by
-            :func:`~arm_clac.estimators.make_estimator`, in its final state).
+            :func:`~arm_clac.variants.build_estimator`, in its final state).
     """
 
     name: str
@@ -307,7 +304,7 @@ class CaseCRun:
     lre_vector: np.ndarray
     max_step_growth: float
     metrics: RunMetrics
-    estimator: LinearRegressionEquation
+    estimator: Memory
 
 
 def simulate_run(config: CaseCConfig, name: str, ideal: IdealWeights | None = None) -> CaseCRun:
@@ -346,8 +343,9 @@ def simulate_run(config: CaseCConfig, name: str, ideal: IdealWeights | None = No
     bound = config.divergence_bound
     centres = np.asarray(config.rbf_centres, dtype=float)
 
-    lre = make_estimator(config.variant, p, config.estimator, dt=dt)
-    law = CompositeAdaptiveLaw(p, dt, config.adaptive_law, np.array(config.theta_hat0))
+    lre, law = build_estimator(
+        config.variant, p, dt, config.estimator, config.adaptive_law, np.array(config.theta_hat0)
+    )
     th = law.theta_hat  # C.I updates the same array with its own law
     th_blocks = th.reshape(n, pj)
     feats = np.empty((n, pj))

@@ -196,22 +196,20 @@ def _root_tag(path: Path) -> str:
         return ""
 
 
-def composed_theta(regressor: Regressor, composed: RobotModel, kind: str) -> np.ndarray:
+def composed_theta(regressor: Regressor, composed: RobotModel) -> np.ndarray:
     """True θ of the composed plant in the controller's parameterisation.
 
     Pinocchio's standard parameters of the composed model (``toDynamicParameters`` per
     joint, the payload merged into its body; damping unchanged), mapped by the nominal
-    regressor's ``standard_map``. For ``kind = "paper"`` the composed model must still fit
+    regressor's ``standard_map``. For the ``paper`` parameterisation the composed model must still fit
     the paper's parameterisation (the regressor built on it checks; an offset off the link
     line does not fit).
 
     Raises:
-        ConfigError: the composed plant cannot be written in ``kind``.
+        ConfigError: the composed plant cannot be written in the regressor's parameterisation.
     """
-    from arm_clac.regressor import make_regressor
-
     try:
-        check = make_regressor(composed, kind)
+        check = type(regressor)(composed)
     except ConfigError as exc:
         raise ConfigError(f"scenario.payload: {exc}") from None
     if check.standard_map.shape != regressor.standard_map.shape or not np.allclose(

@@ -191,7 +191,6 @@ def prepare_scenario(
     config: ScenarioConfig,
     robot: RobotModel,
     regressor: Regressor,
-    kind: str,
     dt: float,
 ) -> ScenarioPlan:
     """Validate ``config`` against the arm and build what the runs need.
@@ -207,7 +206,7 @@ def prepare_scenario(
     after, composed = before, None
     if config.payload is not None:
         composed = load_composed_robot(robot, config.payload)
-        after = composed_theta(regressor, composed, kind)
+        after = composed_theta(regressor, composed)
     before.flags.writeable = False
     after.flags.writeable = False
     return ScenarioPlan(config, n, float(dt), before, after, composed)

@@ -1,0 +1,154 @@
+"""The configuration of an arm comparison (Case A and ``compare``): typed, validated, TOML."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from arm_clac.config import from_mapping, load_toml, to_mapping
+from arm_clac.controller import ControllerConfig
+from arm_clac.errors import ConfigError
+from arm_clac.laws import AdaptiveLawConfig
+from arm_clac.reference import ReferenceConfig
+from arm_clac.scenarios import ScenarioConfig
+from arm_clac.simulation import DivergenceConfig, SimulationConfig
+from arm_clac.tuning import TuningConfig
+from arm_clac.variants import EstimatorConfig, check_variant
+
+RegressorKind = Literal["paper", "base", "standard"]
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """Which arm, and how its dynamics are parameterised.
+
+    Attributes:
+        model: MJCF or URDF path, or the name of a shipped asset (``two_link_arm.xml``).
+        regressor: ``paper`` (the paper's 7 parameters, two-link arm only), ``base``
+            (identifiable combinations) or ``standard`` (10 per body + friction).
+        joints: Joints to control; None: every non-mimic joint (the rest are locked).
+        locked_posture: Position [rad or m] of locked joints by name; others at 0 (or
+            mid-range when 0 is outside the range).
+    """
+
+    model: str = "two_link_arm.xml"
+    regressor: RegressorKind = "paper"
+    joints: tuple[str, ...] | None = None
+    locked_posture: dict[str, float] | None = None
+
+    def __post_init__(self) -> None:
+        if self.regressor not in ("paper", "base", "standard"):
+            raise ConfigError(
+                f"unknown robot.regressor {self.regressor!r}; choose one of: base, paper, standard"
+            )
+
+
+@dataclass(frozen=True)
+class InitialConfig:
+    """Initial conditions the paper leaves open.
+
+    Attributes:
+        q0: Initial joint positions [rad]; None: the reference's ``q_r(0)``.
+        qd0: Initial joint velocities [rad/s]; None: zero.
+        theta_hat0: Initial estimate θ̂(0); None: zero.
+    """
+
+    q0: tuple[float, ...] | None = None
+    qd0: tuple[float, ...] | None = None
+    theta_hat0: tuple[float, ...] | None = None
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    """What is written besides ``metrics.json`` and ``config.toml``.
+
+    Attributes:
+        recording: Write the Rerun recording ``<experiment>.rrd``.
+        figures: Write the PNG figures.
+        pose_rate: Rate [Hz] at which the arm's 3-D pose is logged to Rerun.
+    """
+
+    recording: bool = True
+    figures: bool = True
+    pose_rate: float = 50.0
+
+
+@dataclass(frozen=True)
+class ArmExperimentConfig:
+    """Everything a forgetting-variant comparison on an arm depends on.
+
+    Attributes:
+        experiment: Name of the experiment (output file names, metrics).
+        variants: Variants to compare, in order: ``MEMORY`` or ``MEMORY+LAW``
+            (:mod:`arm_clac.variants`).
+        robot: The arm and its parameterisation.
+        simulation: Duration, control period, plant integrator.
+        controller: Feedback gains and regression filter.
+        adaptive_law: γ, k_θ, μ and the discretisation of the θ̂ update.
+        estimator: ε and each memory's own settings (``[estimator.NAME]`` tables).
+        reference: The joint reference.
+        initial: Initial state and estimate.
+        divergence: Bounds that stop a diverging run.
+        output: Recording and figures.
+        scenario: Payload change, sensor noise, torque disturbance (:mod:`arm_clac.scenarios`);
+            default none: the plain comparison.
+        tuning: Derive gains and σ bounds from the arm (:mod:`arm_clac.tuning`).
+    """
+
+    experiment: str = "case_a"
+    variants: tuple[str, ...] = ("none", "uniform", "spectral")
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    adaptive_law: AdaptiveLawConfig = field(default_factory=AdaptiveLawConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
+    initial: InitialConfig = field(default_factory=InitialConfig)
+    divergence: DivergenceConfig = field(default_factory=DivergenceConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    tuning: TuningConfig = field(default_factory=TuningConfig)
+
+    def __post_init__(self) -> None:
+        if not self.variants:
+            raise ConfigError("variants must name at least one LRE variant")
+        for v in self.variants:
+            check_variant(v, self.estimator, self.simulation.dt)
+        self.scenario.check_against(self.simulation.duration, self.simulation.dt)
+        if len(set(self.variants)) != len(self.variants):
+            raise ConfigError(f"variants must not repeat, got {list(self.variants)}")
+        if not self.experiment.replace("_", "").replace("-", "").isalnum():
+            raise ConfigError(
+                f"experiment must be letters, digits, '_' or '-', got {self.experiment!r}"
+            )
+
+
+def load_config(path: str | Path) -> ArmExperimentConfig:
+    """Parse and validate an arm-comparison TOML file (errors name the file and the key)."""
+    data = load_toml(path)
+    try:
+        return from_mapping(ArmExperimentConfig, data)
+    except ConfigError as exc:
+        raise ConfigError(f"{Path(path).name}: {exc}") from None
+
+
+def with_overrides(config: ArmExperimentConfig, **changes: Any) -> ArmExperimentConfig:
+    """A copy of ``config`` with dotted-path overrides, e.g. ``{"simulation.duration": 5}``.
+
+    Each override is re-validated through :func:`~arm_clac.config.from_mapping`.
+    """
+    data = to_mapping(config)
+    for dotted, value in changes.items():
+        node = data
+        *parents, leaf = dotted.split(".")
+        for key in parents:
+            node = node[key]
+        node[leaf] = value
+    return from_mapping(ArmExperimentConfig, _drop_none(data))
+
+
+def _drop_none(data: dict[str, Any]) -> dict[str, Any]:
+    return {
+        k: _drop_none(v) if isinstance(v, dict) else v for k, v in data.items() if v is not None
+    }

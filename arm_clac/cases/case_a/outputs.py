@@ -1,0 +1,165 @@
+"""What an arm comparison writes: metrics, resolved config, the Rerun recording, figures."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from arm_clac.cases.case_a.config import ArmExperimentConfig
+from arm_clac.cases.case_a.run import VariantResult, run_variants
+from arm_clac.cases.case_a.setup import ArmSetup, prepare
+from arm_clac.cases.presentation import scenario_figure_panels, scenario_views
+from arm_clac.config import dump_toml, to_mapping
+from arm_clac.errors import ConfigError
+from arm_clac.figures import Panel, plot_comparison, plot_run
+from arm_clac.metrics import format_table, write_metrics
+from arm_clac.outputs import check_output_dir, staged_output
+from arm_clac.recorder import ArmGeometry, write_recording
+from arm_clac.trace import Trace
+
+RECORDING_VIEWS: tuple[tuple[str, ...], ...] = (
+    ("q", "q_ref"),
+    ("error",),
+    ("tau",),
+    ("eigenvalues",),
+    ("rank",),
+    ("theta_hat", "theta_true"),
+    ("param_error",),
+    ("H_hat", "H"),
+)
+"""The recording's plots: each overlays these signals of every variant."""
+
+
+def figure_panels(p: int) -> list[Panel]:
+    """The paper's Figs. 7–9 layout: q and q_r, e, τ, λ_min/λ_max(W), Ĥ vs H."""
+    return [
+        Panel(("q",), reference=("q_ref",), title="joint angles q (solid) and q_r (dashed)"),
+        Panel(("error",), title="tracking error e"),
+        Panel(("tau",), title="torque τ"),
+        Panel(("eigenvalues",), components=(0, p - 1), title="λ_min and λ_max of W"),
+        Panel(("H_hat",), reference=("H",), title="Ĥ (solid) and H (dashed)"),
+        Panel(("param_error",), title="‖θ̃‖ on the excited / unexcited subspace"),
+    ]
+
+
+def write_outputs(
+    out: Path, setup: ArmSetup, results: dict[str, VariantResult], *, jobs: int = 1
+) -> dict[str, Any]:
+    """Write metrics, resolved config, recording and figures of a comparison into ``out``.
+
+    With ``jobs > 1`` the figures are drawn in forked worker processes while this one
+    writes the recording (the files do not depend on ``jobs``).
+    """
+    cfg = setup.config
+    name = cfg.experiment
+    runs = {v: r.metrics for v, r in results.items()}
+    data = write_metrics(
+        out / "metrics.json",
+        experiment=name,
+        dt=cfg.simulation.dt,
+        duration=cfg.simulation.duration,
+        runs=runs,
+        extra={
+            "robot": str(setup.robot.path),
+            "joints": list(setup.robot.joint_names),
+            "regressor": cfg.robot.regressor,
+            "param_names": list(setup.param_names),
+            "sigma_max": cfg.estimator.settings("spectral").sigma_max,
+            "locked_joints": dict(
+                zip(setup.robot.locked_joints, setup.robot.locked_posture, strict=True)
+            ),
+            "model_notes": list(setup.robot.notes),
+            "tuning": None if setup.tuning is None else setup.tuning.as_dict(),
+            **({"scenario": setup.scenario.summary()} if setup.scenario else {}),
+        },
+    )
+    (out / "config.toml").write_text(dump_toml(to_mapping(cfg)))
+    traces = {v: r.result.trace for v, r in results.items()}
+    figures: list[tuple[Callable[..., None], tuple[Any, ...]]] = []
+    if cfg.output.figures:
+        p = len(setup.theta_true)
+        panels = figure_panels(p) + (
+            scenario_figure_panels(setup.scenario) if setup.scenario else []
+        )
+        for v, trace in traces.items():
+            figures.append((plot_run, (out / f"{name}_{v}.png", trace, panels, f"{name}: {v}")))
+        figures.append((plot_comparison, (out / f"{name}_eigenvalues.png", traces, "eigenvalues")))
+    pool = None
+    if jobs > 1 and len(figures) > 1 and "fork" in mp.get_all_start_methods():
+        pool = ProcessPoolExecutor(
+            max_workers=min(jobs, len(figures)), mp_context=mp.get_context("fork")
+        )
+    try:
+        pending = [pool.submit(f, *args) for f, args in figures] if pool is not None else []
+        _write_recording(out, setup, traces, results)
+        if pool is None:
+            for f, args in figures:
+                f(*args)
+        for future in pending:
+            future.result()
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+    return data
+
+
+def _write_recording(
+    out: Path, setup: ArmSetup, traces: dict[str, Trace], results: dict[str, VariantResult]
+) -> None:
+    """The comparison's ``<experiment>.rrd`` (when ``output.recording``)."""
+    cfg = setup.config
+    name = cfg.experiment
+    if cfg.output.recording:
+        write_recording(
+            out / f"{name}.rrd",
+            f"arm_clac_{name}",
+            traces,
+            arm=ArmGeometry(points={v: r.result.arm_points for v, r in results.items()}),
+            overlay=RECORDING_VIEWS + (scenario_views(setup.scenario) if setup.scenario else ()),
+            static={}
+            if setup.scenario and setup.scenario.config.payload
+            else {"theta_true": setup.theta_true},
+            pose_rate=cfg.output.pose_rate,
+        )
+
+
+def run_comparison(
+    config: ArmExperimentConfig,
+    out: Path,
+    *,
+    overwrite: bool = False,
+    progress: bool = False,
+    jobs: int = 1,
+    source: str | Path | None = None,
+) -> tuple[dict[str, Any], str]:
+    """Run every variant of ``config`` and write the outputs into the folder ``out``.
+
+    Everything is validated (config, arm, output folder) before the first run; the outputs
+    are staged and moved into ``out`` only when complete.
+
+    Args:
+        config: The comparison.
+        out: Output folder (must be absent or empty unless ``overwrite``).
+        overwrite: Replace a non-empty ``out``.
+        progress: Show progress on stderr (when it is a terminal).
+        jobs: Worker processes for the variants (:func:`run_variants`).
+        source: The config file ``config`` was read from: named in the errors of
+            :func:`prepare` (those that need the arm, e.g. a ``k_q`` of the wrong length).
+
+    Returns:
+        The metrics object written to ``metrics.json`` and the summary table.
+    """
+    try:
+        setup = prepare(config)
+    except ConfigError as exc:
+        if source is None or str(exc).startswith(f"{Path(source).name}:"):
+            raise
+        raise ConfigError(f"{Path(source).name}: {exc}") from None
+    check_output_dir(out, overwrite)
+    with staged_output(out, overwrite) as stage:
+        results = run_variants(setup, jobs=jobs, progress=progress)
+        data = write_outputs(stage, setup, results, jobs=jobs)
+    return data, format_table({v: r.metrics for v, r in results.items()})

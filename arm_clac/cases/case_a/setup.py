@@ -1,0 +1,125 @@
+"""A validated arm comparison ready to run: the loaded arm and everything derived from it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from arm_clac.cases.case_a.config import ArmExperimentConfig
+from arm_clac.errors import ConfigError
+from arm_clac.memory import SpectralConfig
+from arm_clac.paths import resolve_model_path
+from arm_clac.reference import Reference
+from arm_clac.regressor import Regressor, make_regressor
+from arm_clac.robot import RobotModel, load_robot
+from arm_clac.scenarios import ScenarioPlan, prepare_scenario
+from arm_clac.tuning import Tuning, joint_limits, tune
+
+@dataclass
+class ArmSetup:
+    """A validated comparison, ready to run: the loaded arm and everything derived.
+
+    Attributes:
+        config: The configuration.
+        robot: The arm in both engines.
+        regressor: Its regressor in the configured parameterisation, shared by the variants
+            (runs are sequential within a process; worker processes get their own copy).
+        q0: (n,) initial joint positions [rad].
+        qd0: (n,) initial joint velocities [rad/s].
+        theta_hat0: (p,) initial estimate.
+        tuning: The derived gains when ``tuning.auto`` was on.
+        scenario: The scenario plan, when a scenario is active.
+    """
+
+    config: ArmExperimentConfig
+    robot: RobotModel
+    regressor: Regressor
+    q0: np.ndarray
+    qd0: np.ndarray
+    theta_hat0: np.ndarray
+    tuning: Tuning | None = None
+    scenario: ScenarioPlan | None = None
+
+    @property
+    def theta_true(self) -> np.ndarray:
+        """(p,) the nominal plant's true θ in the configured parameterisation."""
+        return np.array(self.regressor.theta_true, dtype=float)
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """Name of each parameter (p,)."""
+        return tuple(self.regressor.param_names)
+
+    def reference(self) -> Reference:
+        """A fresh reference object for the arm."""
+        return self.config.reference.build(len(self.robot.joint_names), joint_limits(self.robot))
+
+
+def _vector(name: str, value: tuple[float, ...] | None, n: int, default: np.ndarray) -> np.ndarray:
+    if value is None:
+        return default
+    if len(value) != n:
+        raise ConfigError(f"{name} must have {n} entries, got {len(value)}")
+    return np.asarray(value, dtype=float)
+
+
+def prepare(config: ArmExperimentConfig) -> ArmSetup:
+    """Load the arm, build the regressor and check every size; touches no output.
+
+    Raises:
+        ConfigError: a setting does not fit the arm (e.g. wrong length of ``initial.q0``).
+        ModelError: the arm cannot be loaded or its engines disagree.
+    """
+    robot = load_robot(
+        resolve_model_path(config.robot.model),
+        joints=config.robot.joints,
+        locked_posture=config.robot.locked_posture,
+    )
+    regressor = make_regressor(robot, config.robot.regressor)
+    n, p = len(robot.joint_names), regressor.n_params
+    reference = config.reference.build(n, joint_limits(robot))
+    tuning = None
+    if config.tuning.auto:
+        tuning = tune(
+            robot,
+            regressor,
+            reference,
+            config.tuning,
+            dt=config.simulation.dt,
+            filter_bandwidth=config.controller.a,
+            gamma=config.adaptive_law.gamma,
+        )
+        config = _apply_tuning(config, tuning)
+    if isinstance(config.controller.k_q, tuple) and len(config.controller.k_q) != n:
+        raise ConfigError(f"controller.k_q must have {n} entries, got {len(config.controller.k_q)}")
+    q_r, qd_r, qdd_r = np.zeros(n), np.zeros(n), np.zeros(n)
+    reference.evaluate(0.0, q_r, qd_r, qdd_r)
+    init = config.initial
+    return ArmSetup(
+        config=config,
+        robot=robot,
+        q0=_vector("initial.q0", init.q0, n, q_r),
+        qd0=_vector("initial.qd0", init.qd0, n, np.zeros(n)),
+        theta_hat0=_vector("initial.theta_hat0", init.theta_hat0, p, np.zeros(p)),
+        regressor=regressor,
+        tuning=tuning,
+        scenario=prepare_scenario(config.scenario, robot, regressor, config.simulation.dt)
+        if config.scenario.active
+        else None,
+    )
+
+
+def _apply_tuning(config: ArmExperimentConfig, tuning: Tuning) -> ArmExperimentConfig:
+    """``config`` with the derived gains and σ bounds, and ``tuning.auto`` off."""
+    return replace(
+        config,
+        controller=replace(config.controller, k_q=tuning.k_q),
+        adaptive_law=replace(config.adaptive_law, k_theta=tuning.k_theta),
+        estimator=config.estimator.replace(
+            rank_threshold=tuning.rank_threshold,
+            spectral=SpectralConfig(sigma_min=tuning.sigma_min, sigma_max=tuning.sigma_max),
+            periodic=replace(config.estimator.settings("periodic"), eta=tuning.eta),
+        ),
+        tuning=replace(config.tuning, auto=False),
+    )

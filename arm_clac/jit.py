@@ -1,0 +1,201 @@
+"""Compiled kernels: one decorator for every per-period step, and their composition.
+
+Every piece of per-period arithmetic (a memory's forgetting, a law's update, a filter, the
+controller's torque) is written once, as a function over NumPy arrays decorated with
+:func:`kernel` (Numba's ``njit``, cached on disk). The Python classes call their kernel; the
+closed loop calls a few *compositions* of them (:func:`compose`), so one control period costs
+three compiled calls however many components it has.
+
+**Composition.** A template is an ordinary Python function whose free names (*slots*) are
+bound to kernels by :func:`compose` (e.g. the learning step with ``memory_step`` bound to the
+spectral memory's kernel). Numba cannot cache a closure over other compiled functions across
+processes, so :func:`compose` writes the template's source with its slot bindings into a
+small generated module in :func:`cache_dir` and compiles that module's copy, which Numba
+caches like any file. The generated file's name and contents include a hash of every bound
+kernel's source file and of this package's sources, so a change to either recompiles.
+
+**Python path.** A slot may also be bound to a plain Python callable (a component without a
+kernel, or a subclass that overrides a Python method the kernel would bypass:
+:func:`python_overrides`). The template then runs uncompiled, calling the same kernels one by
+one: same results, slower. Set ``NUMBA_DISABLE_JIT=1`` to run every kernel as Python (to
+debug one with ``pdb``).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.util
+import inspect
+import os
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+from numba import njit
+from numba.core.registry import CPUDispatcher
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def kernel(fn: F) -> F:
+    """Compile ``fn`` with Numba (``njit``, no fastmath, cached on disk)."""
+    return njit(cache=True)(fn)  # type: ignore[no-any-return]
+
+
+def views(fn: F) -> F:
+    """:func:`kernel` for a function that slices a state vector into views.
+
+    Inlined into its callers (Numba IR inlining), so the views it returns cost no reference
+    counting across a call boundary.
+    """
+    return njit(cache=True, inline="always")(fn)  # type: ignore[no-any-return]
+
+
+def is_compiled(fn: object) -> bool:
+    """True when ``fn`` is a Numba-compiled function (not when ``NUMBA_DISABLE_JIT=1``)."""
+    return isinstance(fn, CPUDispatcher)
+
+
+def cache_dir() -> Path:
+    """Folder of the generated composition modules (and, beside them, Numba's cache).
+
+    ``$ARM_CLAC_CACHE_DIR``, else ``$XDG_CACHE_HOME/arm_clac`` (default ``~/.cache``), else
+    a folder in the system's temporary directory when that one is not writable.
+    """
+    explicit = os.environ.get("ARM_CLAC_CACHE_DIR")
+    root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "arm_clac"
+    for folder in ([Path(explicit)] if explicit else []) + [root]:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            continue
+        if os.access(folder, os.W_OK):
+            return folder
+    fallback = Path(tempfile.gettempdir()) / f"arm_clac-{os.getuid()}"
+    fallback.mkdir(parents=True, exist_ok=True)
+    return fallback
+
+
+@functools.cache
+def _package_fingerprint() -> str:
+    """Hash of every source file of arm_clac (a change anywhere recompiles compositions)."""
+    digest = hashlib.sha256()
+    for path in sorted(PACKAGE_DIR.rglob("*.py")):
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _describe(fn: Any) -> str:
+    """``module.qualname sha`` of a bound kernel (its source file's hash)."""
+    py = getattr(fn, "py_func", fn)
+    try:
+        source = Path(inspect.getsourcefile(py) or "").read_bytes()
+    except (OSError, TypeError):
+        source = repr(py).encode()
+    return f"{py.__module__}.{py.__qualname__} {hashlib.sha256(source).hexdigest()[:16]}"
+
+
+_COMPOSED: dict[tuple[Any, ...], Callable[..., Any]] = {}
+
+
+def compose(template: Callable[..., Any], **slots: Callable[..., Any]) -> Callable[..., Any]:
+    """``template`` with each free name in ``slots`` bound to the given function.
+
+    When every slot is compiled, the result is compiled (and cached across processes);
+    otherwise it is the template run as Python. The result is memoised per process.
+
+    Args:
+        template: A module-level function of this package whose free names include the
+            slots (see :mod:`arm_clac.period`).
+        slots: Name → kernel (or Python callable).
+
+    Returns:
+        The composed function.
+    """
+    key = (template, *sorted(slots.items(), key=lambda kv: kv[0]))
+    if key in _COMPOSED:
+        return _COMPOSED[key]
+    compiled = all(is_compiled(fn) for fn in slots.values())
+    namespace = {k: v for k, v in template.__globals__.items() if not k.startswith("__")}
+    namespace.update(slots)
+    namespace["__builtins__"] = template.__globals__["__builtins__"]
+    if not compiled:
+        fn = type(template)(template.__code__, namespace, template.__name__)
+        _COMPOSED[key] = fn
+        return fn
+    header = "\n".join(
+        [
+            f'"""Generated by arm_clac.jit.compose: {template.__module__}.{template.__name__}.',
+            "",
+            "Slots (bound before compilation):",
+            *(f"    {name} = {_describe(fn)}" for name, fn in sorted(slots.items())),
+            f"Package sources: {_package_fingerprint()}",
+            '"""',
+            "",
+        ]
+    )
+    text = header + inspect.getsource(template)
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    name = f"arm_clac_composed_{template.__name__}_{digest}"
+    path = cache_dir() / "compositions" / f"{name}.py"
+    if not path.is_file() or path.read_text() != text:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        staging = path.with_name(f".{path.name}.{os.getpid()}")
+        staging.write_text(text)
+        os.replace(staging, path)  # atomic: concurrent workers write the same text
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:  # pragma: no cover - a file we just wrote
+        raise ImportError(f"cannot load the generated module {path}")
+    module = importlib.util.module_from_spec(spec)
+    module.__dict__.update(namespace)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    module.__dict__.update(slots)  # the template's own module may define the slot names
+    fn = kernel(getattr(module, template.__name__))
+    _COMPOSED[key] = fn
+    return fn
+
+
+def bind(fn: Callable[..., Any], *args: Any) -> Callable[..., Any]:
+    """The compiled entry point of ``fn`` for the types of ``args`` (``fn`` itself when Python).
+
+    Calling a compiled function first matches the types of its arguments against its
+    compiled signatures, ~0.1 µs per argument; a loop whose every call passes arguments of
+    the same types (the same arrays, or fresh arrays of the same dtype, dimension and
+    layout) may call the entry point of that signature directly. ``fn`` is compiled for
+    ``args`` first if needed (``args`` are not modified: call it on copies).
+    """
+    if not is_compiled(fn):
+        return fn
+    dispatcher: Any = fn
+    signature = tuple(dispatcher.typeof_pyval(a) for a in args)
+    if signature not in dispatcher.overloads:
+        dispatcher.compile(signature)
+    return dispatcher.overloads[signature].entry_point  # type: ignore[no-any-return]
+
+
+def python_overrides(obj: object, methods: tuple[str, ...], kernel_attr: str) -> list[str]:
+    """Methods of ``obj`` in ``methods`` that a class more derived than the kernel's overrides.
+
+    A compiled loop calls ``type(obj).<kernel_attr>`` directly; a subclass that overrides one
+    of ``methods`` in Python but not the kernel would be bypassed by it. Such a component
+    runs on the Python path instead (its methods are called).
+
+    Returns:
+        ``["Class.method", ...]``; empty when the kernel covers every method.
+    """
+    mro = type(obj).__mro__
+    kernel_owner = next((c for c in mro if kernel_attr in c.__dict__), None)
+    if kernel_owner is None or getattr(type(obj), kernel_attr) is None:
+        return [f"{type(obj).__name__} has no kernel ({kernel_attr})"]
+    out = []
+    for method in methods:
+        owner = next((c for c in mro if method in c.__dict__), None)
+        if owner is not None and owner is not kernel_owner and issubclass(owner, kernel_owner):
+            out.append(f"{owner.__name__}.{method}")
+    return out

@@ -1,0 +1,29 @@
+"""Laws: how θ̂ uses the memory's ``Z`` and ``W`` (one module each, a registry).
+
+:data:`LAWS` maps a name to its class. The default law of every memory is ``composite``.
+"""
+
+from __future__ import annotations
+
+from arm_clac.laws.base import LAWS, Law, check_law, register_law
+from arm_clac.laws.composite import (
+    DISCRETISATIONS,
+    AdaptiveLawConfig,
+    CompositeAdaptiveLaw,
+    Discretisation,
+)
+
+DEFAULT_LAW = "composite"
+"""The law a variant named by its memory alone uses."""
+
+__all__ = [
+    "DEFAULT_LAW",
+    "DISCRETISATIONS",
+    "LAWS",
+    "AdaptiveLawConfig",
+    "CompositeAdaptiveLaw",
+    "Discretisation",
+    "Law",
+    "check_law",
+    "register_law",
+]

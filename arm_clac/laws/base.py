@@ -1,0 +1,108 @@
+"""The contract every law implements: how θ̂ uses the memory's ``Z`` and ``W``.
+
+A law holds the estimate θ̂ (its state, a (p,) float64 vector) and advances it once per
+control period with its kernel ``step(theta, params, lre_state, lre_params, tracking)``:
+``tracking`` is the (p,) Lyapunov term supplied by the plant's controller (with γ and its
+sign), ``lre_state``/``lre_params`` are the memory's vectors (read through
+:func:`arm_clac.memory.lre_views`: Z, W and the period's eigendecomposition). ``params`` is
+the law's parameter vector ``[p, dt, <the law's own>]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, ClassVar
+
+import numpy as np
+
+from arm_clac.config import check_choice, check_int_range, check_positive
+from arm_clac.errors import ConfigError
+from arm_clac.memory import Memory
+
+LAWS: dict[str, type[Law]] = {}
+"""Law name → class (every registered law)."""
+
+
+def register_law(cls: type[Law]) -> type[Law]:
+    """Class decorator: make ``cls`` available by its ``name``."""
+    LAWS[cls.name] = cls
+    return cls
+
+
+def check_law(name: str, field: str = "law") -> None:
+    """Raise ConfigError unless ``name`` is a registered law."""
+    check_choice(field, name, LAWS)
+
+
+class Law:
+    """Base class of the laws: θ̂, the parameter vector and the Python entry point.
+
+    Args:
+        n_params: p.
+        dt: Control period [s].
+        config: The law's settings (an instance of its ``Config``; default: defaults).
+        theta_hat0: (p,) initial estimate θ̂(0) (default 0).
+
+    Attributes:
+        name: Registry name.
+        Config: The dataclass of the law's settings.
+        step_kernel: ``step(theta, params, lre_state, lre_params, tracking)``.
+        theta_hat: (p,) the estimate, updated in place (same array for the law's lifetime).
+        params: ``[p, dt, *own_params()]``.
+    """
+
+    name: ClassVar[str]
+    Config: ClassVar[type]
+    step_kernel: ClassVar[Callable[..., None] | None] = None
+
+    def __init__(
+        self,
+        n_params: int,
+        dt: float,
+        config: Any = None,
+        theta_hat0: np.ndarray | None = None,
+    ) -> None:
+        check_int_range("n_params", n_params, 1)
+        check_positive("dt", dt)
+        self.config = config if config is not None else self.Config()
+        if not isinstance(self.config, self.Config):
+            raise ConfigError(
+                f"the {self.name} law takes a {self.Config.__name__}, "
+                f"got {type(self.config).__name__}"
+            )
+        self.dt = float(dt)
+        self.theta_hat = np.zeros(n_params)
+        if theta_hat0 is not None:
+            theta0 = np.asarray(theta_hat0, dtype=float)
+            if theta0.shape != (n_params,):
+                raise ConfigError(
+                    f"theta_hat0 must have {n_params} entries, got shape {theta0.shape}"
+                )
+            if not np.all(np.isfinite(theta0)):
+                raise ConfigError("theta_hat0 must be finite")
+            self.theta_hat[:] = theta0
+        own = [float(x) for x in self.own_params()]
+        self.params = np.array([n_params, self.dt, *own])
+
+    def own_params(self) -> tuple[float, ...]:
+        """The law's own entries of its parameter vector (after ``p, dt``)."""
+        return ()
+
+    @property
+    def gamma(self) -> float:
+        """γ, the adaptation gain the controller's tracking term carries."""
+        return float(self.config.gamma)
+
+    def step(self, tracking_term: np.ndarray, memory: Memory) -> np.ndarray:
+        """Advance θ̂ by one period with the memory's current state; returns θ̂.
+
+        Args:
+            tracking_term: (p,) the Lyapunov term of θ̂' (with γ and the plant's sign).
+            memory: The memory whose ``Z``, ``W`` and eigendecomposition are used (t_k).
+        """
+        step = type(self).step_kernel
+        if step is None:
+            raise NotImplementedError(f"law {self.name!r} has no step kernel")
+        tracking = np.ascontiguousarray(tracking_term, dtype=float)
+        step(self.theta_hat, self.params, memory.state, memory.params, tracking)
+        return self.theta_hat

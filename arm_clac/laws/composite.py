@@ -1,0 +1,137 @@
+"""The composite adaptive law (paper eq. adaptive-law) and its two discretisations.
+
+    θ̂' = (tracking term) + γ k_θ (Z − W θ̂) − μ W⊥ θ̂
+
+* The tracking (Lyapunov) term is supplied by the caller, *including* γ and its sign, which
+  depends on the plant: ``+γ φ(x) e`` for the paper's first-order system (Case B), ``−γ Yᵀ
+  e_f`` for the arm (the paper's Table IV prints ``+``, which diverges).
+* The composite term pulls θ̂ towards the LRE's solution set, the μ-modification term pulls
+  the unexcited component ``W⊥ θ̂`` to zero.
+
+Discretisations over one control period ``dt``, with the memory's current ``Z``, ``W`` and
+eigendecomposition:
+
+* ``explicit`` (forward Euler, default): ``θ̂⁺ = θ̂ + dt θ̂'``; stable for the composite
+  term only while ``dt γ k_θ λ_max(W) < 2``.
+* ``semi-implicit``: ``−γ k_θ W θ̂`` taken at θ̂⁺::
+
+      (I + dt γ k_θ W) θ̂⁺ = θ̂ + dt (tracking + γ k_θ Z − μ W⊥ θ̂),
+
+  solved as ``V diag(1/(1 + dt γ k_θ λ)) Vᵀ (…)`` with the memory's eigendecomposition, no
+  factorisation. Unconditionally stable for the composite term.
+
+**Per-direction weights (paper Remark 7).** With ``W = Σ_k λ_k E_k`` the reconstructed LRE
+``Z_s = Σ_k s_k E_k Z``, ``W_s = Σ_k s_k λ_k E_k`` replaces ``(Z, W)`` in the composite
+term, which becomes ``γ k_θ V diag(s) Vᵀ (Z − W θ̂)`` (explicit) and
+``(I + dt γ k_θ W_s) θ̂⁺ = θ̂ + dt (tracking + γ k_θ Z_s − μ W⊥ θ̂)`` (semi-implicit). With
+``noise_floor`` > 0, ``s_k = 0`` for ``λ_k <`` the floor and 1 otherwise: the paper's remedy
+for weak directions "overpowered" by noise. The μ-modification still acts on N[W] only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from arm_clac.config import check_choice, check_nonnegative, check_positive
+from arm_clac.jit import kernel
+from arm_clac.linalg import matvec
+from arm_clac.laws.base import Law, register_law
+from arm_clac.memory import lre_views, project_unexcited
+
+Discretisation = Literal["explicit", "semi-implicit"]
+DISCRETISATIONS: tuple[str, ...] = ("explicit", "semi-implicit")
+
+
+@dataclass(frozen=True)
+class AdaptiveLawConfig:
+    """Gains of the composite adaptive law (``[adaptive_law]``; the paper's Case A values).
+
+    Attributes:
+        gamma: γ > 0, adaptation gain (also inside the caller's tracking term).
+        k_theta: k_θ > 0, weight of the composite (prediction-error) term.
+        mu: μ > 0, μ-modification gain on the unexcited subspace [1/s].
+        discretisation: ``"explicit"`` or ``"semi-implicit"``.
+        noise_floor: Remark 7's floor on λ_k (units of W): ``s_k = 0`` below it; 0 (default):
+            off, every direction used.
+    """
+
+    gamma: float = 5.0
+    k_theta: float = 10.0
+    mu: float = 5.0
+    discretisation: Discretisation = "explicit"
+    noise_floor: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_positive("adaptive_law.gamma", self.gamma)
+        check_positive("adaptive_law.k_theta", self.k_theta)
+        check_positive("adaptive_law.mu", self.mu)
+        check_choice("adaptive_law.discretisation", self.discretisation, DISCRETISATIONS)
+        check_nonnegative("adaptive_law.noise_floor", self.noise_floor)
+
+
+@kernel
+def step(
+    theta: np.ndarray,
+    params: np.ndarray,
+    lre_state: np.ndarray,
+    lre_params: np.ndarray,
+    tracking: np.ndarray,
+) -> None:
+    """One period of ``θ̂' = tracking + γ k_θ (Z − W θ̂) − μ W⊥ θ̂`` (explicit or semi-implicit).
+
+    ``params = [p, dt, γ k_θ, μ, semi-implicit (0/1), noise floor]``.
+    """
+    w, z, lam, v, mask, counters = lre_views(lre_state, lre_params)
+    dt, gain, mu, semi, floor = params[1], params[2], params[3], params[4], params[5]
+    p = theta.shape[0]
+    weighted = floor > 0.0
+    # μ W⊥ θ̂ (W⊥ = 0 at full rank)
+    damping = mu * project_unexcited(v, mask, theta) if counters[0] < p else np.zeros(p)
+    if semi == 0.0:
+        r = z - matvec(w, theta)
+        if weighted:  # Remark 7: V diag(s) Vᵀ r
+            r = matvec(v, weights(lam, floor) * matvec(v.T, r))
+        for i in range(p):
+            theta[i] += dt * (r[i] * gain + tracking[i] - damping[i])
+        return
+    zs = matvec(v, weights(lam, floor) * matvec(v.T, z)) if weighted else z
+    rhs = np.empty(p)
+    for i in range(p):
+        rhs[i] = (zs[i] * gain + tracking[i] - damping[i]) * dt + theta[i]
+    projected = matvec(v.T, rhs)  # θ̂⁺ = V diag(1/(1 + dt γ k_θ s λ)) Vᵀ rhs
+    s = weights(lam, floor)
+    for k in range(p):
+        projected[k] /= 1.0 + (dt * gain) * s[k] * lam[k]
+    theta[:] = matvec(v, projected)
+
+
+@kernel
+def weights(lam: np.ndarray, floor: float) -> np.ndarray:
+    """Remark 7's ``s_k``: 1 where ``λ_k ≥`` the floor, else 0 (all 1 when the floor is 0)."""
+    out = np.empty_like(lam)
+    for k in range(lam.shape[0]):
+        out[k] = 1.0 if lam[k] >= floor else 0.0
+    return out
+
+
+@register_law
+class CompositeAdaptiveLaw(Law):
+    """The parameter estimate θ̂ and its composite update (the default law of every memory)."""
+
+    name = "composite"
+    Config = AdaptiveLawConfig
+    step_kernel = step
+
+    def own_params(self) -> tuple[float, ...]:
+        """``γ k_θ, μ, semi-implicit (0/1), noise floor``."""
+        cfg = self.config
+        semi = 1.0 if cfg.discretisation == "semi-implicit" else 0.0
+        return (cfg.gamma * cfg.k_theta, cfg.mu, semi, cfg.noise_floor)
+
+    @property
+    def composite_gain(self) -> float:
+        """γ k_θ, the factor of the composite term ``Z − W θ̂``."""
+        return float(self.params[2])

@@ -1,0 +1,67 @@
+"""Memories: how the LRE ``Z = W θ`` accumulates and forgets (one module each, a registry).
+
+:data:`MEMORIES` maps a name to its class; :func:`make_memory` builds one by name. A new
+memory is one module: its settings dataclass, its ``step`` kernel and a class registered
+with :func:`register_memory` (``docs/ARCHITECTURE.md``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from arm_clac.memory.base import (
+    MEMORIES,
+    Memory,
+    check_memory,
+    lre_views,
+    project_unexcited,
+    register_memory,
+)
+from arm_clac.memory.none import NoForgetting
+from arm_clac.memory.periodic import PeriodicAttenuation, PeriodicConfig
+from arm_clac.memory.spectral import (
+    SpectralConfig,
+    SpectralForgetting,
+    forgetting_factor,
+    gram_max_eigenvalue,
+)
+from arm_clac.memory.uniform import UniformConfig, UniformForgetting
+
+
+def make_memory(
+    name: str, n_params: int, dt: float, config: Any = None, rank_threshold: float = 0.01
+) -> Memory:
+    """Build the memory ``name`` for ``n_params`` parameters.
+
+    Args:
+        name: A key of :data:`MEMORIES`.
+        n_params: p, the number of parameters.
+        dt: Sampling period [s].
+        config: The memory's own settings (default: its defaults).
+        rank_threshold: ε (eigenvalues below it are unexcited).
+
+    Raises:
+        ConfigError: unknown ``name`` or invalid settings.
+    """
+    check_memory(name, "memory")
+    return MEMORIES[name](n_params, dt, config, rank_threshold)
+
+
+__all__ = [
+    "MEMORIES",
+    "Memory",
+    "NoForgetting",
+    "PeriodicAttenuation",
+    "PeriodicConfig",
+    "SpectralConfig",
+    "SpectralForgetting",
+    "UniformConfig",
+    "UniformForgetting",
+    "check_memory",
+    "forgetting_factor",
+    "gram_max_eigenvalue",
+    "lre_views",
+    "make_memory",
+    "project_unexcited",
+    "register_memory",
+]

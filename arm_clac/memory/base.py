@@ -1,0 +1,322 @@
+"""The contract every memory implements: how the LRE ``Z = W θ`` accumulates and forgets.
+
+A memory collects the excitation of a regression ``y = Φᵀ θ`` (``Φ``: (p, m) regressor,
+``y``: (m,) output, ``θ``: (p,) unknown parameters) into the pair (paper §II-B)::
+
+    Z(t) = W(t) θ,        Ż = Φ y − (forgetting of Z),   Ẇ = Φ Φᵀ − (forgetting of W),
+
+with ``Z(0) = 0``, ``W(0) = 0``. Memories differ only in the forgetting, which is applied to
+Z and W *consistently*, so ``Z − W θ`` stays at round-off whenever every sample is exact.
+
+**State.** One float64 vector per memory (cheap to pass to a compiled kernel), sliced by
+:func:`lre_views` into W (p, p), Z (p), the eigenvalues λ (p, ascending) and eigenvectors V
+(p, p) of W, the unexcited mask (p; 1 where ``λ < ε``) and two counters (rank, steps),
+followed by the memory's own entries (:func:`extra`). Its parameters are one float64 vector
+too: ``[p, dt, ε, <the memory's own>]``.
+
+**Step.** A memory's kernel ``step(state, params, phi, dz)`` advances one period ``dt`` with
+the sample ``Φ`` held over it and the already integrated increment ``dz`` of Z's information
+term (``dt Φ y``, or Remark 1's "integration by substitution"): it subtracts its forgetting
+(computed from the eigendecomposition of the *current* W; it never divides by an eigenvalue
+that may be zero), then calls :func:`accumulate` — ``W += dt Φ Φᵀ``, ``Z += dz`` (forward
+Euler), W symmetrised exactly, and the period's single ``eigh`` — and may act on the fresh
+decomposition afterwards (periodic attenuation). That one decomposition serves everything
+that needs one: the next forgetting, the rank, W⊥, the law, the recording.
+
+Repeated eigenvalues need no grouping: the forgetting depends on the eigenvalue only, so
+applying it eigenvector by eigenvector equals applying it through the spectral projectors
+``E_k`` of each distinct eigenvalue (paper Lemma 1). The memory is plain NumPy and Numba: it
+never imports MuJoCo, Pinocchio or Rerun, so Cases A, B and C share it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from arm_clac.config import check_choice, check_int_range, check_positive
+from arm_clac.errors import ConfigError
+from arm_clac.jit import kernel, views
+from arm_clac.linalg import matvec
+
+BASE_PARAMS = 3
+"""Entries of every memory's parameter vector before its own: ``p, dt, ε``."""
+
+
+@kernel
+def base_size(p: int) -> int:
+    """Length of the common part of a memory's state vector for ``p`` parameters."""
+    return 2 * p * p + 3 * p + 2
+
+
+@views
+def lre_views(state: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Views ``(W, Z, λ, V, mask, counters)`` of a memory's state vector (shared memory).
+
+    ``counters[0]`` is rank W (eigenvalues ``≥ ε``), ``counters[1]`` the steps taken.
+    """
+    p = int(params[0])
+    w = state[: p * p].reshape((p, p))
+    z = state[p * p : p * p + p]
+    lam = state[p * p + p : p * p + 2 * p]
+    v = state[p * p + 2 * p : 2 * p * p + 2 * p].reshape((p, p))
+    mask = state[2 * p * p + 2 * p : 2 * p * p + 3 * p]
+    counters = state[2 * p * p + 3 * p : 2 * p * p + 3 * p + 2]
+    return w, z, lam, v, mask, counters
+
+
+@views
+def extra(state: np.ndarray, params: np.ndarray) -> np.ndarray:
+    """The memory's own entries of its state vector (after :func:`lre_views`')."""
+    return state[base_size(int(params[0])) :]
+
+
+@kernel
+def project_unexcited(v: np.ndarray, mask: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``W⊥ x = V diag(mask) Vᵀ x``: the part of ``x`` in the unexcited subspace N[W]."""
+    return matvec(v, mask * matvec(v.T, x))
+
+
+@kernel
+def decompose(w: np.ndarray, lam: np.ndarray, v: np.ndarray) -> None:
+    """The period's single ``eigh`` of W into λ (ascending) and V.
+
+    LAPACK is not called on a non-finite W: λ and V become NaN (the loop stops on it).
+    """
+    p = w.shape[0]
+    for i in range(p):
+        for j in range(p):
+            if not math.isfinite(w[i, j]):
+                lam[:] = math.nan
+                v[:, :] = math.nan
+                return
+    lam_new, v_new = np.linalg.eigh(w)
+    lam[:] = lam_new
+    v[:, :] = v_new
+
+
+@kernel
+def update_rank(lam: np.ndarray, mask: np.ndarray, counters: np.ndarray, threshold: float) -> None:
+    """Rank and unexcited mask from the ascending eigenvalues (``λ < ε``: unexcited)."""
+    n_unexcited = np.searchsorted(lam, threshold)
+    for i in range(lam.shape[0]):
+        mask[i] = 1.0 if i < n_unexcited else 0.0
+    counters[0] = lam.shape[0] - n_unexcited
+
+
+@kernel
+def symmetrise(w: np.ndarray) -> None:
+    """``W ← (W + Wᵀ)/2``, exactly symmetric (``(a + b)/2`` is the same float as ``(b + a)/2``)."""
+    for i in range(w.shape[0]):
+        for j in range(i + 1, w.shape[0]):
+            mean = (w[i, j] + w[j, i]) * 0.5
+            w[i, j] = mean
+            w[j, i] = mean
+
+
+@kernel
+def accumulate(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray) -> None:
+    """``W += dt Φ Φᵀ``, ``Z += dz``, W symmetrised, one step counted, then eigh and rank."""
+    w, z, lam, v, mask, counters = lre_views(state, params)
+    dt = params[1]
+    p, m = phi.shape
+    for i in range(p):
+        for j in range(p):
+            total = 0.0
+            for r in range(m):
+                total += phi[i, r] * phi[j, r]
+            w[i, j] += dt * total
+        z[i] += dz[i]
+    symmetrise(w)
+    counters[1] += 1.0
+    decompose(w, lam, v)
+    update_rank(lam, mask, counters, params[2])
+
+
+@dataclass(frozen=True)
+class NoSettings:
+    """A memory without settings of its own."""
+
+
+MEMORIES: dict[str, type[Memory]] = {}
+"""Memory name → class (every registered memory)."""
+
+
+def register_memory(cls: type[Memory]) -> type[Memory]:
+    """Class decorator: make ``cls`` available by its ``name`` (configs, ``--variants``)."""
+    MEMORIES[cls.name] = cls
+    return cls
+
+
+class Memory:
+    """Base class of the memories: the state vector, its views and the Python entry points.
+
+    Args:
+        n_params: p, the number of parameters (length of θ).
+        dt: Sampling period [s]; each step advances the LRE by ``dt``.
+        config: The memory's own settings (an instance of its ``Config``; default: defaults).
+        rank_threshold: ε, the "threshold of effective excitation richness": eigenvalues
+            ``λ < ε`` span the unexcited subspace N[W] (paper eq. proj-unexcited).
+
+    Attributes:
+        name: Registry name.
+        Config: The dataclass of the memory's own settings (its ``[estimator.NAME]`` table).
+        step_kernel: ``step(state, params, phi, dz)``, the kernel of one period.
+        state: The state vector (see the module docstring).
+        params: The parameter vector ``[p, dt, ε, *own_params()]``.
+    """
+
+    name: ClassVar[str]
+    Config: ClassVar[type] = NoSettings
+    step_kernel: ClassVar[Callable[..., None] | None] = None
+
+    def __init__(
+        self, n_params: int, dt: float, config: Any = None, rank_threshold: float = 0.01
+    ) -> None:
+        check_int_range("n_params", n_params, 1)
+        check_positive("dt", dt)
+        check_positive("estimator.rank_threshold", rank_threshold)
+        self.config = config if config is not None else self.Config()
+        if not isinstance(self.config, self.Config):
+            raise ConfigError(
+                f"the {self.name} memory takes a {self.Config.__name__}, "
+                f"got {type(self.config).__name__}"
+            )
+        self.n_params = n_params
+        self.dt = float(dt)
+        self.rank_threshold = float(rank_threshold)
+        self.check(self.config, self.dt, self.rank_threshold)
+        own = [float(x) for x in self.own_params()]
+        self.params = np.array([n_params, self.dt, self.rank_threshold, *own])
+        self.state = np.zeros(base_size(n_params) + self.extra_size(n_params))
+        self._w, self._z, self._lam, self._v, self._mask, self._counters = lre_views(
+            self.state, self.params
+        )
+        self._v[:, :] = np.eye(n_params)
+        self._mask[:] = 1.0
+        self.reset_extra(extra(self.state, self.params))
+
+    # -- what a memory defines ------------------------------------------------------------
+
+    @classmethod
+    def check(cls, config: Any, dt: float, rank_threshold: float) -> None:
+        """Refuse settings this memory cannot use with ``dt`` and ε (raise ConfigError)."""
+
+    def own_params(self) -> tuple[float, ...]:
+        """The memory's own entries of the parameter vector (after ``p, dt, ε``)."""
+        return ()
+
+    @classmethod
+    def extra_size(cls, p: int) -> int:
+        """Number of the memory's own state entries for ``p`` parameters."""
+        return 0
+
+    def reset_extra(self, own: np.ndarray) -> None:
+        """Initial values of the memory's own state entries (default 0)."""
+
+    # -- state ----------------------------------------------------------------------------
+
+    @property
+    def W(self) -> np.ndarray:
+        """(p, p) read-only view of the excitation matrix W (symmetric PSD)."""
+        return _read_only(self._w)
+
+    @property
+    def Z(self) -> np.ndarray:
+        """(p,) read-only view of the LRE vector Z (``Z = W θ`` for exact data)."""
+        return _read_only(self._z)
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        """(p,) read-only view of W's eigenvalues, ascending (0 before the first step)."""
+        return _read_only(self._lam)
+
+    @property
+    def eigenvectors(self) -> np.ndarray:
+        """(p, p) read-only view of W's orthonormal eigenvectors (column k for λ_k)."""
+        return _read_only(self._v)
+
+    @property
+    def unexcited_mask(self) -> np.ndarray:
+        """(p,) 1.0 where ``λ < ε`` (unexcited direction), else 0.0."""
+        return _read_only(self._mask)
+
+    @property
+    def rank(self) -> int:
+        """Number of eigenvalues ``≥ ε``."""
+        return int(self._counters[0])
+
+    @property
+    def steps(self) -> int:
+        """Number of steps taken."""
+        return int(self._counters[1])
+
+    @property
+    def unexcited_projector(self) -> np.ndarray:
+        """(p, p) W⊥: the orthogonal projector onto N[W] (zero when rank W = p)."""
+        return (self._v * self._mask) @ self._v.T
+
+    def project_unexcited(self, vector: np.ndarray) -> np.ndarray:
+        """``W⊥ v``: projection of a (p,) vector on the unexcited subspace N[W]."""
+        return project_unexcited(self._v, self._mask, np.asarray(vector, dtype=float))
+
+    def project_excited(self, vector: np.ndarray) -> np.ndarray:
+        """``(I − W⊥) v``: projection of a (p,) vector on the excited subspace R[W]."""
+        x = np.asarray(vector, dtype=float)
+        return x - self.project_unexcited(x)
+
+    # -- stepping -------------------------------------------------------------------------
+
+    def step(self, regressor: np.ndarray, output: np.ndarray | float) -> None:
+        """Advance one period with the sample ``(Φ, y)`` held over it (``dz = dt Φ y``).
+
+        Args:
+            regressor: (p, m) regressor Φ (or (p,) for a scalar output).
+            output: (m,) output y (or a scalar), with ``y = Φᵀ θ`` for exact data.
+        """
+        phi = _as_matrix(regressor, self.n_params)
+        self.step_increment(phi, self.dt * (phi @ np.atleast_1d(np.asarray(output, float))))
+
+    def step_increment(self, regressor: np.ndarray, z_increment: np.ndarray) -> None:
+        """Advance one period with an already integrated increment of Z's information term.
+
+        ``Z ← Z + z_increment − forgetting``, ``W ← W + dt Φ Φᵀ − forgetting``. With Remark
+        1's "integration by substitution" (:func:`arm_clac.filters.substitution_increment`)
+        no ẋ is ever needed.
+
+        Args:
+            regressor: (p, m) regressor Φ (or (p,)).
+            z_increment: (p,) increment of Z's information term over the period.
+        """
+        phi = _as_matrix(regressor, self.n_params)
+        dz = np.ascontiguousarray(z_increment, dtype=float)
+        if dz.shape != (self.n_params,):
+            raise ValueError(f"Z increment must have shape ({self.n_params},), got {dz.shape}")
+        step = type(self).step_kernel
+        if step is None:
+            raise NotImplementedError(f"memory {self.name!r} has no step kernel")
+        step(self.state, self.params, phi, dz)
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    view = array.view()
+    view.flags.writeable = False
+    return view
+
+
+def _as_matrix(regressor: np.ndarray, p: int) -> np.ndarray:
+    phi = np.asarray(regressor, dtype=float)
+    if phi.ndim == 1:
+        phi = phi.reshape(-1, 1)
+    if phi.ndim != 2 or phi.shape[0] != p:
+        raise ValueError(f"regressor must have shape ({p},) or ({p}, m), got {phi.shape}")
+    return np.ascontiguousarray(phi)
+
+
+def check_memory(name: str, field: str = "variant") -> None:
+    """Raise ConfigError unless ``name`` is a registered memory."""
+    check_choice(field, name, MEMORIES)

@@ -1,0 +1,187 @@
+"""The Slotine–Li regressor of an arm, from Pinocchio: the contract of a parameterisation.
+
+The controller needs, with an auxiliary velocity ``v ≠ q̇`` (the paper's H of §IV-A),
+
+    H(q, q̇, v, v̇) = M(q) v̇ + C(q, q̇) v + D q̇ + g(q) = Y(q, q̇, v, v̇) θ,
+
+with C built from Christoffel symbols, so ``C(q, q̇) v = B(q̇, v)`` is the symmetric
+bilinear form whose diagonal is the Coriolis/centrifugal torque ``B(q̇, q̇)``.
+Pinocchio's ``computeJointTorqueRegressor`` gives ``R(q, w, a)`` with
+``R π = M a + B(w, w) + g`` (π: 10 inertial parameters per body; no damping, no
+armature). Polarisation with the velocities ``w1 = (q̇ + v)/2`` and ``w2 = w1 − v``
+(``B(w1) − B(w2) = B(q̇, v)``) gives ``Y`` from two or three calls; for ``v = q̇`` (the
+filtered regression ``τ = Y(q, q̇, q̇, q̈) θ``) one call suffices.
+
+A parameterisation is a subclass with a registry ``name`` that says which Pinocchio calls
+it needs — :meth:`Regressor.command_terms` (for ``Y(q, q̇, v, v̇)``) and
+:meth:`Regressor.learn_terms` (for ``Y(q, q̇, q̇, q̈)``), both in Python — and two kernels
+that assemble Y from those terms, ``assemble(consts, terms, q̇, out)`` and
+``assemble_full(consts, terms, q̇, out)``, with the constant arrays :attr:`consts`. One
+viscous-friction column per joint follows the inertial ones: ``Y = [Y_R, diag(q̇)]``.
+Every parameterisation has ``θ = standard_map @ θ_standard``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, ClassVar
+
+import numpy as np
+import pinocchio as pin
+
+from arm_clac.robot import RobotModel
+
+INERTIAL_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+"""Pinocchio's 10 inertial parameters of a body, in its order (first moments ``m c``,
+inertia about the joint frame origin)."""
+
+IDENTIFICATION_STATES = 200
+"""Random states stacked to find the base parameters (and to check ``paper``)."""
+
+IDENTIFICATION_SEED = 1
+"""Seed of those states."""
+
+joint_torque_regressor = pin.computeJointTorqueRegressor  # hot path: skip the lookup
+
+
+def gravity_copy(model: Any, factor: float) -> tuple[Any, Any]:
+    """A copy of a Pinocchio model with gravity scaled by ``factor``, and its data.
+
+    A regressor depends on the kinematics and gravity only, never on the model's own
+    inertias, so ``R_2g − R_g`` counts gravity once and ``R_0`` has none.
+    """
+    copy = pin.Model(model)
+    copy.gravity = pin.Motion(factor * np.asarray(model.gravity.vector, dtype=float))
+    return copy, copy.createData()
+
+
+class Regressor:
+    """``Y(q, q̇, v, v̇)`` with ``M v̇ + C(q, q̇) v + D q̇ + g = Y θ`` for one robot.
+
+    Build one with :func:`arm_clac.regressor.make_regressor`. Calls reuse Pinocchio
+    ``Data`` objects (a regressor is not thread-safe) and return a fresh (nv, p) array.
+
+    Attributes:
+        name: Registry name of the parameterisation (``kind``).
+        robot: The robot model it belongs to.
+        n_params: Number of parameters p.
+        param_names: Name of each parameter (p,).
+        theta_true: The loaded model's parameters θ (p,) in this parameterisation.
+        standard_map: (p, p_standard) matrix with ``θ = standard_map @ θ_standard``.
+        consts: Constant arrays the assembling kernels read.
+    """
+
+    name: ClassVar[str]
+    assemble: ClassVar[Callable[..., None]]
+    assemble_full: ClassVar[Callable[..., None]]
+
+    def __init__(self, robot: RobotModel) -> None:
+        self.robot = robot
+        self._convert = robot.has_continuous_joints
+        self.model = robot.pin_model
+        self.data = robot.pin_model.createData()
+        self.n_inertial = 10 * (robot.pin_model.njoints - 1)
+        self.zeros = np.zeros(robot.nv)
+        self.standard_names = tuple(
+            f"{joint}.{p}" for joint in robot.joint_names for p in INERTIAL_NAMES
+        ) + tuple(f"{joint}.kv" for joint in robot.joint_names)
+        self.theta_standard = np.concatenate(
+            [
+                *(robot.pin_model.inertias[i].toDynamicParameters() for i in range(1, robot.nv + 1)),
+                robot.damping,
+            ]
+        )
+        names, smap, consts = self.build()
+        smap.flags.writeable = False
+        self.standard_map: np.ndarray = smap
+        self.n_params = smap.shape[0]
+        self.param_names: tuple[str, ...] = tuple(names)
+        self.consts: tuple[np.ndarray, ...] = consts
+        theta = smap @ self.theta_standard
+        theta.flags.writeable = False
+        self.theta_true: np.ndarray = theta
+        self.validate()
+
+    @property
+    def kind(self) -> str:
+        """The parameterisation's registry name."""
+        return self.name
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(n_params={self.n_params}, nv={self.robot.nv})"
+
+    # -- what a parameterisation defines ----------------------------------------------------
+
+    def build(self) -> tuple[tuple[str, ...], np.ndarray, tuple[np.ndarray, ...]]:
+        """Parameter names, ``standard_map`` and :attr:`consts` of this parameterisation."""
+        raise NotImplementedError
+
+    def validate(self) -> None:
+        """Refuse a robot the parameterisation does not fit (default: every robot fits)."""
+
+    def command_terms(
+        self, q: np.ndarray, vd: np.ndarray, w1: np.ndarray, w2: np.ndarray
+    ) -> tuple[np.ndarray, ...]:
+        """Pinocchio's terms of ``Y(q, q̇, v, v̇)`` (``w1 = (q̇ + v)/2``, ``w2 = w1 − v``)."""
+        raise NotImplementedError
+
+    def learn_terms(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        qdd: np.ndarray,
+        command_terms: tuple[np.ndarray, ...] | None,
+    ) -> tuple[np.ndarray, ...]:
+        """Pinocchio's terms of ``Y(q, q̇, q̇, q̈)``; may reuse the same q's ``command_terms``."""
+        raise NotImplementedError
+
+    # -- evaluation -----------------------------------------------------------------------
+
+    def configuration(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio's configuration of the joint positions ``q`` (cos/sin for continuous)."""
+        return self.robot.pin_configuration(q) if self._convert else q
+
+    def __call__(self, q: np.ndarray, qd: np.ndarray, v: np.ndarray, vd: np.ndarray) -> np.ndarray:
+        """Slotine–Li regressor ``Y(q, q̇, v, v̇)``: ``Y θ = M v̇ + C(q, q̇) v + D q̇ + g``.
+
+        Args:
+            q: Joint positions (nv,) [rad or m].
+            qd: Joint velocities q̇ (nv,).
+            v: Auxiliary velocity (nv,) (e.g. ``q̇_r − k_f e``).
+            vd: Its derivative v̇ (nv,).
+
+        Returns:
+            (nv, p) regressor (a new array).
+        """
+        w1 = (np.asarray(qd, float) + v) * 0.5
+        out = np.zeros((self.robot.nv, self.n_params))
+        qd = np.ascontiguousarray(qd, dtype=float)
+        type(self).assemble(self.consts, self.command_terms(q, vd, w1, w1 - v), qd, out)
+        return out
+
+    def full(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Regressor at ``v = q̇``: ``Y(q, q̇, q̇, q̈) θ = M q̈ + C q̇ + D q̇ + g``.
+
+        Returns:
+            (nv, p) regressor (a new array).
+        """
+        out = np.zeros((self.robot.nv, self.n_params))
+        qd = np.ascontiguousarray(qd, dtype=float)
+        type(self).assemble_full(self.consts, self.learn_terms(q, qd, qdd, None), qd, out)
+        return out
+
+    def stacked_standard(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Standard regressors ``Y(q, q̇, q̇, q̈)`` (n·nv, p_std) at ``n`` random states.
+
+        Returns:
+            The stacked regressors and the states (n, 3, nv) as rows ``(q, q̇, q̈)``.
+        """
+        q, qd, qdd = self.robot.sample_states(n, seed=IDENTIFICATION_SEED)
+        nv, ni = self.robot.nv, self.n_inertial
+        rows = np.zeros((n * nv, ni + nv))
+        for k in range(n):
+            block = rows[k * nv : (k + 1) * nv]
+            pq = self.robot.pin_configuration(q[k])
+            block[:, :ni] = joint_torque_regressor(self.model, self.data, pq, qd[k], qdd[k])
+            block[:, ni:] = np.diag(qd[k])
+        return rows, np.stack([q, qd, qdd], axis=1)

@@ -1,0 +1,117 @@
+"""``standard`` and ``base``: Pinocchio's inertial parameters, all of them or the identifiable.
+
+Both assemble Y from two Pinocchio calls, the second on a copy of the model whose gravity
+is 2g (``R_2g``, :func:`~arm_clac.regressor.base.gravity_copy`)::
+
+    Y_R(q, q̇, v, v̇) = R_2g(q, w1, v̇) − R(q, w2, 0),     w1 = (q̇ + v)/2,  w2 = w1 − v,
+
+since ``B(w1) − B(w2) = B(q̇, v)``, ``M (v̇ − 0) = M v̇`` and gravity enters as ``2g − g``;
+and ``Y(q, q̇, q̇, q̈) = [R(q, q̇, q̈), diag(q̇)]`` from one call.
+
+* ``standard``: Pinocchio's ``[m, m c, I_o]`` per body (``I_o``: rotational inertia about
+  the joint frame origin; ``m c``: first moment), then the damping per joint. Structurally
+  rank deficient.
+* ``base``: the identifiable combinations (:mod:`arm_clac.regressor.identification`): a
+  subset of the standard columns, with ``θ_base = standard_map @ θ_standard``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from arm_clac.jit import kernel
+from arm_clac.regressor.base import (
+    IDENTIFICATION_STATES,
+    Regressor,
+    gravity_copy,
+    joint_torque_regressor,
+)
+from arm_clac.regressor.identification import combination_name, identify_base
+
+
+@kernel
+def columns_into(
+    out: np.ndarray,
+    columns: np.ndarray,
+    r1: np.ndarray,
+    r2: np.ndarray,
+    subtract: bool,
+    qd: np.ndarray,
+) -> None:
+    """``out = [(r1 − r2)[:, columns] | diag(q̇)]`` (``r1[:, columns]`` without ``subtract``)."""
+    n, p = out.shape
+    count = columns.shape[0]
+    for i in range(n):
+        for j in range(count):
+            c = columns[j]
+            out[i, j] = r1[i, c] - r2[i, c] if subtract else r1[i, c]
+        for j in range(count, p):
+            out[i, j] = 0.0
+        out[i, count + i] = qd[i]
+
+
+@kernel
+def assemble(
+    consts: tuple[np.ndarray], terms: tuple[np.ndarray, np.ndarray], qd: np.ndarray, out: np.ndarray
+) -> None:
+    """``Y(q, q̇, v, v̇) = [(R_2g(q, w1, v̇) − R(q, w2, 0))[:, c] | diag(q̇)]``."""
+    columns_into(out, consts[0], terms[0], terms[1], True, qd)
+
+
+@kernel
+def assemble_full(
+    consts: tuple[np.ndarray], terms: tuple[np.ndarray], qd: np.ndarray, out: np.ndarray
+) -> None:
+    """``Y(q, q̇, q̇, q̈) = [R(q, q̇, q̈)[:, c] | diag(q̇)]``."""
+    columns_into(out, consts[0], terms[0], terms[0], False, qd)
+
+
+class StandardRegressor(Regressor):
+    """The ``standard`` parameterisation: 10 inertial parameters per body + damping."""
+
+    name = "standard"
+    assemble = assemble
+    assemble_full = assemble_full
+
+    def build(self) -> tuple[tuple[str, ...], np.ndarray, tuple[np.ndarray, ...]]:
+        """All standard columns; ``standard_map`` is the identity."""
+        self.model_2g, self.data_2g = gravity_copy(self.model, 2.0)
+        names = self.standard_names
+        return names, np.eye(len(names)), (np.arange(self.n_inertial, dtype=np.int64),)
+
+    def command_terms(
+        self, q: np.ndarray, vd: np.ndarray, w1: np.ndarray, w2: np.ndarray
+    ) -> tuple[np.ndarray, ...]:
+        """``(R_2g(q, w1, v̇), R(q, w2, 0))``."""
+        pq = self.configuration(q)
+        return (
+            joint_torque_regressor(self.model_2g, self.data_2g, pq, w1, vd),
+            joint_torque_regressor(self.model, self.data, pq, w2, self.zeros),
+        )
+
+    def learn_terms(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        qdd: np.ndarray,
+        command_terms: tuple[np.ndarray, ...] | None,
+    ) -> tuple[np.ndarray, ...]:
+        """``(R(q, q̇, q̈),)``."""
+        return (joint_torque_regressor(self.model, self.data, self.configuration(q), qd, qdd),)
+
+
+class BaseRegressor(StandardRegressor):
+    """The ``base`` parameterisation: the identifiable combinations of the standard ones."""
+
+    name = "base"
+
+    def build(self) -> tuple[tuple[str, ...], np.ndarray, tuple[np.ndarray, ...]]:
+        """Independent columns by pivoted QR over random states, and their combinations."""
+        self.model_2g, self.data_2g = gravity_copy(self.model, 2.0)
+        rows, _ = self.stacked_standard(IDENTIFICATION_STATES)
+        cols, smap = identify_base(rows, self.n_inertial, self.robot.path)
+        names = tuple(
+            combination_name(self.standard_names, row, int(c))
+            for row, c in zip(smap, cols, strict=True)
+        )
+        return names, smap, (cols[cols < self.n_inertial].astype(np.int64),)

@@ -1,0 +1,148 @@
+"""Variants: a memory paired with a law, named ``MEMORY`` or ``MEMORY+LAW``, and their settings.
+
+A variant name such as ``spectral`` stands for that memory with the default law
+(:data:`arm_clac.laws.DEFAULT_LAW`, the composite law); ``uniform+composite`` names the pair
+explicitly, so any registered memory can be paired with any registered law.
+
+Settings: ``[estimator]`` holds ``rank_threshold`` (ε, shared by every memory: it defines
+rank W and W⊥) and one table per memory, ``[estimator.NAME]`` (its ``Config``); the law's
+gains are ``[adaptive_law]``. A table of a memory that the comparison does not run is
+validated and kept, so ``--variants`` can switch to it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from arm_clac.config import check_positive, from_mapping, to_mapping
+from arm_clac.errors import ConfigError
+from arm_clac.laws import DEFAULT_LAW, LAWS, AdaptiveLawConfig, Law, check_law
+from arm_clac.memory import MEMORIES, Memory, check_memory
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """``[estimator]``: ε and the memories' own settings (defaults: the paper's values).
+
+    Attributes:
+        rank_threshold: ε, the "threshold of effective excitation richness": eigenvalues
+            ``λ < ε`` span the unexcited subspace N[W] (paper eq. proj-unexcited).
+        memories: Memory name → its settings (an instance of its ``Config``), from the
+            tables ``[estimator.NAME]``; a memory without a table uses its defaults.
+    """
+
+    rank_threshold: float = 0.01
+    memories: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_positive("estimator.rank_threshold", self.rank_threshold)
+        for name, settings in self.memories.items():
+            check_memory(name, "estimator table")
+            if not isinstance(settings, MEMORIES[name].Config):
+                raise ConfigError(
+                    f"estimator.{name} must be a {MEMORIES[name].Config.__name__}, "
+                    f"got {type(settings).__name__}"
+                )
+
+    def settings(self, memory: str) -> Any:
+        """The settings of ``memory`` (its table, else its defaults)."""
+        check_memory(memory, "memory")
+        found = self.memories.get(memory)
+        return found if found is not None else MEMORIES[memory].Config()
+
+    def replace(self, **changes: Any) -> EstimatorConfig:
+        """A copy with ``rank_threshold`` and/or memory settings (``spectral=...``) replaced."""
+        memories = dict(self.memories)
+        threshold = changes.pop("rank_threshold", self.rank_threshold)
+        memories.update(changes)
+        return EstimatorConfig(threshold, memories)
+
+    @classmethod
+    def from_table(cls, data: Mapping[str, Any], where: str) -> EstimatorConfig:
+        """Parse ``[estimator]``: ``rank_threshold`` and one table per registered memory."""
+        allowed = ["rank_threshold", *sorted(MEMORIES)]
+        memories = {}
+        for key, value in data.items():
+            if key == "rank_threshold":
+                continue
+            if key not in MEMORIES:
+                raise ConfigError(
+                    f"unknown key '{where}.{key}'; allowed keys: {', '.join(allowed)} "
+                    f"(each memory's settings are its own table, e.g. [{where}.spectral])"
+                )
+            memories[key] = from_mapping(MEMORIES[key].Config, value, f"{where}.{key}")
+        threshold = data.get("rank_threshold", cls.rank_threshold)
+        if isinstance(threshold, bool) or not isinstance(threshold, int | float):
+            raise ConfigError(f"{where}.rank_threshold must be a number, got {threshold!r}")
+        return cls(float(threshold), memories)
+
+    def to_table(self) -> dict[str, Any]:
+        """The ``[estimator]`` table (resolved config)."""
+        out: dict[str, Any] = {"rank_threshold": self.rank_threshold}
+        for name in sorted(self.memories):
+            out[name] = to_mapping(self.memories[name])
+        return out
+
+
+def parse_variant(name: str) -> tuple[str, str]:
+    """``(memory, law)`` of a variant name ``MEMORY`` or ``MEMORY+LAW``.
+
+    Raises:
+        ConfigError: an unknown memory or law (naming the registered ones).
+    """
+    memory, _, law = name.partition("+")
+    check_memory(memory, "variant")
+    law = law or DEFAULT_LAW
+    check_law(law, "law")
+    return memory, law
+
+
+def check_variant(
+    name: str, estimator: EstimatorConfig | None = None, dt: float | None = None
+) -> None:
+    """Refuse an unknown variant, or settings its memory cannot use with ``dt``."""
+    memory, _ = parse_variant(name)
+    if estimator is not None and dt is not None:
+        MEMORIES[memory].check(estimator.settings(memory), dt, estimator.rank_threshold)
+
+
+def variant_names() -> list[str]:
+    """The registered memories (each a variant with the default law)."""
+    return sorted(MEMORIES)
+
+
+def build_estimator(
+    variant: str,
+    n_params: int,
+    dt: float,
+    estimator: EstimatorConfig,
+    law: AdaptiveLawConfig,
+    theta_hat0: np.ndarray | None = None,
+) -> tuple[Memory, Law]:
+    """The memory and the law of ``variant`` for ``n_params`` parameters.
+
+    Args:
+        variant: ``MEMORY`` or ``MEMORY+LAW``.
+        n_params: p.
+        dt: Sampling period [s].
+        estimator: ε and the memories' settings.
+        law: The law's settings (``[adaptive_law]``).
+        theta_hat0: (p,) initial estimate (default 0).
+    """
+    memory_name, law_name = parse_variant(variant)
+    memory = MEMORIES[memory_name](
+        n_params, dt, estimator.settings(memory_name), estimator.rank_threshold
+    )
+    law_cls = LAWS[law_name]
+    law_settings = law if isinstance(law, law_cls.Config) else law_cls.Config()
+    return memory, law_cls(n_params, dt, law_settings, theta_hat0)
+
+
+def memory_fields(memory: str) -> tuple[str, ...]:
+    """The setting names of ``memory`` (its ``[estimator.NAME]`` keys)."""
+    return tuple(f.name for f in dataclasses.fields(MEMORIES[memory].Config))
