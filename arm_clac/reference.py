@@ -11,6 +11,7 @@ bounds hold *by construction* (``|Σ aᵢ sin(·)| ≤ Σ |aᵢ|``, and likewise
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Literal, NamedTuple, Protocol
@@ -256,6 +257,13 @@ class ReferenceConfig:
             raise ConfigError(
                 f"unknown reference.kind {self.kind!r}; choose one of: paper, sinusoids"
             )
+        other = "sinusoids" if self.kind == "paper" else "paper"
+        for f in dataclasses.fields(self):
+            if f.name in _KEYS_OF[other] and getattr(self, f.name) != f.default:
+                raise ConfigError(
+                    f"reference.{f.name} applies to reference.kind '{other}' only "
+                    f"(kind is '{self.kind}'): remove it"
+                )
         check_finite("reference.amplitude", self.amplitude)
         check_nonnegative("reference.switch_time", self.switch_time)
         check_int_range("reference.seed", self.seed, 0)
@@ -314,6 +322,16 @@ class ReferenceConfig:
             )
         check_positive("reference.amplitude", abs(self.amplitude))
         return PaperCaseAReference(amplitude=self.amplitude, switch_time=self.switch_time)
+
+
+_KEYS_OF = {
+    "paper": ("amplitude", "switch_time"),
+    "sinusoids": (
+        "seed", "harmonics", "base_frequency", "frequency_ratio", "margin", "max_amplitude",
+        "velocity_fraction", "default_velocity", "max_acceleration", "centre",
+    ),
+}  # fmt: skip
+"""The settings each reference kind uses (the other kind's are refused)."""
 
 
 def _number(value: object) -> bool:
