@@ -88,9 +88,11 @@ VECTORS = ("q", "qd", "q_r", "qd_r", "qdd_r", "e", "ed", "ef", "v", "vd", "w1", 
 
 @views
 def controller_views(state: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Views of the controller's state (shared memory), in the order of :data:`VECTORS`, then
-    ``Y`` (n, p), ``Y_fullᵀ`` (p, n; transposed, as it is filtered into Φ_f), ``Φ_f`` (p, n),
-    ``τ_f`` (n), applied τ (n), q̈ (n) and the largest step growth ``dt‖Φ_f‖²`` (1).
+    """Views of the controller's state (shared memory).
+
+    In the order of :data:`VECTORS`, then ``Y`` (n, p), ``Y_fullᵀ`` (p, n; transposed, as it
+    is filtered into Φ_f), ``Φ_f`` (p, n), ``τ_f`` (n), applied τ (n), q̈ (n) and the largest
+    step growth ``dt‖Φ_f‖²`` (1).
 
     ``params = [n, p, k_f, dt, tracking gain ∓γ, filter decay e^{−a dt}, k_q (n)]``.
     """

@@ -30,6 +30,7 @@ import inspect
 import os
 import sys
 import tempfile
+import types
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
@@ -44,7 +45,7 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 
 def kernel(fn: F) -> F:
     """Compile ``fn`` with Numba (``njit``, no fastmath, cached on disk)."""
-    return njit(cache=True)(fn)  # type: ignore[no-any-return]
+    return njit(cache=True)(fn)  # type: ignore[return-value]
 
 
 def views(fn: F) -> F:
@@ -53,7 +54,7 @@ def views(fn: F) -> F:
     Inlined into its callers (Numba IR inlining), so the views it returns cost no reference
     counting across a call boundary.
     """
-    return njit(cache=True, inline="always")(fn)  # type: ignore[no-any-return]
+    return njit(cache=True, inline="always")(fn)  # type: ignore[return-value]
 
 
 def is_compiled(fn: object) -> bool:
@@ -125,7 +126,7 @@ def compose(template: Callable[..., Any], **slots: Callable[..., Any]) -> Callab
     namespace.update(slots)
     namespace["__builtins__"] = template.__globals__["__builtins__"]
     if not compiled:
-        fn = type(template)(template.__code__, namespace, template.__name__)
+        fn = types.FunctionType(template.__code__, namespace, template.__name__)
         _COMPOSED[key] = fn
         return fn
     header = "\n".join(

@@ -30,7 +30,7 @@ from arm_clac.controller import (
     torque,
     tracking,
 )
-from arm_clac.jit import compose, kernel, python_overrides
+from arm_clac.jit import compose, is_compiled, kernel, python_overrides
 from arm_clac.linalg import matvec
 from arm_clac.memory import lre_views, project_unexcited
 
@@ -116,6 +116,38 @@ def divergence_status(
     return OK
 
 
+# -- the slots of the templates (bound by arm_clac.jit.compose) ---------------------------
+
+
+def assemble(consts: Any, terms: Any, qd: np.ndarray, out: np.ndarray) -> None:
+    """Slot: the regressor's ``assemble`` — ``out = Y(q, q̇, v, v̇)`` from its terms."""
+    raise NotImplementedError("a slot: bound by arm_clac.jit.compose")
+
+
+def assemble_full(consts: Any, terms: Any, qd: np.ndarray, out: np.ndarray) -> None:
+    """Slot: the regressor's ``assemble_full`` — ``out = Y(q, q̇, q̇, q̈)`` from its terms."""
+    raise NotImplementedError("a slot: bound by arm_clac.jit.compose")
+
+
+def law_step(
+    theta: np.ndarray,
+    params: np.ndarray,
+    lre: np.ndarray,
+    lre_params: np.ndarray,
+    tracking: np.ndarray,
+) -> None:
+    """Slot: the law's step kernel (:mod:`arm_clac.laws.base`)."""
+    raise NotImplementedError("a slot: bound by arm_clac.jit.compose")
+
+
+def memory_step(lre: np.ndarray, lre_params: np.ndarray, phi: np.ndarray, dz: np.ndarray) -> None:
+    """Slot: the memory's step kernel (:mod:`arm_clac.memory.base`)."""
+    raise NotImplementedError("a slot: bound by arm_clac.jit.compose")
+
+
+# -- the templates ----------------------------------------------------------------------------
+
+
 def command(
     ctrl: np.ndarray,
     ctrl_params: np.ndarray,
@@ -143,9 +175,9 @@ def command(
     c = controller_views(ctrl, ctrl_params)
     q, qd, q_r, e, ef, tau, y = c[0], c[1], c[2], c[5], c[7], c[12], c[13]
     k_q = ctrl_params[6 : 6 + q.shape[0]]
-    assemble(consts, terms, qd, y)  # noqa: F821 - a slot of compose()
+    assemble(consts, terms, qd, y)
     torque(tau, y, theta, k_q, ef)
-    w, z, lam, v, mask, counters = lre_views(lre, lre_params)
+    lam, v, mask, counters = lre_views(lre, lre_params)[2:]
     record_sample(
         block[k], q, q_r, e, ef, tau, y, k_q, theta, theta_true, lam, v, mask, counters[0], noisy
     )
@@ -192,11 +224,11 @@ def learn(
             return PLANT_UNSTABLE
     if not math.isfinite(qdd @ qdd):
         return PLANT_UNSTABLE
-    assemble_full(consts, terms, qd, yfull_t.T)  # noqa: F821 - a slot of compose()
+    assemble_full(consts, terms, qd, yfull_t.T)
     track = tracking(ctrl_params[4], ef, y)
-    law_step(theta, law_params, lre, lre_params, track)  # noqa: F821 - a slot of compose()
+    law_step(theta, law_params, lre, lre_params, track)
     dz = filter_regression(phif, tauf, yfull_t, applied, growth, ctrl_params[5], ctrl_params[3])
-    memory_step(lre, lre_params, phif, dz)  # noqa: F821 - a slot of compose()
+    memory_step(lre, lre_params, phif, dz)
     return divergence_status(theta, lre_views(lre, lre_params)[2], qvel, bounds)
 
 
@@ -233,7 +265,9 @@ class Period:
         self.reason = (
             f"{', '.join(overridden)} in Python: the period runs as Python" if overridden else None
         )
-        self.loop = "python" if overridden else "compiled"
+        if not is_compiled(torque):
+            self.reason = "compilation is off (NUMBA_DISABLE_JIT=1): the period runs as Python"
+        self.loop = "compiled" if self.reason is None else "python"
         self.command = compose(command, assemble=slots["assemble"])
         self.learn = compose(
             learn,

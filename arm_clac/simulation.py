@@ -39,6 +39,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -60,6 +61,7 @@ from arm_clac.trace import SignalSpec, Trace, TraceBuffer
 
 REFERENCE_CHUNK = 1000
 """Periods of the reference evaluated at once (``evaluate_many``; constant memory)."""
+
 
 @dataclass(frozen=True)
 class DivergenceConfig:
@@ -232,38 +234,41 @@ def run_closed_loop(
     chunk_start, chunk = 0, reference(times(0, REFERENCE_CHUNK))
     step = mujoco.mj_step
 
-    def plant_arrays(d: mujoco.MjData, site: int, tool_body: int) -> tuple[np.ndarray, ...]:
+    def plant_arrays(d: mujoco.MjData, site: int, tool_body: int) -> tuple[Any, ...]:
         tool, row = (d.site_xpos, site) if site >= 0 else (d.xpos, tool_body)
         return d.qpos, d.qvel, d.qacc, d.qfrc_actuator, d.warning.number, d.xanchor, tool, row
 
     qpos, qvel, qacc, qfrc, warn, xanchor, tool, tool_row = plant_arrays(d, site, tool_body)
     # Compile (or load) the kernels before the clock starts, and bind the loop's calls to
-    # their entry points for these argument types (jit.bind): one period on copies.
+    # their entry points for these argument types (jit.bind): one period on copies. (On the
+    # Python path the components' own methods run, on their own state: no dry period.)
     dry_ctrl, dry_theta, dry_lre = ctrl.copy(), theta.copy(), lre.copy()
     dry_errors = (dry_ctrl, ctrl_params, chunk, 0, qpos, qvel, qidx, vidx, True)
     errors_call = bind(errors, *dry_errors)
     errors_call(*dry_errors)
-    dry_terms = command_terms(q, vd, w1, w2)
-    dry_command = (
-        dry_ctrl, ctrl_params, consts, dry_terms, dry_theta, theta_now, dry_lre, lre_params,
-        block.copy()[:1], 0, not read, squares, points[:1].copy(), xanchor, anchors, tool, tool_row,
-    )  # fmt: skip
-    command = bind(period.command, *dry_command)
-    command(*dry_command)
-    dry_learn = (
-        dry_ctrl, ctrl_params, consts, learn_terms(q, qd, qdd, dry_terms), dry_theta, law_params,
-        dry_lre, lre_params, qvel, qacc, qfrc, vidx, True, warn, BAD_WARNINGS, squares,
-    )  # fmt: skip
-    learn = bind(period.learn, *dry_learn)
-    learn(*dry_learn)
+    command, learn = period.command, period.learn
+    if period.loop == "compiled":
+        dry_terms = command_terms(q, vd, w1, w2)
+        dry_command = (
+            dry_ctrl, ctrl_params, consts, dry_terms, dry_theta, theta_now, dry_lre, lre_params,
+            block.copy()[:1], 0, not read, squares, points[:1].copy(), xanchor, anchors, tool,
+            tool_row,
+        )  # fmt: skip
+        command = bind(command, *dry_command)
+        command(*dry_command)
+        dry_learn = (
+            dry_ctrl, ctrl_params, consts, learn_terms(q, qd, qdd, dry_terms), dry_theta,
+            law_params, dry_lre, lre_params, qvel, qacc, qfrc, vidx, True, warn, BAD_WARNINGS,
+            squares,
+        )  # fmt: skip
+        learn = bind(learn, *dry_learn)
+        learn(*dry_learn)
     start = time.perf_counter()
     k = 0
     for k in range(n_steps + 1):
         if k == switch_step and switch is not None:
             m, d, site, tool_body = switched_plant(m, d, switch, sim, site, tool_body)
-            qpos, qvel, qacc, qfrc, warn, xanchor, tool, tool_row = plant_arrays(
-                d, site, tool_body
-            )
+            qpos, qvel, qacc, qfrc, warn, xanchor, tool, tool_row = plant_arrays(d, site, tool_body)
             theta_now = np.array(switch.theta_true, dtype=float)
         if k - chunk_start >= REFERENCE_CHUNK:
             chunk_start = k

@@ -66,7 +66,7 @@ class EstimatorConfig:
     def from_table(cls, data: Mapping[str, Any], where: str) -> EstimatorConfig:
         """Parse ``[estimator]``: ``rank_threshold`` and one table per registered memory."""
         allowed = ["rank_threshold", *sorted(MEMORIES)]
-        memories = {}
+        memories: dict[str, Any] = {}
         for key, value in data.items():
             if key == "rank_threshold":
                 continue

@@ -8,9 +8,9 @@ from typing import Any
 
 from arm_clac.config import check_int_range, check_positive, check_steps, dump_toml, to_mapping
 from arm_clac.errors import ConfigError
-from arm_clac.variants import check_variant
 from arm_clac.metrics import RunMetrics, write_metrics
 from arm_clac.trace import Trace
+from arm_clac.variants import check_variant
 
 
 def check_ode_settings(

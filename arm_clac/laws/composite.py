@@ -37,8 +37,8 @@ import numpy as np
 
 from arm_clac.config import check_choice, check_nonnegative, check_positive
 from arm_clac.jit import kernel
-from arm_clac.linalg import matvec
 from arm_clac.laws.base import Law, register_law
+from arm_clac.linalg import matvec
 from arm_clac.memory import lre_views, project_unexcited
 
 Discretisation = Literal["explicit", "semi-implicit"]

@@ -107,8 +107,10 @@ def rate(lam: float, gram_max: float, sigma_min: float, inverse_band: float) -> 
 def forgetting_factor(
     lam: np.ndarray, gram_max: float, sigma_min: float, sigma_max: float
 ) -> np.ndarray:
-    """:func:`rate` of every eigenvalue: (p,) β(λ_k) — 0 for ``λ_k ≤ σ_min``, ``λ_max(ΦΦᵀ)``
-    for ``λ_k ≥ σ_max``, linear in between."""
+    """:func:`rate` of every eigenvalue: (p,) β(λ_k).
+
+    0 for ``λ_k ≤ σ_min``, ``λ_max(ΦΦᵀ)`` for ``λ_k ≥ σ_max``, linear in between.
+    """
     out = np.empty_like(lam)
     for i in range(lam.shape[0]):
         out[i] = rate(lam[i], gram_max, sigma_min, 1.0 / (sigma_max - sigma_min))
@@ -118,7 +120,7 @@ def forgetting_factor(
 @kernel
 def step(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray) -> None:
     """Subtract ``Σ_k d_k E_k`` from W and ``Σ_k d_k/λ_k E_k Z`` from Z, then accumulate."""
-    w, z, lam, v, mask, counters = lre_views(state, params)
+    w, z, lam, v = lre_views(state, params)[:4]
     dt, sigma_min, sigma_max = params[1], params[BASE_PARAMS], params[BASE_PARAMS + 1]
     beta = extra(state, params)
     p = lam.shape[0]

@@ -36,7 +36,7 @@ class UniformConfig:
 @kernel
 def step(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray) -> None:
     """``W ← (1 − β dt) W``, ``Z ← (1 − β dt) Z``, then the period's information."""
-    w, z, lam, v, mask, counters = lre_views(state, params)
+    w, z = lre_views(state, params)[:2]
     keep = params[BASE_PARAMS]
     w *= keep
     z *= keep

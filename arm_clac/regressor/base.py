@@ -85,11 +85,9 @@ class Regressor:
         self.standard_names = tuple(
             f"{joint}.{p}" for joint in robot.joint_names for p in INERTIAL_NAMES
         ) + tuple(f"{joint}.kv" for joint in robot.joint_names)
+        inertias = robot.pin_model.inertias
         self.theta_standard = np.concatenate(
-            [
-                *(robot.pin_model.inertias[i].toDynamicParameters() for i in range(1, robot.nv + 1)),
-                robot.damping,
-            ]
+            [*(inertias[i].toDynamicParameters() for i in range(1, robot.nv + 1)), robot.damping]
         )
         names, smap, consts = self.build()
         smap.flags.writeable = False

@@ -201,9 +201,8 @@ def composed_theta(regressor: Regressor, composed: RobotModel) -> np.ndarray:
 
     Pinocchio's standard parameters of the composed model (``toDynamicParameters`` per
     joint, the payload merged into its body; damping unchanged), mapped by the nominal
-    regressor's ``standard_map``. For the ``paper`` parameterisation the composed model must still fit
-    the paper's parameterisation (the regressor built on it checks; an offset off the link
-    line does not fit).
+    regressor's ``standard_map``. For the ``paper`` parameterisation the composed model must
+    still fit it (the regressor built on it checks; an offset off the link line does not).
 
     Raises:
         ConfigError: the composed plant cannot be written in the regressor's parameterisation.

@@ -143,7 +143,7 @@ def with_overrides(config: ArmExperimentConfig, **changes: Any) -> ArmExperiment
         node = data
         *parents, leaf = dotted.split(".")
         for key in parents:
-            node = node[key]
+            node = node.setdefault(key, {})
         node[leaf] = value
     return from_mapping(ArmExperimentConfig, _drop_none(data))
 

@@ -17,6 +17,7 @@ from arm_clac.metrics import RunMetrics, summarize_run
 from arm_clac.simulation import ClosedLoopResult, arm_signal_specs, run_closed_loop
 from arm_clac.variants import build_estimator
 
+
 @dataclass(frozen=True)
 class VariantResult:
     """One variant's run: its closed-loop result and its metrics."""
@@ -33,9 +34,7 @@ def run_variant(
     cfg = setup.config
     dt = cfg.simulation.dt
     p = len(setup.theta_true)
-    memory, law = build_estimator(
-        variant, p, dt, cfg.estimator, cfg.adaptive_law, setup.theta_hat0
-    )
+    memory, law = build_estimator(variant, p, dt, cfg.estimator, cfg.adaptive_law, setup.theta_hat0)
     plan = setup.scenario
     controller = CompositeLearningController(
         setup.regressor, setup.reference(), memory, law, cfg.controller, dt

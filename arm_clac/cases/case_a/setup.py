@@ -16,6 +16,7 @@ from arm_clac.robot import RobotModel, load_robot
 from arm_clac.scenarios import ScenarioPlan, prepare_scenario
 from arm_clac.tuning import Tuning, joint_limits, tune
 
+
 @dataclass
 class ArmSetup:
     """A validated comparison, ready to run: the loaded arm and everything derived.

@@ -1,58 +1,18 @@
-"""Case B of the paper (§IV-B): a first-order system under sufficient and partial excitation.
-
-Plant (paper eqs. model, simu_1), ``x ∈ R³``, ``θ ∈ R³``::
-
-    ẋ = f(x) + u + φ(x)ᵀ θ,   f = [x1, x2, sin x3],
-    φ(x) = [[x2, x1, x2²], [x1, x2, x1²], [sin x2, sin x1, x3²]]   (p × n, rows: parameters)
-
-so ``(φᵀθ)_1 = θ1 x2 + θ2 x1 + θ3 sin x2`` etc. Controller (eqs. CE, adaptive-law)::
-
-    e = x − x_r,   x_r = [sin t, sin t, cos t],
-    u = −k_e e − f(x) − φ(x)ᵀ θ̂ + ẋ_r,
-    θ̂' = γ φ(x) e + γ k_θ (Z − W θ̂) − μ W⊥ θ̂.
-
-The tracking term's sign ``+γ φ e`` is the Lyapunov one for this plant: ``ė = −k_e e + φᵀθ̃``
-and ``V = ½eᵀe + ½γ⁻¹θ̃ᵀθ̃`` give ``V̇ = −k_e‖e‖² + θ̃ᵀ(φ e − γ⁻¹θ̂')`` (θ̃ = θ − θ̂), so
-the cross term cancels with ``θ̂' = γ φ e`` (it is the arm's Table IV that has a wrong sign).
-
-Sampled-data implementation, period ``dt`` (the paper's 1 ms): at ``t_k`` the controller
-reads ``x_k``, computes ``u_k`` (held over the period) and updates θ̂ with the LRE's
-``Z_k, W_k`` (explicit or semi-implicit); the plant is integrated from ``t_k`` to ``t_{k+1}``
-by ``plant_substeps`` RK4 steps with ``u_k`` held (local error O(dt⁵)); then the LRE takes
-Remark 1's increment ``φ(x_k)[(x_{k+1} − x_k) − (f(x_k) + u_k) dt]`` — no ẋ is used.
-
-B.I ``x(0) = [.5, 1.5, .5]``: rank φ(x(0)) = 3, θ̂ → θ. B.II ``x(0) = [2, 2, .5]``:
-x1 ≡ x2 for all t, N[W] = span{[1, −1, 0]}, and θ̂ → θ − Proj(θ̃(0), N[W]) = [1.5, 1.5, −1]
-(eq. simu_eq_1).
-"""
+"""Case B's simulation: the plant, its regressor φ(x) and the closed-loop runs (no I/O)."""
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Literal
+from dataclasses import dataclass
 
 import numpy as np
 
-from arm_clac import cases
-from arm_clac.laws import AdaptiveLawConfig
-from arm_clac.cases import check_ode_settings
-from arm_clac.config import (
-    check_finite,
-    check_positive,
-    from_mapping,
-)
-from arm_clac.errors import ConfigError
+from arm_clac.cases.case_b.config import N_PARAMS, N_STATES, CaseBConfig
 from arm_clac.metrics import RunMetrics, summarize_run
 from arm_clac.ode import rk4
 from arm_clac.trace import SignalSpec, Trace, TraceBuffer
-from arm_clac.variants import EstimatorConfig, build_estimator, check_variant
-
-N_STATES = 3
-N_PARAMS = 3
+from arm_clac.variants import build_estimator
 
 SIGNALS: tuple[SignalSpec, ...] = (
     SignalSpec("x", ("x1", "x2", "x3"), "", "plant state x"),
@@ -73,93 +33,6 @@ SIGNALS: tuple[SignalSpec, ...] = (
     ),
 )
 """Signals recorded per run (every control step, t = 0 … duration)."""
-
-
-def _default_law() -> AdaptiveLawConfig:
-    return AdaptiveLawConfig(gamma=0.05, k_theta=50.0, mu=5.0)
-
-
-@dataclass(frozen=True)
-class CaseBConfig:
-    """Every setting of Case B (defaults: the paper's values; ``experiments/case_b.toml``).
-
-    Attributes:
-        experiment: Always ``"case_b"`` (lets a generic runner dispatch a TOML file).
-        duration: Simulated time per run [s] (paper: 40 s).
-        dt: Control and sampling period [s] (paper: 1 ms).
-        plant_substeps: RK4 steps of the plant per control period (u held).
-        variant: LRE variant (paper: ``"spectral"``).
-        k_e: Feedback gain k_e [1/s].
-        theta: True parameters θ.
-        theta_hat0: Initial estimate θ̂(0).
-        run_names: Names of the runs, in order.
-        initial_states: x(0) of each run (same order as ``run_names``).
-        divergence_bound: A run is stopped and marked diverged when ``‖x‖₁ + ‖θ̂‖₁``
-            exceeds this or becomes non-finite.
-        adaptive_law: γ, k_θ, μ and the θ̂ discretisation.
-        estimator: σ_min, σ_max, ε and the other variants' parameters.
-    """
-
-    experiment: Literal["case_b"] = "case_b"
-    duration: float = 40.0
-    dt: float = 0.001
-    plant_substeps: int = 1
-    variant: str = "spectral"
-    k_e: float = 5.0
-    theta: tuple[float, float, float] = (1.0, 2.0, -1.0)
-    theta_hat0: tuple[float, float, float] = (0.5, 0.5, 0.5)
-    run_names: tuple[str, ...] = ("B.I", "B.II")
-    initial_states: tuple[tuple[float, float, float], ...] = ((0.5, 1.5, 0.5), (2.0, 2.0, 0.5))
-    divergence_bound: float = 1e6
-    adaptive_law: AdaptiveLawConfig = field(default_factory=_default_law)
-    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
-
-    def __post_init__(self) -> None:
-        check_ode_settings(
-            self.experiment, "case_b", self.duration, self.dt, self.plant_substeps, self.variant
-        )
-        check_positive("k_e", self.k_e)
-        for name in ("theta", "theta_hat0"):
-            vec = getattr(self, name)
-            if len(vec) != N_PARAMS:
-                raise ConfigError(f"{name} must have {N_PARAMS} entries, got {len(vec)}")
-            for i, v in enumerate(vec):
-                check_finite(f"{name}[{i}]", v)
-        if not self.run_names:
-            raise ConfigError("run_names must name at least one run")
-        if len(set(self.run_names)) != len(self.run_names) or not all(self.run_names):
-            raise ConfigError(f"run_names must be distinct and non-empty, got {self.run_names}")
-        if len(self.initial_states) != len(self.run_names):
-            raise ConfigError(
-                f"initial_states must have one entry per run ({len(self.run_names)}), "
-                f"got {len(self.initial_states)}"
-            )
-        for r, x0 in enumerate(self.initial_states):
-            if len(x0) != N_STATES:
-                raise ConfigError(f"initial_states[{r}] must have {N_STATES} entries")
-            for i, v in enumerate(x0):
-                check_finite(f"initial_states[{r}][{i}]", v)
-        check_positive("divergence_bound", self.divergence_bound)
-        if not isinstance(self.adaptive_law, AdaptiveLawConfig):
-            raise ConfigError("adaptive_law must be an AdaptiveLawConfig")
-        if not isinstance(self.estimator, EstimatorConfig):
-            raise ConfigError("estimator must be an EstimatorConfig")
-        # Variant-specific limits that depend on dt (e.g. uniform: β·dt < 1).
-        check_variant(self.variant, self.estimator, self.dt)
-
-    @property
-    def n_steps(self) -> int:
-        """Number of control periods per run: ``round(duration / dt)``."""
-        return max(1, round(self.duration / self.dt))
-
-
-def config_from_mapping(data: Mapping[str, Any], where: str = "") -> CaseBConfig:
-    """Build a :class:`CaseBConfig` from a parsed TOML mapping (missing keys: defaults).
-
-    Raises:
-        ConfigError: unknown keys, wrong types or invalid values (naming the key).
-    """
-    return from_mapping(CaseBConfig, data, where)
 
 
 @dataclass(frozen=True)
@@ -368,64 +241,3 @@ def simulate_case_b(config: CaseBConfig) -> dict[str, CaseBRun]:
         name: simulate_run(config, name, x0)
         for name, x0 in zip(config.run_names, config.initial_states, strict=True)
     }
-
-
-def _panels() -> list[Any]:
-    from arm_clac.figures import Panel
-
-    panels = [
-        Panel(("x",), ("x_ref",), components=(i,), ylabel=f"x{i + 1}", title=f"state x{i + 1}")
-        for i in range(N_STATES)
-    ]
-    panels += [
-        Panel(("theta_hat",), ("theta_true",), components=(i,), ylabel=f"θ̂{i + 1}",
-              title=f"estimate θ̂{i + 1} (dashed: θ{i + 1})")
-        for i in range(N_PARAMS)
-    ]  # fmt: skip
-    panels += [
-        Panel(("u",), ylabel="u", title="control input u"),
-        Panel(("eigenvalues",), components=(0, N_PARAMS - 1), ylabel="λ(W)",
-              title="λ_min(W), λ_max(W)"),
-        Panel(("lyapunov",), ylabel="V", title="Lyapunov functions", log_scale=True),
-    ]  # fmt: skip
-    return panels
-
-
-def figure_name(run_name: str) -> str:
-    """File name of a run's PNG figure: ``case_b_<run>.png`` with ``.`` → ``_``."""
-    return cases.figure_name("case_b", run_name)
-
-
-def run_case_b(config: CaseBConfig, out_dir: Path) -> dict[str, Any]:
-    """Run Case B and write its outputs into the existing folder ``out_dir``.
-
-    Writes ``metrics.json`` (common schema, experiment ``"case_b"``), ``case_b.rrd`` (every
-    run), one PNG per run (the paper's Figs. 10–11 layout) and ``config.toml`` (the
-    resolved config).
-
-    Args:
-        config: The validated settings.
-        out_dir: Existing, writable folder (e.g. the staging folder of
-            :func:`arm_clac.outputs.staged_output`).
-
-    Returns:
-        The object written to ``metrics.json``.
-    """
-    runs = simulate_case_b(config)
-    return cases.write_ode_outputs(
-        out_dir,
-        "case_b",
-        config,
-        {
-            name: (
-                run.trace,
-                run.metrics,
-                f"Case {name}: x(0) = {list(run.initial_state)}, {config.variant} LRE",
-            )
-            for name, run in runs.items()
-        },
-        [("x", "x_ref"), "e", "u", ("theta_hat", "theta_true"), "eigenvalues", "rank", "lyapunov"],
-        _panels(),
-        dt=config.dt,
-        duration=config.n_steps * config.dt,
-    )
