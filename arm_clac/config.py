@@ -124,11 +124,25 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], where: str = "") -> T:
     kwargs = {}
     for key, value in data.items():
         path = f"{where}.{key}" if where else key
+        default = _default(fields[key])
+        if dataclasses.is_dataclass(default) and isinstance(value, Mapping):
+            # A partial table keeps the other keys of this field's own default (e.g. Case B's
+            # law gains), not those of the nested class.
+            value = {**to_mapping(default), **value}
         kwargs[key] = _convert(hints[key], value, path)
     try:
         return cls(**kwargs)
     except TypeError as exc:  # a required field is missing
         raise ConfigError(f"{where or cls.__name__}: {exc}") from None
+
+
+def _default(f: dataclasses.Field[Any]) -> Any:
+    """The default value of a dataclass field (None when it has none)."""
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return None
 
 
 def _convert(tp: Any, value: Any, path: str) -> Any:

@@ -61,7 +61,8 @@ class TuningConfig:
 
     Attributes:
         auto: Derive ``controller.k_q`` (per joint), ``adaptive_law.k_theta`` and
-            ``estimator.sigma_min/sigma_max/rank_threshold/eta`` with :func:`tune`;
+            ``estimator.rank_threshold``, ``estimator.spectral.sigma_min/sigma_max`` and
+            ``estimator.periodic.eta`` with :func:`tune`;
             the configured values of those keys are then replaced (the resolved config
             written with the results holds the derived numbers and ``auto = false``).
         bandwidth: ω_c [rad/s], the filtered-error bandwidth of every joint.

@@ -2,15 +2,26 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
+import re
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+from tolerances import (
+    CASE_B_LYAPUNOV_DECAY,
+    CASE_B_NULL_SPACE_TOL,
+    CASE_B_THETA_ATOL,
+    CASE_B_TRACKING_TOL,
+    PARAM_ATOL,
+    PSD_RTOL,
+    ROUNDOFF_RTOL,
+    STATE_ATOL,
+)
 
-from arm_clac.adaptive_law import AdaptiveLawConfig
 from arm_clac.cases.case_b import (
     CaseBConfig,
     CaseBRun,
@@ -21,24 +32,29 @@ from arm_clac.cases.case_b import (
     simulate_run,
 )
 from arm_clac.cli import main
-from arm_clac.config import load_toml
+from arm_clac.config import load_toml, to_mapping
 from arm_clac.errors import ConfigError
-from arm_clac.estimators import regressor_gram_max_eigenvalue
+from arm_clac.laws import AdaptiveLawConfig
+from arm_clac.memory import MEMORIES, gram_max_eigenvalue
 from arm_clac.paths import experiment
 
-# Acceptance tolerances of the issue (paper's derived limits).
-THETA_TOL = 0.02
-"""max |θ̂(40 s) − θ̂_∞| per component."""
-NULL_SPACE_TOL = 1e-3
-"""sin of the angle between the final N[W] and span{[1, −1, 0]}."""
-TRACKING_TOL = 1e-3
-"""max |e| over the last 10 s."""
 SHORT = 0.2
 """Duration [s] of the CLI smoke runs."""
+SIGMA_MAX = 10.0
+"""σ_max of the shipped ``[estimator.spectral]``."""
 
 THETA = np.array([1.0, 2.0, -1.0])
 THETA_B2 = np.array([1.5, 1.5, -1.0])  # paper eq. simu_eq_1
 NULL_B2 = np.array([1.0, -1.0, 0.0]) / math.sqrt(2.0)
+B1_STATE = (0.5, 1.5, 0.5)
+
+
+def _effective(config: CaseBConfig) -> CaseBConfig:
+    """``config`` with every memory's settings explicit (a missing table means its defaults)."""
+    est = config.estimator
+    return dataclasses.replace(
+        config, estimator=est.replace(**{name: est.settings(name) for name in MEMORIES})
+    )
 
 
 @pytest.fixture(scope="module")
@@ -64,7 +80,7 @@ def test_runs_are_the_papers(runs: dict[str, CaseBRun]) -> None:
 
 def test_b1_estimate_converges_to_theta(runs: dict[str, CaseBRun]) -> None:
     run = runs["B.I"]
-    assert np.max(np.abs(run.trace["theta_hat"][-1] - THETA)) <= THETA_TOL
+    assert np.max(np.abs(run.trace["theta_hat"][-1] - THETA)) <= CASE_B_THETA_ATOL
     assert run.metrics.rank_final == 3
     assert run.null_space.shape == (3, 0)
 
@@ -72,26 +88,28 @@ def test_b1_estimate_converges_to_theta(runs: dict[str, CaseBRun]) -> None:
 def test_b2_estimate_converges_to_the_derived_limit(runs: dict[str, CaseBRun]) -> None:
     run = runs["B.II"]
     theta_hat = run.trace["theta_hat"][-1]
-    assert np.max(np.abs(theta_hat - THETA_B2)) <= THETA_TOL
+    assert np.max(np.abs(theta_hat - THETA_B2)) <= CASE_B_THETA_ATOL
     assert run.null_space.shape == (3, 1)
     n = run.null_space[:, 0]
-    assert np.linalg.norm(n - (n @ NULL_B2) * NULL_B2) <= NULL_SPACE_TOL
+    assert np.linalg.norm(n - (n @ NULL_B2) * NULL_B2) <= CASE_B_NULL_SPACE_TOL
     unexcited = run.null_space @ (run.null_space.T @ (THETA - theta_hat))
-    assert np.max(np.abs(unexcited - np.array([-0.5, 0.5, 0.0]))) <= THETA_TOL
+    assert np.max(np.abs(unexcited - np.array([-0.5, 0.5, 0.0]))) <= CASE_B_THETA_ATOL
     extra = run.metrics.extra
-    np.testing.assert_allclose(extra["theta_hat_predicted"], THETA_B2, atol=1e-9)
-    np.testing.assert_allclose(extra["unexcited_parameter_error"], unexcited, atol=1e-12)
+    np.testing.assert_allclose(extra["theta_hat_predicted"], THETA_B2, rtol=0, atol=PARAM_ATOL)
+    np.testing.assert_allclose(
+        extra["unexcited_parameter_error"], unexcited, rtol=0, atol=PARAM_ATOL
+    )
 
 
 def test_b2_states_stay_equal(runs: dict[str, CaseBRun]) -> None:
     x = runs["B.II"].trace["x"]
-    np.testing.assert_allclose(x[:, 0], x[:, 1], atol=1e-12)
+    np.testing.assert_allclose(x[:, 0], x[:, 1], rtol=0, atol=STATE_ATOL)
 
 
 @pytest.mark.parametrize("name", ["B.I", "B.II"])
 def test_tracking_error_small_over_last_10s(runs: dict[str, CaseBRun], name: str) -> None:
     e = _last_10s(runs[name])
-    assert np.max(np.abs(e)) < TRACKING_TOL
+    assert np.max(np.abs(e)) < CASE_B_TRACKING_TOL
     assert runs[name].metrics.extra["tracking_error_max_last_10s"] == np.max(np.abs(e))
 
 
@@ -100,13 +118,13 @@ def test_lre_invariants_in_closed_loop(runs: dict[str, CaseBRun], name: str) -> 
     trace = runs[name].trace
     lam = trace["eigenvalues"]
     dt = trace.dt
-    gram = np.array([regressor_gram_max_eigenvalue(regressor(x)) for x in trace["x"]])
+    gram = np.array([gram_max_eigenvalue(regressor(x)) for x in trace["x"]])
     # λ_max(W_k) ≤ σ_max + dt · max_{j<k} λ_max(φ_j φ_jᵀ), and W PSD.
-    bound = 10.0 + dt * np.maximum.accumulate(np.concatenate([[0.0], gram[:-1]]))
-    assert np.all(lam[:, -1] <= bound * (1.0 + 1e-12))
-    assert np.all(lam[:, 0] >= -1e-12 * np.maximum(1.0, lam[:, -1]))
+    bound = SIGMA_MAX + dt * np.maximum.accumulate(np.concatenate([[0.0], gram[:-1]]))
+    assert np.all(lam[:, -1] <= bound * (1.0 + ROUNDOFF_RTOL))
+    assert np.all(lam[:, 0] >= -PSD_RTOL * np.maximum(1.0, lam[:, -1]))
     assert np.all(np.diff(trace["rank"][:, 0]) >= 0)
-    assert lam[:, -1].max() > 9.0  # forgetting was needed and active
+    assert lam[:, -1].max() > 0.9 * SIGMA_MAX  # forgetting was needed and active
     w = runs[name].excitation_matrix
     np.testing.assert_array_equal(w, w.T)
 
@@ -114,15 +132,17 @@ def test_lre_invariants_in_closed_loop(runs: dict[str, CaseBRun], name: str) -> 
 def test_lyapunov_signal(runs: dict[str, CaseBRun]) -> None:
     trace = runs["B.I"].trace
     e = trace["e"]
-    np.testing.assert_allclose(trace["lyapunov"][:, 0], 0.5 * np.sum(e * e, axis=1), rtol=1e-12)
+    np.testing.assert_allclose(
+        trace["lyapunov"][:, 0], 0.5 * np.sum(e * e, axis=1), rtol=ROUNDOFF_RTOL
+    )
     assert np.all(trace["lyapunov"][:, 1] >= trace["lyapunov"][:, 0])
-    assert trace["lyapunov"][-1, 1] < 1e-3 * trace["lyapunov"][0, 1]
+    assert trace["lyapunov"][-1, 1] < CASE_B_LYAPUNOV_DECAY * trace["lyapunov"][0, 1]
 
 
 def test_same_config_same_trajectory() -> None:
     cfg = CaseBConfig(duration=0.5)
-    a = simulate_run(cfg, "B.I", (0.5, 1.5, 0.5))
-    b = simulate_run(cfg, "B.I", (0.5, 1.5, 0.5))
+    a = simulate_run(cfg, "B.I", B1_STATE)
+    b = simulate_run(cfg, "B.I", B1_STATE)
     for name in a.trace.signals:
         np.testing.assert_array_equal(a.trace[name], b.trace[name])
 
@@ -130,7 +150,7 @@ def test_same_config_same_trajectory() -> None:
 def test_divergence_is_recorded_not_raised() -> None:
     # dt γ k_θ λ_max(W) ≫ 2: the explicit θ̂ update is unstable once W has grown.
     law = AdaptiveLawConfig(gamma=0.05, k_theta=1e5, mu=5.0)
-    run = simulate_run(CaseBConfig(duration=2.0, adaptive_law=law), "B.I", (0.5, 1.5, 0.5))
+    run = simulate_run(CaseBConfig(duration=2.0, adaptive_law=law), "B.I", B1_STATE)
     assert run.metrics.status == "diverged"
     assert run.metrics.divergence_time is not None and 0 < run.metrics.divergence_time < 2.0
     assert len(run.trace) == round(run.metrics.divergence_time / 1e-3)
@@ -139,13 +159,90 @@ def test_divergence_is_recorded_not_raised() -> None:
 
 
 def test_shipped_toml_is_the_default_config() -> None:
-    assert config_from_mapping(load_toml(experiment("case_b.toml"))) == CaseBConfig()
+    shipped = config_from_mapping(load_toml(experiment("case_b.toml")))
+    assert _effective(shipped) == _effective(CaseBConfig())
+    assert set(shipped.estimator.memories) == {"spectral", "uniform", "periodic"}
+
+
+# -- Remark 7's noise floor -----------------------------------------------------------------
+
+
+def _law(noise_floor: float) -> AdaptiveLawConfig:
+    law = CaseBConfig().adaptive_law
+    return dataclasses.replace(law, noise_floor=noise_floor)
+
+
+@pytest.mark.parametrize("variant", ["spectral", "uniform"])
+def test_noise_floor_acts_on_the_composite_law(variant: str) -> None:
+    """``adaptive_law.noise_floor`` > 0 drops weak directions of W from the composite term."""
+
+    def run(noise_floor: float) -> CaseBRun:
+        cfg = CaseBConfig(duration=1.0, variant=variant, adaptive_law=_law(noise_floor))
+        return simulate_run(cfg, "B.I", B1_STATE)
+
+    default = simulate_run(CaseBConfig(duration=1.0, variant=variant), "B.I", B1_STATE)
+    on_floor = 1.0
+    off, on = run(0.0), run(on_floor)
+    assert CaseBConfig().adaptive_law.noise_floor == 0.0
+    np.testing.assert_array_equal(off.trace["theta_hat"], default.trace["theta_hat"])
+    assert on.metrics.status == "ok"
+    # The floor lies above an excited direction of W (λ ≥ ε), not only above N[W].
+    lam, eps = off.trace["eigenvalues"][-1], CaseBConfig().estimator.rank_threshold
+    assert np.any((lam >= eps) & (lam < on_floor))
+    theta_off, theta_on = off.trace["theta_hat"], on.trace["theta_hat"]
+    # Both start at θ̂(0) and take the same first step (W = 0 there, the composite term is 0).
+    np.testing.assert_array_equal(theta_on[:2], theta_off[:2])
+    assert np.max(np.abs(theta_on[-1] - theta_off[-1])) > CASE_B_THETA_ATOL
+
+
+def test_noise_floor_in_the_resolved_config() -> None:
+    from arm_clac.commands.case_b import resolve_config
+
+    cfg = resolve_config(None, ["adaptive_law.noise_floor=0.5"])
+    assert cfg.adaptive_law == _law(0.5)  # the shipped gains, the floor overridden
+    assert to_mapping(cfg)["adaptive_law"]["noise_floor"] == 0.5
+
+
+def test_a_partial_adaptive_law_table_keeps_the_case_defaults() -> None:
+    cfg = config_from_mapping({"adaptive_law": {"noise_floor": 0.5}})
+    assert cfg.adaptive_law == _law(0.5)
+
+
+@pytest.mark.parametrize("value", [-1.0, math.nan, math.inf])
+def test_bad_noise_floor_is_refused_naming_the_key(value: float) -> None:
+    with pytest.raises(ConfigError) as info:
+        config_from_mapping({"adaptive_law": {"noise_floor": value}})
+    message = str(info.value)
+    assert "adaptive_law.noise_floor must be a finite number >= 0" in message
+    assert len(message.splitlines()) == 1
+
+
+def test_cli_refuses_a_negative_noise_floor(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    assert main(["case-b", "--out", str(out), "--set", "adaptive_law.noise_floor=-1"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and err.startswith("arm-clac case-b: error: ")
+    assert "adaptive_law.noise_floor" in err
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize(
     ("data", "fragment"),
     [
-        ({"estimator": {"sigma_min": 10.0, "sigma_max": 5.0}}, "estimator.sigma_min must be <"),
+        (
+            {"estimator": {"spectral": {"sigma_min": 10.0, "sigma_max": 5.0}}},
+            "estimator.spectral.sigma_min must be < estimator.spectral.sigma_max",
+        ),
+        (
+            {"estimator": {"sigma_min": 10.0}},  # the old flat layout
+            "unknown key 'estimator.sigma_min'",
+        ),
+        (
+            {"estimator": {"spectral": {"sigmamax": 1.0}}},
+            "unknown key 'estimator.spectral.sigmamax'",
+        ),
         ({"adaptive_law": {"gamma": -0.05}}, "adaptive_law.gamma must be a finite number > 0"),
         ({"k_e": -5.0}, "k_e must be a finite number > 0"),
         (
@@ -155,7 +252,12 @@ def test_shipped_toml_is_the_default_config() -> None:
         ({"dt": 0.0}, "dt must be a finite number > 0"),
         ({"estimator": {"rank_threshold": 0}}, "estimator.rank_threshold must be"),
         ({"initial_states": [[0.5, 1.5, 0.5]]}, "initial_states must have one entry per run"),
-        ({"variant": "uniform", "dt": 0.5, "duration": 1.0}, "forgetting_rate·dt must be < 1"),
+        (
+            {"variant": "uniform", "dt": 0.5, "duration": 1.0},
+            "estimator.uniform.forgetting_rate·dt must be < 1",
+        ),
+        ({"variant": "spectral+bogus"}, "unknown law 'bogus'"),
+        ({"adaptive_law": {"noise_floor": -1.0}}, "adaptive_law.noise_floor must be"),
         ({"sigma_min": 5.0}, "unknown key 'sigma_min'"),
     ],
 )
@@ -163,6 +265,7 @@ def test_bad_config_is_refused_naming_the_field(data: dict, fragment: str) -> No
     with pytest.raises(ConfigError) as info:
         config_from_mapping(data)
     assert fragment in str(info.value)
+    assert len(str(info.value).splitlines()) == 1
 
 
 # -- CLI ------------------------------------------------------------------------------------
@@ -184,7 +287,7 @@ def test_cli_writes_every_output(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert list(metrics["runs"]) == ["B.I", "B.II"]
     assert tomllib.loads((out / "config.toml").read_text())["duration"] == SHORT
     resolved = config_from_mapping(tomllib.loads((out / "config.toml").read_text()))
-    assert resolved == CaseBConfig(duration=SHORT)
+    assert _effective(resolved) == _effective(CaseBConfig(duration=SHORT))
     recorded = read_recording(out / "case_b.rrd")
     assert list(recorded) == ["B.I", "B.II"]
     for name in ("x", "e", "theta_hat", "eigenvalues", "rank", "lyapunov"):
@@ -196,7 +299,8 @@ def test_cli_writes_every_output(tmp_path: Path, capsys: pytest.CaptureFixture[s
 @pytest.mark.parametrize(
     "argv",
     [
-        ["--set", "estimator.sigma_min=20"],
+        ["--set", "estimator.spectral.sigma_min=20"],
+        ["--set", "estimator.sigma_min=2"],
         ["--set", "adaptive_law.k_theta=-1"],
         ["--set", "variant=spectal"],
         ["--set", "dt=0"],
@@ -216,10 +320,12 @@ def test_cli_bad_config_exits_2_and_writes_nothing(
 
 def test_cli_bad_config_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     cfg = tmp_path / "bad.toml"
-    cfg.write_text("[estimator]\nsigma_min = 12.0\nsigma_max = 10.0\n")
+    cfg.write_text("[estimator.spectral]\nsigma_min = 12.0\nsigma_max = 10.0\n")
     out = tmp_path / "run"
     assert main(["case-b", "--config", str(cfg), "--out", str(out)]) == 2
-    assert "estimator.sigma_min must be < estimator.sigma_max" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "estimator.spectral.sigma_min must be < estimator.spectral.sigma_max" in err
+    assert len(err.strip().splitlines()) == 1
     assert not out.exists()
 
 
@@ -237,3 +343,13 @@ def test_cli_refuses_a_non_empty_out_unless_overwrite(
     )
     assert capsys.readouterr().out.strip() == f"wrote {out}"
     assert (out / "metrics.json").is_file() and not (out / "keep.txt").exists()
+
+
+def test_the_help_example_of_set_is_accepted(capsys: pytest.CaptureFixture[str]) -> None:
+    from arm_clac.commands.case_b import resolve_config
+
+    with pytest.raises(SystemExit):
+        main(["case-b", "--help"])
+    example = re.search(r"e\.g\.\s+--set\s+(\S+)", capsys.readouterr().out)
+    assert example is not None
+    resolve_config(None, [example.group(1)], SHORT)

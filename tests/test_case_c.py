@@ -6,17 +6,34 @@ written files); the 60 s no-divergence check simulates each law once more.
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import json
 import math
+import pkgutil
+import re
 import tomllib
+from importlib import import_module
 from pathlib import Path
 
 import numpy as np
 import pytest
+from tolerances import (
+    CASE_C_FIT_RMS_BOUND,
+    CASE_C_INPUT_BOUND,
+    CASE_C_PSI_RATIO,
+    CASE_C_STATE_BOUND,
+    CASE_C_TRACKING_RATIO,
+    CASE_C_WEIGHT_BOUND,
+    LOOSE_RTOL,
+    LYAPUNOV_IDENTITY_RTOL,
+    PSD_RTOL,
+    RBF_RTOL,
+    ROUNDOFF_RTOL,
+    ULP_RTOL,
+)
 
 import arm_clac.cases.case_c as case_c
-from arm_clac.adaptive_law import AdaptiveLawConfig
 from arm_clac.cases.case_c import (
     COMPARISON_FIGURES,
     COUPLINGS,
@@ -40,29 +57,26 @@ from arm_clac.cases.case_c import (
 from arm_clac.cli import main
 from arm_clac.config import load_toml
 from arm_clac.errors import ConfigError
-from arm_clac.estimators import ESTIMATORS, LinearRegressionEquation
+from arm_clac.laws import AdaptiveLawConfig, Law
+from arm_clac.memory import MEMORIES, Memory
 from arm_clac.metrics import WALL_CLOCK_FIELDS
 from arm_clac.paths import experiment
 from arm_clac.recorder import has_blueprint, read_recording
 
-# Acceptance margins: C.II's figure is at most this fraction of C.I's.
-TRACKING_RATIO = 0.5
-"""C.II / C.I rms_tracking_error_last_half (measured: 0.36 at 20 s, 0.46 at 60 s)."""
-PSI_RATIO = 0.25
-"""C.II / C.I psi_estimation_rms, every subsystem (measured: ≤ 0.17 at 20 s, ≤ 0.08 at 60 s)."""
-STATE_BOUND = 3.0
-"""max |x_j| over a run (the fit interval Ω; measured ≤ 2.44)."""
-INPUT_BOUND = 10.0
-"""max |u| over a run (measured ≤ 4.8)."""
-WEIGHT_BOUND = 10.0
-"""max |θ̂_i| over a run (measured ≤ 3)."""
-IDENTITY_RTOL = 1e-12
-"""Relative round-off of the Lyapunov identity at random states."""
 SIGMA_MAX = 10.0
+"""σ_max of the shipped ``[estimator.spectral]``."""
 LONG = 60.0
 """Duration [s] of the no-divergence runs."""
 SHORT = 0.2
 """Duration [s] of the CLI smoke runs."""
+
+
+def _effective(config: CaseCConfig) -> CaseCConfig:
+    """``config`` with every memory's settings explicit (a missing table means its defaults)."""
+    est = config.estimator
+    return dataclasses.replace(
+        config, estimator=est.replace(**{name: est.settings(name) for name in MEMORIES})
+    )
 
 
 @pytest.fixture(scope="module")
@@ -120,9 +134,10 @@ def test_outputs_are_complete(paper_run: tuple[Path, dict]) -> None:
 
 def test_c2_beats_c1_as_the_paper_reports(paper_run: tuple[Path, dict]) -> None:
     c1, c2 = (paper_run[1]["runs"][n] for n in ("C.I", "C.II"))
-    assert c2["rms_tracking_error_last_half"] <= TRACKING_RATIO * c1["rms_tracking_error_last_half"]
+    ratio = CASE_C_TRACKING_RATIO
+    assert c2["rms_tracking_error_last_half"] <= ratio * c1["rms_tracking_error_last_half"]
     for j in range(3):
-        assert c2["psi_estimation_rms"][j] <= PSI_RATIO * c1["psi_estimation_rms"][j], j
+        assert c2["psi_estimation_rms"][j] <= CASE_C_PSI_RATIO * c1["psi_estimation_rms"][j], j
     assert c2["excited_parameter_error_final"] < c1["excited_parameter_error_final"]
 
 
@@ -132,18 +147,20 @@ def test_no_divergence_over_60s(long_runs: dict[str, CaseCRun]) -> None:
         assert len(run.trace) == round(LONG / 1e-3) + 1
         for signal in run.trace.signals:
             assert np.all(np.isfinite(run.trace[signal])), (name, signal)
-        assert np.abs(run.trace["x"]).max() <= STATE_BOUND
-        assert np.abs(run.trace["u"]).max() <= INPUT_BOUND
-        assert np.abs(run.trace["theta_hat"]).max() <= WEIGHT_BOUND
-        assert np.abs(run.trace["alpha_bar"]).max() <= INPUT_BOUND
+        assert np.abs(run.trace["x"]).max() <= CASE_C_STATE_BOUND
+        assert np.abs(run.trace["u"]).max() <= CASE_C_INPUT_BOUND
+        assert np.abs(run.trace["theta_hat"]).max() <= CASE_C_WEIGHT_BOUND
+        assert np.abs(run.trace["alpha_bar"]).max() <= CASE_C_INPUT_BOUND
         # bounded *and* not drifting: the last 20 s are no larger than the first 40 s
         t = run.trace.time
         z = np.abs(run.trace["z"])
         assert z[t >= 40.0].max() <= z[t < 40.0].max()
     c1, c2 = long_runs["C.I"].metrics, long_runs["C.II"].metrics
-    assert c2.rms_tracking_error_last_half <= TRACKING_RATIO * c1.rms_tracking_error_last_half
+    ratio = CASE_C_TRACKING_RATIO
+    assert c2.rms_tracking_error_last_half <= ratio * c1.rms_tracking_error_last_half
     for j in range(3):
-        assert c2.extra["psi_estimation_rms"][j] <= PSI_RATIO * c1.extra["psi_estimation_rms"][j]
+        psi1, psi2 = c1.extra["psi_estimation_rms"][j], c2.extra["psi_estimation_rms"][j]
+        assert psi2 <= CASE_C_PSI_RATIO * psi1, j
 
 
 def test_c2_eigenvalues_stay_below_sigma_max(long_runs: dict[str, CaseCRun]) -> None:
@@ -155,21 +172,28 @@ def test_c2_eigenvalues_stay_below_sigma_max(long_runs: dict[str, CaseCRun]) -> 
     feats = rbf_features(run.trace["x"], np.array(cfg.rbf_centres), cfg.rbf_width)
     gram = np.sum(feats * feats, axis=-1).max(axis=1)
     bound = SIGMA_MAX + 1e-3 * np.maximum.accumulate(np.concatenate([[0.0], gram[:-1]]))
-    assert np.all(lam[:, -1] <= bound * (1.0 + 1e-12))
+    assert np.all(lam[:, -1] <= bound * (1.0 + ROUNDOFF_RTOL))
     assert lam[:, -1].max() > 0.9 * SIGMA_MAX  # forgetting was needed and active
-    assert np.all(lam[:, 0] >= -1e-12 * SIGMA_MAX)
+    assert np.all(lam[:, 0] >= -PSD_RTOL * SIGMA_MAX)
     assert np.all(np.diff(run.trace["rank"][:, 0]) >= 0)
     assert run.metrics.rank_final < 15  # partial excitation: part of the 15 weights unexcited
 
 
 def test_the_estimator_is_the_registered_spectral_class(long_runs: dict[str, CaseCRun]) -> None:
     for run in long_runs.values():
-        assert type(run.estimator) is ESTIMATORS["spectral"]
+        assert type(run.estimator) is MEMORIES["spectral"]
         np.testing.assert_array_equal(run.estimator.W, run.excitation_matrix)
+    # No memory or law of its own anywhere in the case_c package: C.II uses the shared ones.
+    modules = [case_c] + [
+        import_module(f"{case_c.__name__}.{info.name}")
+        for info in pkgutil.iter_modules(case_c.__path__)
+    ]
+    assert {m.__name__.rsplit(".", 1)[-1] for m in modules} >= {"config", "simulation", "outputs"}
     local = [
         obj
-        for _, obj in inspect.getmembers(case_c, inspect.isclass)
-        if issubclass(obj, LinearRegressionEquation) and obj.__module__ == case_c.__name__
+        for module in modules
+        for _, obj in inspect.getmembers(module, inspect.isclass)
+        if issubclass(obj, Memory | Law) and obj.__module__.startswith(case_c.__name__)
     ]
     assert local == []
 
@@ -185,9 +209,10 @@ def test_rbf_regressor_matches_the_formulas() -> None:
     lead = rbf_features(x, centres, 4.0, "leading_states")
     for j in range(3):
         for m, mu in enumerate(centres):
-            assert own[j, m] == pytest.approx(math.exp(-((x[j] - mu) ** 2) / 16.0), rel=1e-14)
+            expected_own = math.exp(-((x[j] - mu) ** 2) / 16.0)
+            assert own[j, m] == pytest.approx(expected_own, rel=RBF_RTOL)
             dist = sum((x[i] - mu) ** 2 for i in range(j + 1))
-            assert lead[j, m] == pytest.approx(math.exp(-dist / 16.0), rel=1e-13)
+            assert lead[j, m] == pytest.approx(math.exp(-dist / 16.0), rel=RBF_RTOL)
     phi = block_regressor(own)
     theta, z = rng.normal(size=15), rng.normal(size=3)
     expected = np.zeros((15, 3))
@@ -205,8 +230,8 @@ def test_ideal_weights_fit_psi_on_omega() -> None:
     feats = rbf_features(s[:, None].repeat(3, axis=1), np.array(cfg.rbf_centres), cfg.rbf_width)
     for j in range(3):
         fit = feats[:, j] @ ideal.theta[5 * j : 5 * j + 5]
-        assert np.max(np.abs(fit - unknown_function(j, s))) <= ideal.fit_max[j] * (1 + 1e-9)
-    assert np.all(ideal.fit_rms < 0.01)  # well below the disturbances' 0.05
+        assert np.max(np.abs(fit - unknown_function(j, s))) <= ideal.fit_max[j] * (1 + LOOSE_RTOL)
+    assert np.all(ideal.fit_rms < CASE_C_FIT_RMS_BOUND)  # well below the disturbances' 0.05
 
 
 @pytest.mark.parametrize("coupling", sorted(COUPLINGS))
@@ -230,8 +255,8 @@ def test_dsc_lyapunov_identity(coupling: DscCoupling) -> None:
         sc = surface_control(t, x, alpha_bar, psi_hat, k, iota, coupling)
         s, co = math.sin(t), math.cos(t)
         z = np.array([x[0] - s, x[1] - alpha_bar[0] - co, x[2] - alpha_bar[1] + s])
-        np.testing.assert_allclose(sc.z, z, rtol=0, atol=1e-15)
-        assert sc.u == pytest.approx(sc.alpha[2] - co, abs=1e-15)
+        np.testing.assert_allclose(sc.z, z, rtol=0, atol=ULP_RTOL)
+        assert sc.u == pytest.approx(sc.alpha[2] - co, abs=ULP_RTOL)
         tilde = alpha_bar - np.array(sc.alpha[:2])
         xdot = plant_rate(x, sc.u, t, amp)
         bar_rate = np.array(sc.alpha_bar_rate)
@@ -250,9 +275,9 @@ def test_dsc_lyapunov_identity(coupling: DscCoupling) -> None:
         paper = -np.dot(k, z * z) - iota * tilde @ tilde + z @ (np.array(delta) + dist)
         cross = (1 - a - c) * (z[0] * z[1] + z[1] * z[2]) + (1 + c) * (z[:2] @ tilde)
         scale = np.abs(z).max() * (np.abs(zdot).max() + np.abs(tracking).max() + 1.0) + 1.0
-        assert abs(lhs - (paper + cross)) <= IDENTITY_RTOL * 100 * scale
+        assert abs(lhs - (paper + cross)) <= LYAPUNOV_IDENTITY_RTOL * scale
         if coupling == "lyapunov":  # exactly the paper's eq. dot-V-h-1: no cross terms
-            assert abs(lhs - paper) <= IDENTITY_RTOL * 100 * scale
+            assert abs(lhs - paper) <= LYAPUNOV_IDENTITY_RTOL * scale
 
 
 def test_printed_table_iii_leaves_cross_terms() -> None:
@@ -304,13 +329,19 @@ def test_divergence_is_recorded_not_raised() -> None:
 
 
 def test_shipped_toml_is_the_default_config() -> None:
-    assert config_from_mapping(load_toml(experiment("case_c.toml"))) == CaseCConfig()
+    shipped = config_from_mapping(load_toml(experiment("case_c.toml")))
+    assert _effective(shipped) == _effective(CaseCConfig())
+    assert set(shipped.estimator.memories) == {"spectral", "uniform", "periodic"}
 
 
 @pytest.mark.parametrize(
     ("data", "fragment"),
     [
-        ({"estimator": {"sigma_min": 10.0, "sigma_max": 10.0}}, "estimator.sigma_min must be <"),
+        (
+            {"estimator": {"spectral": {"sigma_min": 10.0, "sigma_max": 10.0}}},
+            "estimator.spectral.sigma_min must be < estimator.spectral.sigma_max",
+        ),
+        ({"estimator": {"sigma_min": 10.0}}, "unknown key 'estimator.sigma_min'"),
         ({"gains": [1.0, -1.0, 1.0]}, "gains[1] must be a finite number > 0"),
         ({"filter_gain": -8.0}, "filter_gain must be a finite number > 0"),
         ({"adaptive_law": {"gamma": -0.5}}, "adaptive_law.gamma must be a finite number > 0"),
@@ -323,12 +354,18 @@ def test_shipped_toml_is_the_default_config() -> None:
         ({"variant": "spectal"}, "unknown variant 'spectal'"),
         ({"k1": 1.0}, "unknown key 'k1'"),
         ({"estimator": {"sigmamax": 1.0}}, "unknown key 'estimator.sigmamax'"),
+        (
+            {"estimator": {"spectral": {"sigmamax": 1.0}}},
+            "unknown key 'estimator.spectral.sigmamax'",
+        ),
+        ({"adaptive_law": {"noise_floor": -1.0}}, "adaptive_law.noise_floor must be"),
     ],
 )
 def test_bad_config_is_refused_naming_the_field(data: dict, fragment: str) -> None:
     with pytest.raises(ConfigError) as info:
         config_from_mapping(data)
     assert fragment in str(info.value)
+    assert len(str(info.value).splitlines()) == 1
 
 
 def test_cli_short_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -338,7 +375,7 @@ def test_cli_short_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     assert "C.I" in stdout and "C.II" in stdout and "RMS(ψ̂_j − ψ_j)" in stdout
     assert stdout.strip().endswith(f"wrote {out}")
     resolved = config_from_mapping(tomllib.loads((out / "config.toml").read_text()))
-    assert resolved == CaseCConfig(duration=SHORT)
+    assert _effective(resolved) == _effective(CaseCConfig(duration=SHORT))
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["duration"] == pytest.approx(SHORT)
 
@@ -346,7 +383,8 @@ def test_cli_short_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
 @pytest.mark.parametrize(
     "argv",
     [
-        ["--set", "estimator.sigma_min=10"],
+        ["--set", "estimator.spectral.sigma_min=10"],
+        ["--set", "estimator.sigma_min=2"],
         ["--set", "gains=[1.0, -1.0, 1.0]"],
         ["--set", "filter_gain=-8"],
         ["--set", "bogus=1"],
@@ -387,3 +425,13 @@ def test_cli_refuses_a_non_empty_out_unless_overwrite(
     assert main(argv) == 0
     assert capsys.readouterr().out.strip() == f"wrote {out}"
     assert (out / "metrics.json").is_file() and not (out / "keep.txt").exists()
+
+
+def test_the_help_example_of_set_is_accepted(capsys: pytest.CaptureFixture[str]) -> None:
+    from arm_clac.commands.case_c import resolve_config
+
+    with pytest.raises(SystemExit):
+        main(["case-c", "--help"])
+    example = re.search(r"e\.g\.\s+--set\s+(\S+)", capsys.readouterr().out)
+    assert example is not None
+    resolve_config(None, [example.group(1)], SHORT)

@@ -1,7 +1,7 @@
 """``arm-clac case-b``: the paper's Case B (first-order system, runs B.I and B.II).
 
 Configuration: the shipped ``experiments/case_b.toml`` (or ``--config FILE``), then
-``--set KEY=VALUE`` overrides (dotted keys, TOML values: ``--set estimator.sigma_min=2``,
+``--set KEY=VALUE`` overrides (dotted keys, TOML values: ``--set estimator.spectral.sigma_min=2``,
 ``--set variant='"uniform"'`` or simply ``--set variant=uniform``), then ``--duration``.
 Everything is validated before the output folder is touched; a bad value is one line on
 stderr and exit status 2.
@@ -25,7 +25,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         help="run the paper's Case B (first-order system, B.I and B.II)",
         description="Run the paper's Case B: B.I (sufficient) and B.II (partial excitation).",
     )
-    _experiment.add_experiment_arguments(p, "case_b", 40.0, "estimator.sigma_min=2")
+    _experiment.add_experiment_arguments(p, "case_b", 40.0, "estimator.spectral.sigma_min=2")
     p.set_defaults(func=run)
 
 

@@ -1,7 +1,7 @@
 """``arm-clac case-c``: the paper's Case C (third-order system, RBFNN + DSC, runs C.I and C.II).
 
 Configuration: the shipped ``experiments/case_c.toml`` (or ``--config FILE``), then
-``--set KEY=VALUE`` overrides (dotted keys, TOML values: ``--set estimator.sigma_min=2``,
+``--set KEY=VALUE`` overrides (dotted keys, TOML values: ``--set estimator.spectral.sigma_min=2``,
 ``--set dsc_coupling=printed``), then ``--duration``. Everything is validated before the
 output folder is touched; a bad value is one line on stderr and exit status 2.
 """
