@@ -12,7 +12,6 @@ validated and kept, so ``--variants`` can switch to it.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -111,11 +110,6 @@ def check_variant(
         MEMORIES[memory].check(estimator.settings(memory), dt, estimator.rank_threshold)
 
 
-def variant_names() -> list[str]:
-    """The registered memories (each a variant with the default law)."""
-    return sorted(MEMORIES)
-
-
 def build_estimator(
     variant: str,
     n_params: int,
@@ -141,8 +135,3 @@ def build_estimator(
     law_cls = LAWS[law_name]
     law_settings = law if isinstance(law, law_cls.Config) else law_cls.Config()
     return memory, law_cls(n_params, dt, law_settings, theta_hat0)
-
-
-def memory_fields(memory: str) -> tuple[str, ...]:
-    """The setting names of ``memory`` (its ``[estimator.NAME]`` keys)."""
-    return tuple(f.name for f in dataclasses.fields(MEMORIES[memory].Config))

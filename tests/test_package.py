@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import subprocess
 import sys
 from pathlib import Path
@@ -18,6 +19,33 @@ from arm_clac.outputs import check_output_dir, staged_output
 def test_all_names_exist() -> None:
     for name in arm_clac.__all__:
         assert hasattr(arm_clac, name), name
+
+
+def test_exports_are_the_registries() -> None:
+    assert {"none", "periodic", "spectral", "uniform"} <= set(arm_clac.MEMORIES)
+    assert arm_clac.LAWS["composite"] is arm_clac.CompositeAdaptiveLaw
+    memory = arm_clac.make_memory("spectral", 3, 1e-3)
+    assert isinstance(memory, arm_clac.Memory)
+    memory, law = arm_clac.build_estimator(
+        "uniform", 3, 1e-3, arm_clac.EstimatorConfig(), arm_clac.AdaptiveLawConfig()
+    )
+    assert type(memory) is arm_clac.MEMORIES["uniform"] and isinstance(law, arm_clac.Law)
+
+
+@pytest.mark.parametrize(
+    "module",
+    [
+        "arm_clac.estimators",
+        "arm_clac.adaptive_law",
+        "arm_clac.kernels",
+        "arm_clac.kernel_numerics",
+        "arm_clac.compiled_loop",
+    ],
+)
+def test_second_implementations_are_gone(module: str) -> None:
+    """One implementation of every component: the old modules do not come back."""
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module(module)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -12,7 +12,15 @@ from tolerances import N_STATES, PARAM_ATOL, REGRESSOR_ATOL, SEED, TORQUE_ATOL
 
 from arm_clac.errors import ConfigError
 from arm_clac.paths import asset
-from arm_clac.regressor import KINDS, Regressor, make_regressor
+from arm_clac.regressor import (
+    KINDS,
+    REGRESSORS,
+    BaseRegressor,
+    PaperRegressor,
+    Regressor,
+    StandardRegressor,
+    make_regressor,
+)
 from arm_clac.robot import RobotModel, load_robot
 
 ASSETS = ("two_link_arm.xml", "two_link_arm.urdf")
@@ -46,6 +54,25 @@ def _pinocchio_auxiliary(robot: RobotModel, q, qd, v, vd) -> np.ndarray:
     return mass @ vd + coriolis @ v + robot.damping * qd + gravity
 
 
+def test_registry_of_parameterisations(robot: RobotModel, regressors: dict[str, Regressor]) -> None:
+    assert KINDS == ("base", "paper", "standard")
+    assert REGRESSORS == {
+        "base": BaseRegressor,
+        "paper": PaperRegressor,
+        "standard": StandardRegressor,
+    }
+    n_standard = 10 * robot.nv + robot.nv
+    for kind, reg in regressors.items():
+        assert type(reg) is REGRESSORS[kind]
+        assert reg.kind == kind and reg.robot is robot
+        assert len(reg.param_names) == reg.n_params == reg.theta_true.shape[0]
+        assert reg.standard_map.shape == (reg.n_params, n_standard)
+    standard = regressors["standard"]
+    np.testing.assert_array_equal(standard.standard_map, np.eye(n_standard))
+    assert standard.param_names[:3] == ("shoulder.m", "shoulder.mx", "shoulder.my")
+    assert standard.param_names[-2:] == ("shoulder.kv", "elbow.kv")
+
+
 @pytest.mark.parametrize("kind", KINDS)
 def test_regression_reproduces_mj_inverse(
     robot: RobotModel, regressors: dict[str, Regressor], kind: str
@@ -70,6 +97,22 @@ def test_slotine_li_regressor_matches_pinocchio_oracle(
     for q, qd, v, vd, _ in zip(*_states(robot), strict=True):
         expected = _pinocchio_auxiliary(robot, q, qd, v, vd)
         np.testing.assert_allclose(reg(q, qd, v, vd) @ reg.theta_true, expected, atol=TORQUE_ATOL)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_learn_terms_may_reuse_the_command_terms_of_the_same_q(
+    robot: RobotModel, regressors: dict[str, Regressor], kind: str
+) -> None:
+    """The controller computes Y(q, q̇, v, v̇) first; Y(q, q̇, q̇, q̈) may share its terms."""
+    reg = regressors[kind]
+    for q, qd, v, vd, qdd in list(zip(*_states(robot), strict=True))[:20]:
+        w1 = (qd + v) * 0.5
+        command = reg.command_terms(q, vd, w1, w1 - v)
+        out = np.zeros((robot.nv, reg.n_params))
+        type(reg).assemble_full(reg.consts, reg.learn_terms(q, qd, qdd, command), qd, out)
+        tau = robot.inverse_dynamics_mujoco(q, qd, qdd)
+        np.testing.assert_allclose(out @ reg.theta_true, tau, rtol=0, atol=TORQUE_ATOL)
+        np.testing.assert_allclose(out, reg.full(q, qd, qdd), rtol=0, atol=REGRESSOR_ATOL)
 
 
 @pytest.mark.parametrize("kind", KINDS)

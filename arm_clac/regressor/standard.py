@@ -41,10 +41,11 @@ def columns_into(
     """``out = [(r1 − r2)[:, columns] | diag(q̇)]`` (``r1[:, columns]`` without ``subtract``)."""
     n, p = out.shape
     count = columns.shape[0]
+    a, b = r1.reshape((n, -1)), r2.reshape((n, -1))  # Pinocchio gives (10,) for one joint
     for i in range(n):
         for j in range(count):
             c = columns[j]
-            out[i, j] = r1[i, c] - r2[i, c] if subtract else r1[i, c]
+            out[i, j] = a[i, c] - b[i, c] if subtract else a[i, c]
         for j in range(count, p):
             out[i, j] = 0.0
         out[i, count + i] = qd[i]
