@@ -252,9 +252,12 @@ class Period:
             "memory_step": type(mem).step_kernel or _missing,
         }
         why = python_overrides(reg, ("__call__", "full"), "assemble")
-        if why:
-            slots["assemble"] = _python_assemble(controller)
-            slots["assemble_full"] = _python_assemble_full(controller)
+        if why:  # the regressor's own Python Y, from the controller's state
+            c = controller
+            slots["assemble"] = lambda _c, _t, _qd, out: np.copyto(out, reg(c.q, c.qd, c.v, c.vd))
+            slots["assemble_full"] = lambda _c, _t, _qd, out: np.copyto(
+                out, reg.full(c.q, c.qd, c.qdd)
+            )
         law_why = python_overrides(law, ("step",), "step_kernel")
         if law_why:
             slots["law_step"] = lambda th, par, lre, lre_par, track: law.step(track, mem)
@@ -284,21 +287,3 @@ class Period:
 
 def _missing(*args: Any) -> None:  # pragma: no cover - replaced by the Python adapters
     raise NotImplementedError("component without a kernel")
-
-
-def _python_assemble(controller: CompositeLearningController) -> Callable[..., None]:
-    reg, c = controller.regressor, controller
-
-    def assemble(consts: Any, terms: Any, qd: np.ndarray, out: np.ndarray) -> None:
-        out[:, :] = reg(c.q, c.qd, c.v, c.vd)
-
-    return assemble
-
-
-def _python_assemble_full(controller: CompositeLearningController) -> Callable[..., None]:
-    reg, c = controller.regressor, controller
-
-    def assemble_full(consts: Any, terms: Any, qd: np.ndarray, out: np.ndarray) -> None:
-        out[:, :] = reg.full(c.q, c.qd, c.qdd)
-
-    return assemble_full

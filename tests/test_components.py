@@ -15,11 +15,16 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 from arm_clac.cases.case_a import load_config, prepare, run_variant, with_overrides
+from arm_clac.controller import CompositeLearningController
 from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
+from arm_clac.laws import CompositeAdaptiveLaw
 from arm_clac.memory import MEMORIES, Memory, SpectralForgetting, register_memory
 from arm_clac.memory.base import BASE_PARAMS, accumulate, lre_views
 from arm_clac.paths import experiment
+from arm_clac.regressor import PaperRegressor
+from arm_clac.simulation import arm_signal_specs, run_closed_loop
+from arm_clac.variants import build_estimator
 
 RELATIVE = 1e-9
 """Two orders of the same arithmetic agree to this relative tolerance."""
@@ -151,3 +156,59 @@ def test_numba_disabled_runs_the_same_code_as_python(tmp_path) -> None:
     assert (status, loop) == ("ok", "python")
     compiled = run_variant(_setup(0.02), "spectral").result.trace["theta_hat"][-1][0]
     assert float(theta0) == pytest.approx(compiled, rel=RELATIVE)
+
+
+class CountingLaw(CompositeAdaptiveLaw):
+    """The composite law whose Python step also counts its calls."""
+
+    calls = 0
+
+    def step(self, tracking_term: np.ndarray, memory: Memory) -> np.ndarray:
+        type(self).calls += 1
+        return super().step(tracking_term, memory)
+
+
+class CountingPaper(PaperRegressor):
+    """The paper's regressor whose Python ``__call__`` also counts its calls."""
+
+    calls = 0
+
+    def __call__(self, q: np.ndarray, qd: np.ndarray, v: np.ndarray, vd: np.ndarray) -> np.ndarray:
+        type(self).calls += 1
+        return super().__call__(q, qd, v, vd)
+
+
+def _run_with(setup, law_cls=CompositeAdaptiveLaw, regressor=None):
+    """Run ``spectral`` with the given law class and regressor (else the setup's)."""
+    cfg = setup.config
+    p, dt = len(setup.theta_true), cfg.simulation.dt
+    memory, _ = build_estimator("spectral", p, dt, cfg.estimator, cfg.adaptive_law)
+    law = law_cls(p, dt, cfg.adaptive_law)
+    reg = regressor or setup.regressor
+    controller = CompositeLearningController(
+        reg, setup.reference(), memory, law, cfg.controller, dt
+    )
+    robot = setup.robot
+    return run_closed_loop(
+        robot.mj_model, robot.mj_qpos_index, robot.mj_dof_index,
+        np.array([robot.mj_model.joint(j).id for j in robot.joint_names]), controller,
+        setup.theta_true, setup.q0, setup.qd0, cfg.simulation, cfg.divergence,
+        arm_signal_specs(robot.joint_names, setup.param_names),
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("part", ["law", "regressor"])
+def test_a_law_or_regressor_override_is_never_bypassed(part: str) -> None:
+    setup = _setup(0.05)
+    CountingLaw.calls = CountingPaper.calls = 0
+    with pytest.warns(RuntimeWarning, match="Counting"):
+        if part == "law":
+            slow = _run_with(setup, law_cls=CountingLaw)
+        else:
+            slow = _run_with(setup, regressor=CountingPaper(setup.robot))
+    fast = _run_with(setup)
+    assert (slow.loop, fast.loop) == ("python", "compiled")
+    assert (CountingLaw.calls if part == "law" else CountingPaper.calls) == len(slow.trace) - (
+        1 if part == "law" else 0
+    )
+    np.testing.assert_allclose(slow.trace["q"], fast.trace["q"], rtol=RELATIVE, atol=1e-12)
