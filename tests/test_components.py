@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+
 from arm_clac.cases.case_a import load_config, prepare, run_variant, with_overrides
 from arm_clac.controller import CompositeLearningController
 from arm_clac.errors import ConfigError
@@ -47,7 +48,7 @@ class ConstantConfig:
 @kernel
 def constant_step(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray) -> None:
     """``W ← c W + dt Φ Φᵀ``, ``Z ← c Z + dz``."""
-    w, z, lam, v, mask, counters = lre_views(state, params)
+    w, z = lre_views(state, params)[:2]
     w *= params[BASE_PARAMS]
     z *= params[BASE_PARAMS]
     accumulate(state, params, phi, dz)
