@@ -19,7 +19,9 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -28,18 +30,7 @@ from matplotlib.figure import Figure
 from arm_clac.errors import ConfigError, OutputError
 from arm_clac.trace import Trace
 
-RUN_COLORS: tuple[str, ...] = (
-    "#1f77b4",
-    "#ff7f0e",
-    "#2ca02c",
-    "#d62728",
-    "#9467bd",
-    "#8c564b",
-    "#e377c2",
-    "#7f7f7f",
-    "#bcbd22",
-    "#17becf",
-)
+RUN_COLORS = tuple(matplotlib.color_sequences["tab10"])
 """Colour of run ``i`` and of component ``i`` (tab10, as in the Rerun recording)."""
 
 MAX_POINTS = 4000
@@ -268,6 +259,21 @@ def comparison_figure(
 ) -> Figure:
     """The figure of :func:`plot_comparison`, not yet saved (one axes per component).
 
+    One subplot per selected component (or a single one of ``‖signal‖`` with ``norm``).
+    The events of every run are drawn as vertical dashed lines (once per distinct time).
+
+    Args:
+        runs: Run name → trace, in legend order.
+        signal: Signal to compare (same width in every run).
+        components: Component indices (None: all); ignored with ``norm``.
+        reference: Signal drawn black dashed, taken from the longest run that has it
+            (e.g. the reference ``q_ref`` shared by all runs, or the true θ).
+        norm: Plot the Euclidean norm over components per sample instead.
+        log_scale: Logarithmic y axis.
+        ylabel: Y label; None: the component label and unit.
+        title: Figure title; default: the signal name.
+        max_points: Upper bound on points drawn per line.
+
     Raises:
         ConfigError: No runs, a run lacks ``signal`` or the components, or no run has
             ``reference``.
@@ -311,52 +317,20 @@ def comparison_figure(
 
 
 def plot_comparison(
-    path: Path,
-    runs: Mapping[str, Trace],
-    signal: str,
-    *,
-    components: Sequence[int] | None = None,
-    reference: str | None = None,
-    norm: bool = False,
-    log_scale: bool = False,
-    ylabel: str | None = None,
-    title: str = "",
-    max_points: int = MAX_POINTS,
-    dpi: int = 110,
+    path: Path, runs: Mapping[str, Trace], signal: str, *, dpi: int = 110, **options: Any
 ) -> None:
     """Overlay one signal of several runs as a PNG, run ``i`` in colour ``i``.
-
-    One subplot per selected component (or a single one of ``‖signal‖`` with ``norm``).
-    The events of every run are drawn as vertical dashed lines (once per distinct time).
 
     Args:
         path: Output ``.png`` (its folder must exist).
         runs: Run name → trace, in legend order.
         signal: Signal to compare (same width in every run).
-        components: Component indices (None: all); ignored with ``norm``.
-        reference: Signal drawn black dashed, taken from the longest run that has it
-            (e.g. the reference ``q_ref`` shared by all runs, or the true θ).
-        norm: Plot the Euclidean norm over components per sample instead.
-        log_scale: Logarithmic y axis.
-        ylabel: Y label; None: the component label and unit.
-        title: Figure title; default: the signal name.
-        max_points: Upper bound on points drawn per line.
         dpi: Resolution of the PNG.
+        **options: The keyword arguments of :func:`comparison_figure` (``components``,
+            ``reference``, ``norm``, ``log_scale``, ``ylabel``, ``title``, ``max_points``).
 
     Raises:
-        ConfigError: No runs, a run lacks ``signal`` or the components, or no run has
-            ``reference``.
+        ConfigError: As for :func:`comparison_figure`.
         OutputError: ``path``'s folder does not exist.
     """
-    fig = comparison_figure(
-        runs,
-        signal,
-        components=components,
-        reference=reference,
-        norm=norm,
-        log_scale=log_scale,
-        ylabel=ylabel,
-        title=title,
-        max_points=max_points,
-    )
-    _save(fig, path, dpi)
+    _save(comparison_figure(runs, signal, **options), path, dpi)

@@ -22,15 +22,9 @@ from tolerances import (
     STATE_ATOL,
 )
 
-from arm_clac.cases.case_b import (
-    CaseBConfig,
-    CaseBRun,
-    config_from_mapping,
-    figure_name,
-    regressor,
-    simulate_case_b,
-    simulate_run,
-)
+from arm_clac.cases.case_b import CaseBConfig, config_from_mapping, simulate_case_b
+from arm_clac.cases.case_b.outputs import figure_name
+from arm_clac.cases.case_b.simulation import CaseBRun, regressor, simulate_run
 from arm_clac.cli import main
 from arm_clac.config import load_toml, to_mapping
 from arm_clac.errors import ConfigError

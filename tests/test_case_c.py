@@ -34,26 +34,17 @@ from tolerances import (
 )
 
 import arm_clac.cases.case_c as case_c
-from arm_clac.cases.case_c import (
-    COMPARISON_FIGURES,
+from arm_clac.cases.case_c import CaseCConfig, config_from_mapping, simulate_case_c
+from arm_clac.cases.case_c.outputs import COMPARISON_FIGURES, figure_name
+from arm_clac.cases.case_c.simulation import RUNS, CaseCRun, plant_rate, simulate_run
+from arm_clac.cases.dsc import (
     COUPLINGS,
-    RUNS,
-    CaseCConfig,
-    CaseCRun,
     DscCoupling,
-    block_regressor,
-    config_from_mapping,
-    figure_name,
-    ideal_weights,
     initial_filter_state,
-    plant_rate,
-    rbf_features,
     reference_derivatives,
-    simulate_case_c,
-    simulate_run,
     surface_control,
-    unknown_function,
 )
+from arm_clac.cases.rbf import block_regressor, ideal_weights, rbf_features, unknown_function
 from arm_clac.cli import main
 from arm_clac.config import load_toml
 from arm_clac.errors import ConfigError

@@ -8,29 +8,46 @@ from typing import Any
 
 from arm_clac.config import check_int_range, check_positive, check_steps, dump_toml, to_mapping
 from arm_clac.errors import ConfigError
+from arm_clac.laws import AdaptiveLawConfig
 from arm_clac.metrics import RunMetrics, write_metrics
 from arm_clac.trace import Trace
-from arm_clac.variants import check_variant
+from arm_clac.variants import EstimatorConfig, check_variant
 
 
-def check_ode_settings(
-    experiment: str, expected: str, duration: float, dt: float, substeps: int, variant: str
-) -> None:
-    """The checks every ODE case (B, C) makes on its run settings.
+def check_ode_settings(config: Any, experiment: str) -> None:
+    """The checks every ODE case (B, C) makes on the settings its config shares.
 
     Raises:
-        ConfigError: ``experiment`` is not ``expected``, ``duration`` or ``dt`` is not > 0,
-            ``duration < dt``, ``substeps`` is outside [1, 1000], or ``variant`` is unknown.
+        ConfigError: ``config.experiment`` is not ``experiment``, ``duration`` or ``dt`` is
+            not > 0, ``duration < dt``, ``plant_substeps`` is outside [1, 1000], the variant
+            is unknown or its settings do not fit ``dt``, ``divergence_bound`` is not > 0, or
+            ``adaptive_law``/``estimator`` are not an AdaptiveLawConfig/EstimatorConfig.
     """
-    if experiment != expected:
-        raise ConfigError(f"experiment must be {expected!r}, got {experiment!r}")
+    if config.experiment != experiment:
+        raise ConfigError(f"experiment must be {experiment!r}, got {config.experiment!r}")
+    duration, dt = config.duration, config.dt
     check_positive("duration", duration)
     check_positive("dt", dt)
     if duration < dt:
         raise ConfigError(f"duration must be >= dt (= {dt!r}), got {duration!r}")
     check_steps(duration, dt)
-    check_int_range("plant_substeps", substeps, 1, 1000)
-    check_variant(variant)
+    check_int_range("plant_substeps", config.plant_substeps, 1, 1000)
+    check_variant(config.variant)
+    check_positive("divergence_bound", config.divergence_bound)
+    if not isinstance(config.adaptive_law, AdaptiveLawConfig):
+        raise ConfigError("adaptive_law must be an AdaptiveLawConfig")
+    if not isinstance(config.estimator, EstimatorConfig):
+        raise ConfigError("estimator must be an EstimatorConfig")
+    # Variant-specific limits that depend on dt (e.g. uniform: β·dt < 1).
+    check_variant(config.variant, config.estimator, dt)
+
+
+def check_vector(name: str, vec: tuple[float, ...], size: int, check: Any) -> None:
+    """Require ``size`` entries, each passing ``check(f"{name}[{i}]", value)``."""
+    if len(vec) != size:
+        raise ConfigError(f"{name} must have {size} entries, got {len(vec)}")
+    for i, v in enumerate(vec):
+        check(f"{name}[{i}]", v)
 
 
 def figure_name(experiment: str, run_name: str) -> str:

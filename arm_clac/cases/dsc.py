@@ -131,13 +131,3 @@ def initial_filter_state(
         sc = surface_control(t, x, alpha_bar, psi_hat, gains, filter_gain, coupling)
         alpha_bar[j] = sc.alpha[j]
     return alpha_bar
-
-
-__all__ = [
-    "COUPLINGS",
-    "DscCoupling",
-    "SurfaceControl",
-    "initial_filter_state",
-    "reference_derivatives",
-    "surface_control",
-]

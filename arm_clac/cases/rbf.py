@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Literal, NamedTuple
 import numpy as np
 
 if TYPE_CHECKING:
-    from arm_clac.cases.case_c import CaseCConfig
+    from arm_clac.cases.case_c.config import CaseCConfig
 
 N_STATES = 3
 """n, the order of the plant."""
@@ -148,15 +148,3 @@ def ideal_weights(config: CaseCConfig) -> IdealWeights:
         rms.append(float(np.sqrt(np.mean(resid * resid))))
         worst.append(float(np.abs(resid).max()))
     return IdealWeights(np.concatenate(theta), np.array(rms), np.array(worst))
-
-
-__all__ = [
-    "N_STATES",
-    "THETA_TRUE_DEFINITION",
-    "IdealWeights",
-    "RbfInput",
-    "block_regressor",
-    "ideal_weights",
-    "rbf_features",
-    "unknown_function",
-]

@@ -6,7 +6,8 @@ import argparse
 import json
 
 from arm_clac.cases.case_a import load_config, with_overrides
-from arm_clac.errors import ConfigError
+from arm_clac.commands._experiment import name_list
+from arm_clac.commands.case_a import overrides
 from arm_clac.paths import experiment
 
 
@@ -42,17 +43,9 @@ def run(args: argparse.Namespace) -> int:
     """Run the benchmark and print its table (or JSON)."""
     from arm_clac.bench import format_bench, run_bench  # compiled kernels: load on use
 
-    changes: dict[str, object] = {}
-    if args.duration is not None:
-        if not args.duration > 0:
-            raise ConfigError(f"--duration must be > 0 seconds, got {args.duration}")
-        changes["simulation.duration"] = args.duration
+    changes = overrides(args)  # --duration, --variants, --regressor
     if args.joints is not None:
-        changes["robot.joints"] = [j.strip() for j in args.joints.split(",") if j.strip()]
-    if args.regressor is not None:
-        changes["robot.regressor"] = args.regressor
-    if args.variants is not None:
-        changes["variants"] = [v.strip() for v in args.variants.split(",") if v.strip()]
+        changes["robot.joints"] = name_list("--joints", args.joints, "joint")
     if args.robot is None:
         base = load_config(experiment("case_a.toml"))
     else:

@@ -13,6 +13,7 @@ from arm_clac.cases.case_a import (
     run_comparison,
     with_overrides,
 )
+from arm_clac.commands._experiment import name_list
 from arm_clac.config import check_choice, check_int_range, load_toml
 from arm_clac.errors import ConfigError
 from arm_clac.outputs import default_run_dir
@@ -64,20 +65,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
 
 
 def overrides(args: argparse.Namespace) -> dict[str, Any]:
-    """Dotted-path config overrides from the common flags."""
+    """Dotted-path config overrides from the common flags (one a command lacks: not given)."""
     changes: dict[str, Any] = {}
     if args.duration is not None:
         if not args.duration > 0:
             raise ConfigError(f"--duration must be > 0 seconds, got {args.duration}")
         changes["simulation.duration"] = args.duration
     if args.variants is not None:
-        names = [v.strip() for v in args.variants.split(",") if v.strip()]
-        if not names:
-            raise ConfigError("--variants must name at least one variant")
-        changes["variants"] = names
+        changes["variants"] = name_list("--variants", args.variants, "variant")
     if args.regressor is not None:
         changes["robot.regressor"] = args.regressor
-    if args.update is not None:
+    if getattr(args, "update", None) is not None:
         changes["adaptive_law.discretisation"] = args.update
     for name in scenario_names(args):
         changes[f"scenario.{name}"] = shipped_scenario(name)

@@ -1,41 +1,16 @@
 """``arm-clac case-b``: the paper's Case B (first-order system, runs B.I and B.II).
 
-Configuration: the shipped ``experiments/case_b.toml`` (or ``--config FILE``), then
-``--set KEY=VALUE`` overrides (dotted keys, TOML values: ``--set estimator.spectral.sigma_min=2``,
-``--set variant='"uniform"'`` or simply ``--set variant=uniform``), then ``--duration``.
-Everything is validated before the output folder is touched; a bad value is one line on
-stderr and exit status 2.
+Flags, configuration (``experiments/case_b.toml``, ``--set``, ``--duration``) and
+validation as for every ODE case (:mod:`arm_clac.commands._experiment`).
 """
 
 from __future__ import annotations
 
-import argparse
-from collections.abc import Mapping, Sequence
-from pathlib import Path
+from collections.abc import Mapping
 from typing import Any
 
 from arm_clac.cases.case_b import CaseBConfig, config_from_mapping, run_case_b
-from arm_clac.commands import _experiment
-
-
-def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Register ``case-b``."""
-    p = sub.add_parser(
-        "case-b",
-        help="run the paper's Case B (first-order system, B.I and B.II)",
-        description="Run the paper's Case B: B.I (sufficient) and B.II (partial excitation).",
-    )
-    _experiment.add_experiment_arguments(p, "case_b", 40.0, "estimator.spectral.sigma_min=2")
-    p.set_defaults(func=run)
-
-
-def resolve_config(
-    config_path: Path | None, assignments: Sequence[str] = (), duration: float | None = None
-) -> CaseBConfig:
-    """The validated config from a TOML file (default: the shipped one) and overrides."""
-    return _experiment.resolve_config(
-        "case_b", config_from_mapping, config_path, assignments, duration
-    )
+from arm_clac.commands._experiment import OdeCommand
 
 
 def _describe(name: str, r: Mapping[str, Any]) -> str:
@@ -47,11 +22,18 @@ def _describe(name: str, r: Mapping[str, Any]) -> str:
     )
 
 
-def run_config(config: CaseBConfig, args: argparse.Namespace) -> int:
-    """Run a validated config into ``--out`` (also used by ``arm-clac run``)."""
-    return _experiment.run_experiment("case_b", run_case_b, config, args, _describe)
+COMMAND = OdeCommand[CaseBConfig](
+    name="case_b",
+    help="run the paper's Case B (first-order system, B.I and B.II)",
+    description="Run the paper's Case B: B.I (sufficient) and B.II (partial excitation).",
+    default_duration=40.0,
+    set_example="estimator.spectral.sigma_min=2",
+    from_mapping=config_from_mapping,
+    runner=run_case_b,
+    describe=_describe,
+)
+"""The subcommand (also run by ``arm-clac run`` for an ``experiment = "case_b"`` file)."""
 
-
-def run(args: argparse.Namespace) -> int:
-    """Run Case B into ``--out``; print the summary table."""
-    return run_config(resolve_config(args.config, args.set, args.duration), args)
+add_parser = COMMAND.add_parser
+resolve_config = COMMAND.resolve_config
+run = COMMAND.run

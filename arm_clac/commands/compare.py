@@ -25,6 +25,7 @@ from arm_clac.cases.case_a import (
     load_config,
     with_overrides,
 )
+from arm_clac.commands._experiment import name_list
 from arm_clac.commands.case_a import add_common_arguments, execute, overrides
 from arm_clac.config import check_int_range
 from arm_clac.errors import ConfigError
@@ -81,10 +82,7 @@ def compare_overrides(args: argparse.Namespace) -> dict[str, Any]:
     if args.model is not None:
         changes["robot.model"] = str(args.model)
     if args.joints is not None:
-        names = [j.strip() for j in args.joints.split(",") if j.strip()]
-        if not names:
-            raise ConfigError("--joints must name at least one joint")
-        changes["robot.joints"] = names
+        changes["robot.joints"] = name_list("--joints", args.joints, "joint")
     if args.seed is not None:
         check_int_range("--seed", args.seed, 0)
         changes["reference.seed"] = args.seed

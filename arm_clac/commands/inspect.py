@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from arm_clac.commands._experiment import name_list
 from arm_clac.errors import ConfigError
 from arm_clac.outputs import jsonable
 from arm_clac.paths import resolve_model_path
@@ -116,11 +117,7 @@ def inspect_model(model: str, joints: Sequence[str] | None = None) -> dict[str, 
 
 def run(args: argparse.Namespace) -> int:
     """Print the report of ``args.model`` (text, or JSON with ``--json``); return 0."""
-    joints = None
-    if args.joints is not None:
-        joints = [j.strip() for j in args.joints.split(",") if j.strip()]
-        if not joints:
-            raise ConfigError("--joints must name at least one joint")
+    joints = None if args.joints is None else name_list("--joints", args.joints, "joint")
     report = inspect_model(args.model, joints)
     if args.json:
         print(json.dumps(jsonable(report), allow_nan=False))

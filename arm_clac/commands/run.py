@@ -20,8 +20,7 @@ ODE_EXPERIMENTS: dict[str, str] = {
     "case_b": "arm_clac.commands.case_b",
     "case_c": "arm_clac.commands.case_c",
 }
-"""``experiment`` name → command module with ``config_from_mapping(data)`` and
-``run_config(config, args)``."""
+"""``experiment`` name → command module whose ``COMMAND`` (an ``OdeCommand``) runs it."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -44,8 +43,8 @@ def run(args: argparse.Namespace) -> int:
     data = load_toml(args.file)
     name = data.get("experiment", "")
     if name in ODE_EXPERIMENTS:
-        command = importlib.import_module(ODE_EXPERIMENTS[name])
-        config = _experiment.in_file(args.file, command.config_from_mapping, data)
+        command = importlib.import_module(ODE_EXPERIMENTS[name]).COMMAND
+        config = _experiment.in_file(args.file, command.from_mapping, data)
         return int(command.run_config(config, args))
     if "robot" not in data:
         raise ConfigError(

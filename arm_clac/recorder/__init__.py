@@ -7,20 +7,11 @@ recording, :mod:`~arm_clac.recorder.blueprint` builds its viewer layout and
 """
 
 from arm_clac.recorder.blueprint import build_blueprint, entity_name, entity_names
-from arm_clac.recorder.reader import RecordedRun, RecordedSignal, has_blueprint, read_recording
-from arm_clac.recorder.writer import (
-    RESERVED_ENTITIES,
-    RUN_COLORS,
-    ArmGeometry,
-    write_recording,
-)
+from arm_clac.recorder.reader import has_blueprint, read_recording
+from arm_clac.recorder.writer import ArmGeometry, write_recording
 
 __all__ = [
-    "RESERVED_ENTITIES",
-    "RUN_COLORS",
     "ArmGeometry",
-    "RecordedRun",
-    "RecordedSignal",
     "build_blueprint",
     "entity_name",
     "entity_names",

@@ -8,10 +8,8 @@ Layout of a recording written by :func:`write_recording`::
     /{run}/events             TextLog, one row per Trace event, at the event's time
     /{run}/arm                LineStrips3D of the arm's joint/tool points (when given)
 
-``{run}`` is :func:`entity_name` of the run name (``"B.I"`` → ``"B_I"``): only letters,
-digits, ``_`` and ``-`` survive, so the name is a single entity-path part that needs no
-escaping anywhere (blueprint queries included). ``run_info`` keeps the original name,
-which :func:`read_recording` returns.
+``{run}`` is :func:`~arm_clac.recorder.blueprint.entity_name` of the run name (``"B.I"`` →
+``"B_I"``); ``run_info`` keeps the original name, which :func:`read_recording` returns.
 
 Two timelines index every sample: ``step`` (sequence, the integer control step, exact)
 and ``time`` (duration, ``step · round(dt·1e9)`` nanoseconds computed in integers, so

@@ -1,33 +1,11 @@
-"""One robot arm in two engines: the MuJoCo plant and the Pinocchio model, checked to agree."""
+"""One robot arm in two engines: the MuJoCo plant and the Pinocchio model, checked to agree.
 
-from arm_clac.robot.crosscheck import (
-    CHECK_ACCELERATION,
-    CHECK_SEED,
-    CHECK_VELOCITY,
-    DEFAULT_CHECK_STATES,
-    DEFAULT_TOLERANCE,
-    JOINT_TYPES,
-    MASS_MATRIX_STATES,
-    MASS_MATRIX_TOLERANCE,
-)
+:mod:`~arm_clac.robot.loading` reads a file into both engines (:func:`load_robot`),
+:mod:`~arm_clac.robot.model` holds the pair (:class:`RobotModel`) and
+:mod:`~arm_clac.robot.crosscheck` checks that they agree.
+"""
+
 from arm_clac.robot.loading import load_robot
-from arm_clac.robot.model import (
-    UNLIMITED_PRISMATIC_RANGE,
-    UNLIMITED_REVOLUTE_RANGE,
-    RobotModel,
-)
+from arm_clac.robot.model import RobotModel
 
-__all__ = [
-    "CHECK_ACCELERATION",
-    "CHECK_SEED",
-    "CHECK_VELOCITY",
-    "DEFAULT_CHECK_STATES",
-    "DEFAULT_TOLERANCE",
-    "JOINT_TYPES",
-    "MASS_MATRIX_STATES",
-    "MASS_MATRIX_TOLERANCE",
-    "UNLIMITED_PRISMATIC_RANGE",
-    "UNLIMITED_REVOLUTE_RANGE",
-    "RobotModel",
-    "load_robot",
-]
+__all__ = ["RobotModel", "load_robot"]

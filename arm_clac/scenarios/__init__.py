@@ -1,26 +1,14 @@
-"""Scenarios that test what forgetting is for: payload change, sensor noise, disturbances."""
+"""Scenarios that test what forgetting is for: payload change, sensor noise, disturbances.
+
+One module per scenario (:mod:`~arm_clac.scenarios.payload`, :mod:`~arm_clac.scenarios.noise`,
+:mod:`~arm_clac.scenarios.disturbance`); :mod:`~arm_clac.scenarios.plan` combines them.
+"""
 
 from __future__ import annotations
 
-from arm_clac.scenarios.disturbance import (
-    DisturbanceConfig,
-    SinusoidConfig,
-    TorqueDisturbance,
-    check_disturbance,
-    disturbance_summary,
-)
-from arm_clac.scenarios.noise import BLOCK_STEPS, NoiseConfig, SensorNoise, noise_summary
-from arm_clac.scenarios.payload import (
-    PAYLOAD_MODEL,
-    PAYLOAD_SITE,
-    PayloadConfig,
-    PlantSwitch,
-    compose_payload,
-    composed_theta,
-    end_body_name,
-    load_composed_robot,
-    payload_recovery,
-)
+from arm_clac.scenarios.disturbance import DisturbanceConfig, SinusoidConfig, TorqueDisturbance
+from arm_clac.scenarios.noise import BLOCK_STEPS, NoiseConfig, SensorNoise
+from arm_clac.scenarios.payload import PayloadConfig, PlantSwitch, compose_payload, payload_recovery
 from arm_clac.scenarios.plan import (
     PAYLOAD_SWITCH,
     ScenarioConfig,
@@ -31,8 +19,6 @@ from arm_clac.scenarios.plan import (
 
 __all__ = [
     "BLOCK_STEPS",
-    "PAYLOAD_MODEL",
-    "PAYLOAD_SITE",
     "PAYLOAD_SWITCH",
     "DisturbanceConfig",
     "NoiseConfig",
@@ -44,13 +30,7 @@ __all__ = [
     "SensorNoise",
     "SinusoidConfig",
     "TorqueDisturbance",
-    "check_disturbance",
     "compose_payload",
-    "composed_theta",
-    "disturbance_summary",
-    "end_body_name",
-    "load_composed_robot",
-    "noise_summary",
     "payload_recovery",
     "prepare_scenario",
 ]

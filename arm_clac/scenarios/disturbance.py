@@ -1,7 +1,6 @@
 """The disturbance scenario: an additive joint torque the controller does not know.
 
-**disturbance** (:class:`DisturbanceConfig`): an additive joint torque
-``d(t) = Σ_s A_s sin(2π f_s t + φ_s) + x(t)`` the controller does not know, with ``x`` a
+:class:`DisturbanceConfig`: ``d(t) = Σ_s A_s sin(2π f_s t + φ_s) + x(t)``, with ``x`` a
 band-limited (first-order Gauss–Markov) noise; applied as MuJoCo's ``qfrc_applied``, so
 ``ctrl`` stays the controller's τ.
 """
@@ -147,12 +146,3 @@ def disturbance_summary(trace: Trace) -> dict[str, Any]:
         "rms_disturbance": [float(x) for x in np.sqrt(np.mean(d**2, axis=0))],
         "max_abs_disturbance": [float(x) for x in np.max(np.abs(d), axis=0)],
     }
-
-
-__all__ = [
-    "DisturbanceConfig",
-    "SinusoidConfig",
-    "TorqueDisturbance",
-    "check_disturbance",
-    "disturbance_summary",
-]

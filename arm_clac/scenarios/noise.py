@@ -1,8 +1,7 @@
 """The sensor-noise scenario: white Gaussian noise on the measured joint state.
 
-**noise** (:class:`NoiseConfig`): white Gaussian noise of standard deviations σ_q, σ_q̇,
-σ_q̈ added to the measured ``q``, ``q̇`` (what the controller sees) and ``q̈`` (what the
-regression uses) — at the sensor, never to MuJoCo's state.
+:class:`NoiseConfig`: standard deviations σ_q, σ_q̇, σ_q̈ on the measured ``q``, ``q̇`` (what
+the controller sees) and ``q̈`` (what the regression uses) — never on MuJoCo's state.
 """
 
 from __future__ import annotations
@@ -91,6 +90,3 @@ def noise_summary(trace: Trace) -> dict[str, Any]:
     """Measured noise of a run: RMS of (measured − true) q per joint [rad]."""
     diff = trace["q_measured"] - trace["q"]
     return {"rms_measurement_error_q": [float(x) for x in np.sqrt(np.mean(diff**2, axis=0))]}
-
-
-__all__ = ["BLOCK_STEPS", "NoiseConfig", "SensorNoise", "noise_summary"]

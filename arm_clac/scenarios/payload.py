@@ -1,13 +1,12 @@
 """The payload scenario: the plant's end link gains a rigid payload during the run.
 
-**payload** (:class:`PayloadConfig`): at ``time`` the plant's end link gains a rigid
-payload (mass, offset, diagonal inertia). The composed plant is built with
-:mod:`dm_control.mjcf` from the robot's MJCF (:func:`compose_payload`; the asset file is
-only read), loaded into MuJoCo *and* Pinocchio by :func:`arm_clac.robot.load_robot`
-(which checks that they agree), and the true θ after the switch is the composed
-Pinocchio model's, mapped into the controller's parameterisation. The controller keeps
-the nominal model: only its estimate can follow. :func:`payload_recovery` computes the
-payload metrics from a trace.
+:class:`PayloadConfig`: at ``time``, a payload of a mass, offset and diagonal inertia. The
+composed plant is built with :mod:`dm_control.mjcf` from the robot's MJCF
+(:func:`compose_payload`; the asset file is only read), loaded into MuJoCo *and* Pinocchio
+by :func:`arm_clac.robot.load_robot` (which checks that they agree), and the true θ after
+the switch is the composed Pinocchio model's, mapped into the controller's
+parameterisation. The controller keeps the nominal model: only its estimate can follow.
+:func:`payload_recovery` computes the payload metrics from a trace.
 """
 
 from __future__ import annotations
@@ -296,16 +295,3 @@ def payload_recovery(
 def _rms_between(t: np.ndarray, e: np.ndarray, start: float, stop: float) -> float | None:
     sel = (t >= start - 1e-12) & (t < stop - 1e-12)
     return rms_norm(e[sel]) if np.any(sel) else None
-
-
-__all__ = [
-    "PAYLOAD_MODEL",
-    "PAYLOAD_SITE",
-    "PayloadConfig",
-    "PlantSwitch",
-    "compose_payload",
-    "composed_theta",
-    "end_body_name",
-    "load_composed_robot",
-    "payload_recovery",
-]

@@ -210,12 +210,3 @@ def prepare_scenario(
     before.flags.writeable = False
     after.flags.writeable = False
     return ScenarioPlan(config, n, float(dt), before, after, composed)
-
-
-__all__ = [
-    "PAYLOAD_SWITCH",
-    "ScenarioConfig",
-    "ScenarioHooks",
-    "ScenarioPlan",
-    "prepare_scenario",
-]

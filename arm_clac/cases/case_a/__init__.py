@@ -16,43 +16,21 @@ from __future__ import annotations
 
 from arm_clac.cases.case_a.config import (
     ArmExperimentConfig,
-    InitialConfig,
-    OutputConfig,
     RobotConfig,
     load_config,
     with_overrides,
 )
-from arm_clac.cases.case_a.outputs import (
-    RECORDING_VIEWS,
-    figure_panels,
-    run_comparison,
-    write_outputs,
-)
-from arm_clac.cases.case_a.run import (
-    Progress,
-    VariantResult,
-    default_jobs,
-    run_variant,
-    run_variants,
-)
-from arm_clac.cases.case_a.setup import ArmSetup, prepare
+from arm_clac.cases.case_a.outputs import run_comparison
+from arm_clac.cases.case_a.run import default_jobs, run_variant
+from arm_clac.cases.case_a.setup import prepare
 
 __all__ = [
-    "RECORDING_VIEWS",
     "ArmExperimentConfig",
-    "ArmSetup",
-    "InitialConfig",
-    "OutputConfig",
-    "Progress",
     "RobotConfig",
-    "VariantResult",
     "default_jobs",
-    "figure_panels",
     "load_config",
     "prepare",
     "run_comparison",
     "run_variant",
-    "run_variants",
     "with_overrides",
-    "write_outputs",
 ]

@@ -11,13 +11,13 @@ from typing import Any
 from arm_clac.cases.case_a.config import ArmExperimentConfig
 from arm_clac.cases.case_a.run import VariantResult, run_variants
 from arm_clac.cases.case_a.setup import ArmSetup, prepare
-from arm_clac.cases.presentation import scenario_figure_panels, scenario_views
 from arm_clac.config import dump_toml, to_mapping
 from arm_clac.errors import ConfigError
 from arm_clac.figures import Panel, plot_comparison, plot_run
 from arm_clac.metrics import format_table, write_metrics
 from arm_clac.outputs import check_output_dir, staged_output
 from arm_clac.recorder import ArmGeometry, write_recording
+from arm_clac.scenarios import ScenarioPlan
 from arm_clac.trace import Trace
 
 RECORDING_VIEWS: tuple[tuple[str, ...], ...] = (
@@ -43,6 +43,26 @@ def figure_panels(p: int) -> list[Panel]:
         Panel(("H_hat",), reference=("H",), title="Ĥ (solid) and H (dashed)"),
         Panel(("param_error",), title="‖θ̃‖ on the excited / unexcited subspace"),
     ]
+
+
+def scenario_views(plan: ScenarioPlan) -> tuple[tuple[str, ...], ...]:
+    """The recording views a scenario adds: measured vs true q, the disturbance."""
+    views: list[tuple[str, ...]] = []
+    if plan.config.noise is not None:
+        views.append(("q_measured", "q"))
+    if plan.config.disturbance is not None:
+        views.append(("disturbance",))
+    return tuple(views)
+
+
+def scenario_figure_panels(plan: ScenarioPlan) -> list[Panel]:
+    """The panels a scenario adds to each run's figure: the disturbance torque.
+
+    (Here, not in :mod:`arm_clac.scenarios`: the scenarios hold no viewer or figure layout.)
+    """
+    if plan.config.disturbance is None:
+        return []
+    return [Panel(("disturbance",), title="disturbance torque d")]
 
 
 def write_outputs(

@@ -10,15 +10,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from arm_clac.cases import check_ode_settings
-from arm_clac.config import (
-    check_finite,
-    check_positive,
-    from_mapping,
-)
+from arm_clac.cases import check_ode_settings, check_vector
+from arm_clac.config import check_finite, check_positive, from_mapping
 from arm_clac.errors import ConfigError
 from arm_clac.laws import AdaptiveLawConfig
-from arm_clac.variants import EstimatorConfig, check_variant
+from arm_clac.variants import EstimatorConfig
 
 N_STATES = 3
 N_PARAMS = 3
@@ -64,16 +60,10 @@ class CaseBConfig:
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
 
     def __post_init__(self) -> None:
-        check_ode_settings(
-            self.experiment, "case_b", self.duration, self.dt, self.plant_substeps, self.variant
-        )
+        check_ode_settings(self, "case_b")
         check_positive("k_e", self.k_e)
         for name in ("theta", "theta_hat0"):
-            vec = getattr(self, name)
-            if len(vec) != N_PARAMS:
-                raise ConfigError(f"{name} must have {N_PARAMS} entries, got {len(vec)}")
-            for i, v in enumerate(vec):
-                check_finite(f"{name}[{i}]", v)
+            check_vector(name, getattr(self, name), N_PARAMS, check_finite)
         if not self.run_names:
             raise ConfigError("run_names must name at least one run")
         if len(set(self.run_names)) != len(self.run_names) or not all(self.run_names):
@@ -88,13 +78,6 @@ class CaseBConfig:
                 raise ConfigError(f"initial_states[{r}] must have {N_STATES} entries")
             for i, v in enumerate(x0):
                 check_finite(f"initial_states[{r}][{i}]", v)
-        check_positive("divergence_bound", self.divergence_bound)
-        if not isinstance(self.adaptive_law, AdaptiveLawConfig):
-            raise ConfigError("adaptive_law must be an AdaptiveLawConfig")
-        if not isinstance(self.estimator, EstimatorConfig):
-            raise ConfigError("estimator must be an EstimatorConfig")
-        # Variant-specific limits that depend on dt (e.g. uniform: β·dt < 1).
-        check_variant(self.variant, self.estimator, self.dt)
 
     @property
     def n_steps(self) -> int:

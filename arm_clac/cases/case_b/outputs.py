@@ -37,19 +37,12 @@ def figure_name(run_name: str) -> str:
 
 
 def run_case_b(config: CaseBConfig, out_dir: Path) -> dict[str, Any]:
-    """Run Case B and write its outputs into the existing folder ``out_dir``.
+    """Run Case B and write its outputs into ``out_dir``; return the ``metrics.json`` object.
 
-    Writes ``metrics.json`` (common schema, experiment ``"case_b"``), ``case_b.rrd`` (every
-    run), one PNG per run (the paper's Figs. 10–11 layout) and ``config.toml`` (the
-    resolved config).
-
-    Args:
-        config: The validated settings.
-        out_dir: Existing, writable folder (e.g. the staging folder of
-            :func:`arm_clac.outputs.staged_output`).
-
-    Returns:
-        The object written to ``metrics.json``.
+    ``out_dir`` is an existing, writable folder (e.g. the staging folder of
+    :func:`arm_clac.outputs.staged_output`). Writes ``metrics.json`` (common schema,
+    experiment ``"case_b"``), ``case_b.rrd`` (every run), one PNG per run (the paper's
+    Figs. 10–11 layout) and ``config.toml`` (the resolved config).
     """
     runs = simulate_case_b(config)
     return cases.write_ode_outputs(

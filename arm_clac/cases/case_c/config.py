@@ -10,7 +10,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from arm_clac.cases import check_ode_settings
+from arm_clac.cases import check_ode_settings, check_vector
 from arm_clac.cases.dsc import COUPLINGS, DscCoupling
 from arm_clac.cases.rbf import N_STATES, RbfInput
 from arm_clac.config import (
@@ -22,7 +22,7 @@ from arm_clac.config import (
 )
 from arm_clac.errors import ConfigError
 from arm_clac.laws import AdaptiveLawConfig
-from arm_clac.variants import EstimatorConfig, check_variant
+from arm_clac.variants import EstimatorConfig
 
 
 def _default_law() -> AdaptiveLawConfig:
@@ -83,10 +83,8 @@ class CaseCConfig:
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
 
     def __post_init__(self) -> None:
-        check_ode_settings(
-            self.experiment, "case_c", self.duration, self.dt, self.plant_substeps, self.variant
-        )
-        _check_vector("gains", self.gains, N_STATES, check_positive)
+        check_ode_settings(self, "case_c")
+        check_vector("gains", self.gains, N_STATES, check_positive)
         check_positive("filter_gain", self.filter_gain)
         check_positive("sigma_modification", self.sigma_modification)
         if self.dsc_coupling not in COUPLINGS:
@@ -105,24 +103,17 @@ class CaseCConfig:
         if any(b <= a for a, b in zip(self.rbf_centres, self.rbf_centres[1:], strict=False)):
             raise ConfigError(f"rbf_centres must be strictly increasing, got {self.rbf_centres}")
         check_positive("rbf_width", self.rbf_width)
-        _check_vector("initial_state", self.initial_state, N_STATES, check_finite)
-        _check_vector("theta_hat0", self.theta_hat0, self.n_params, check_finite)
-        _check_vector(
+        check_vector("initial_state", self.initial_state, N_STATES, check_finite)
+        check_vector("theta_hat0", self.theta_hat0, self.n_params, check_finite)
+        check_vector(
             "disturbance_amplitudes", self.disturbance_amplitudes, N_STATES, check_nonnegative
         )
-        _check_vector("ideal_weight_interval", self.ideal_weight_interval, 2, check_finite)
+        check_vector("ideal_weight_interval", self.ideal_weight_interval, 2, check_finite)
         lo, hi = self.ideal_weight_interval
         if not lo < hi:
             raise ConfigError(f"ideal_weight_interval must have lo < hi, got [{lo}, {hi}]")
         high = 100_000 if self.rbf_input == "own_state" else 121
         check_int_range("ideal_weight_grid", self.ideal_weight_grid, 2, high)
-        check_positive("divergence_bound", self.divergence_bound)
-        if not isinstance(self.adaptive_law, AdaptiveLawConfig):
-            raise ConfigError("adaptive_law must be an AdaptiveLawConfig")
-        if not isinstance(self.estimator, EstimatorConfig):
-            raise ConfigError("estimator must be an EstimatorConfig")
-        # Variant-specific limits that depend on dt (e.g. uniform: β·dt < 1).
-        check_variant(self.variant, self.estimator, self.dt)
 
     @property
     def n_centres(self) -> int:
@@ -138,13 +129,6 @@ class CaseCConfig:
     def n_steps(self) -> int:
         """Number of control periods per run: ``round(duration / dt)``."""
         return max(1, round(self.duration / self.dt))
-
-
-def _check_vector(name: str, vec: tuple[float, ...], size: int, check: Any) -> None:
-    if len(vec) != size:
-        raise ConfigError(f"{name} must have {size} entries, got {len(vec)}")
-    for i, v in enumerate(vec):
-        check(f"{name}[{i}]", v)
 
 
 def config_from_mapping(data: Mapping[str, Any], where: str = "") -> CaseCConfig:

@@ -41,20 +41,14 @@ COMPARISON_FIGURES: tuple[str, ...] = ("case_c_tracking.png", "case_c_psi_error.
 
 
 def run_case_c(config: CaseCConfig, out_dir: Path) -> dict[str, Any]:
-    """Run Case C and write its outputs into the existing folder ``out_dir``.
+    """Run Case C and write its outputs into ``out_dir``; return the ``metrics.json`` object.
 
-    Writes ``metrics.json`` (common schema, experiment ``"case_c"``, runs ``C.I`` and
-    ``C.II``, plus ``psi_estimation_rms`` per subsystem), ``case_c.rrd`` (x, z, u, ψ̂_j and
-    ψ_j, θ̂, eigenvalues of W), one PNG per run (the paper's Figs. 12–13 layout), the two
-    overlays :data:`COMPARISON_FIGURES` and ``config.toml`` (the resolved config).
-
-    Args:
-        config: The validated settings.
-        out_dir: Existing, writable folder (e.g. the staging folder of
-            :func:`arm_clac.outputs.staged_output`).
-
-    Returns:
-        The object written to ``metrics.json``.
+    ``out_dir`` is an existing, writable folder (e.g. the staging folder of
+    :func:`arm_clac.outputs.staged_output`). Writes ``metrics.json`` (common schema,
+    experiment ``"case_c"``, runs ``C.I`` and ``C.II``, plus ``psi_estimation_rms`` per
+    subsystem), ``case_c.rrd`` (x, z, u, ψ̂_j and ψ_j, θ̂, eigenvalues of W), one PNG per
+    run (the paper's Figs. 12–13 layout), the two overlays :data:`COMPARISON_FIGURES` and
+    ``config.toml`` (the resolved config).
     """
     from arm_clac.figures import plot_comparison
 

@@ -1,4 +1,34 @@
-"""Case C's simulation: the plant, the recorded signals and the closed-loop runs (no I/O)."""
+"""Case C's simulation: the plant, the recorded signals and the closed-loop runs (no I/O).
+
+Plant (paper eq. simu_model), ``x ∈ R³``, scalar ``u``::
+
+    ẋ1 = x2 + ψ1(x1) + d1(t),   ψ1 = 0.1 x1² + 0.5 sin x1,   d1 = 0.05 sin 2t,
+    ẋ2 = x3 + ψ2(x2) + d2(t),   ψ2 = 0.1 x2² + 0.5 cos x2,   d2 = 0.05 cos 3t,
+    ẋ3 = u  + ψ3(x3) + d3(t),   ψ3 = 0.1 x3² + 0.5 sin x3,   d3 = 0.05 sin 4t,
+
+``f_j = 0``, reference ``x_r = sin t``, ``x(0) = [0.1, 0.9, 0.1]``, ``θ̂(0) = 0``. The RBF
+network ``ψ_j ≈ φ_jᵀ θ_j*``, its compact form ``Φ = blockdiag(φ1, φ2, φ3)`` and the ideal
+weights θ* of the metrics are in :mod:`arm_clac.cases.rbf`; the dynamic surface control
+(Table III) and the sign check of its ``dsc_coupling`` are in :mod:`arm_clac.cases.dsc`.
+
+Weight updates: C.I ``θ̂' = γ Φ z − σ θ̂`` (σ-modification), C.II ``θ̂' = γ Φ z + γ k_θ
+(Z − W θ̂) − μ W⊥ θ̂`` with the registered ``spectral`` LRE (eqs. Zh, Wh) fed by Remark 1's
+increment (no ẋ)::
+
+    ΔZ = Φ(x_k) [(x_{k+1} − x_k) − F(x_k, u_k) dt],    ΔW = dt Φ(x_k) Φ(x_k)ᵀ.
+
+Sampled-data implementation, period ``dt`` (1 ms): at ``t_k`` the controller reads
+``x_k``, computes ``z, α, u_k`` (u held over the period) and updates θ̂ (forward Euler for
+C.I; the shared :class:`~arm_clac.laws.CompositeAdaptiveLaw` for C.II) and ᾱ
+(exact zero-order hold of ``ᾱ̇ = ι((α + c z/ι) − ᾱ)``, the shared
+:class:`~arm_clac.filters.LowPassFilter`); the plant is integrated to ``t_{k+1}`` by
+``plant_substeps`` RK4 steps with ``u_k`` held (``d_j(t)`` evaluated inside RK4); then the
+LRE takes the increment above. The left-rectangle ``x_{j+1,k} dt`` of ``∫x_{j+1}`` biases
+ΔZ by ``≈ dt²/2·ẋ_{j+1}`` per step, small next to the disturbances (0.05).
+
+C.I runs the same LRE as a passive monitor (it does not enter the C.I update), so both
+runs report W's eigenvalues and the excited/unexcited split with one definition.
+"""
 
 from __future__ import annotations
 
@@ -33,20 +63,14 @@ RUNS: dict[str, str] = {"C.I": "sigma-modification", "C.II": "composite"}
 
 
 def _rate(
-    x1: float, x2: float, x3: float, u: float, t: float, amp: tuple[float, float, float]
+    x1: float, x2: float, x3: float, t: float, u: float, amp: tuple[float, float, float]
 ) -> tuple[float, float, float]:
+    """ẋ in the argument order of :func:`arm_clac.ode.rk4`."""
     return (
         x2 + 0.1 * x1 * x1 + 0.5 * math.sin(x1) + amp[0] * math.sin(2.0 * t),
         x3 + 0.1 * x2 * x2 + 0.5 * math.cos(x2) + amp[1] * math.cos(3.0 * t),
         u + 0.1 * x3 * x3 + 0.5 * math.sin(x3) + amp[2] * math.sin(4.0 * t),
     )
-
-
-def _rate_at(
-    x1: float, x2: float, x3: float, t: float, u: float, amp: tuple[float, float, float]
-) -> tuple[float, float, float]:
-    """:func:`_rate` in the argument order of :func:`arm_clac.ode.rk4`."""
-    return _rate(x1, x2, x3, u, t, amp)
 
 
 def plant_rate(
@@ -63,7 +87,7 @@ def plant_rate(
     Returns:
         (3,) state derivative.
     """
-    return np.array(_rate(float(x[0]), float(x[1]), float(x[2]), float(u), t, amplitudes))
+    return np.array(_rate(float(x[0]), float(x[1]), float(x[2]), t, float(u), amplitudes))
 
 
 # -- simulation -----------------------------------------------------------------------------
@@ -220,7 +244,7 @@ def simulate_run(config: CaseCConfig, name: str, ideal: IdealWeights | None = No
         for j in range(n - 1):  # ᾱ̇ = ι((α + c z/ι) − ᾱ), exact ZOH
             target[j] = sc.alpha[j] + c_filter * sc.z[j] / iota
         alpha_filter.update(target)
-        x_next = rk4(_rate_at, x, t, h, n_sub, u, amp)
+        x_next = rk4(_rate, x, t, h, n_sub, u, amp)
         size = max(
             abs(x_next[0]),
             abs(x_next[1]),
