@@ -26,6 +26,12 @@ from arm_clac.errors import ConfigError
 T = TypeVar("T")
 
 
+def check_settings(component: str, settings: Any, cls: type) -> None:
+    """Require ``settings`` to be an instance of ``cls`` (a component's settings dataclass)."""
+    if not isinstance(settings, cls):
+        raise ConfigError(f"the {component} takes a {cls.__name__}, got {type(settings).__name__}")
+
+
 def check_positive(name: str, value: float) -> None:
     """Require a finite ``value > 0``."""
     if not _is_number(value) or not math.isfinite(value) or value <= 0:

@@ -111,11 +111,6 @@ def controller_views(state: np.ndarray, params: np.ndarray) -> tuple[np.ndarray,
     )  # fmt: skip
 
 
-def state_size(n: int, p: int) -> int:
-    """Length of the controller's state vector."""
-    return len(VECTORS) * n + 3 * n * p + 3 * n + 1
-
-
 @kernel
 def errors(
     state: np.ndarray,
@@ -228,18 +223,13 @@ class CompositeLearningController:
         k_q = np.broadcast_to(np.asarray(config.k_q, dtype=float), (n,))
         decay = float(np.exp(-config.a * self.dt))
         self.params = np.array([n, p, config.k_f, self.dt, sign * law.gamma, decay, *k_q])
-        self.state = np.zeros(state_size(n, p))
+        self.state = np.zeros(len(VECTORS) * n + 3 * n * p + 3 * n + 1)  # controller_views
         views = controller_views(self.state, self.params)
         self.q, self.qd, self.q_r, self.qd_r, self.qdd_r = views[:5]
         self.e, self.ed, self.ef, self.v, self.vd, self.w1, self.w2 = views[5:12]
         self.tau, self.Y, self.phi_f, self.tau_f = views[12], views[13], views[15], views[16]
         self.Y_full = views[14].T  # (n, p) view of the transposed storage
         self.tau_applied, self.qdd, self._growth = views[17], views[18], views[19]
-
-    @property
-    def tracking_gain(self) -> float:
-        """The factor of ``Yᵀ e_f`` in θ̂': −γ (``stable``) or +γ (``printed``)."""
-        return float(self.params[4])
 
     @property
     def theta_hat(self) -> np.ndarray:

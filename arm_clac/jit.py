@@ -23,6 +23,7 @@ debug one with ``pdb``).
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import importlib.util
@@ -68,18 +69,15 @@ def cache_dir() -> Path:
     ``$ARM_CLAC_CACHE_DIR``, else ``$XDG_CACHE_HOME/arm_clac`` (default ``~/.cache``), else
     a folder in the system's temporary directory when that one is not writable.
     """
-    explicit = os.environ.get("ARM_CLAC_CACHE_DIR")
-    root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "arm_clac"
-    for folder in ([Path(explicit)] if explicit else []) + [root]:
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError:
-            continue
-        if os.access(folder, os.W_OK):
-            return folder
-    fallback = Path(tempfile.gettempdir()) / f"arm_clac-{os.getuid()}"
-    fallback.mkdir(parents=True, exist_ok=True)
-    return fallback
+    home = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "arm_clac"
+    temporary = Path(tempfile.gettempdir()) / "arm_clac"
+    for folder in (os.environ.get("ARM_CLAC_CACHE_DIR"), home, temporary):
+        if folder:
+            with contextlib.suppress(OSError):
+                Path(folder).mkdir(parents=True, exist_ok=True)
+            if os.access(folder, os.W_OK):
+                return Path(folder)
+    raise OSError("no writable folder for arm_clac's compiled kernels")
 
 
 @functools.cache
@@ -168,8 +166,8 @@ def bind(fn: Callable[..., Any], *args: Any) -> Callable[..., Any]:
     Calling a compiled function first matches the types of its arguments against its
     compiled signatures, ~0.1 µs per argument; a loop whose every call passes arguments of
     the same types (the same arrays, or fresh arrays of the same dtype, dimension and
-    layout) may call the entry point of that signature directly. ``fn`` is compiled for
-    ``args`` first if needed (``args`` are not modified: call it on copies).
+    layout) may call the entry point of that signature directly. ``fn`` is compiled (or
+    loaded from the cache) for the types of ``args`` if needed; it is not called.
     """
     if not is_compiled(fn):
         return fn

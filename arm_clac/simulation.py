@@ -1,19 +1,19 @@
 """The simulation loop: it owns time, steps the MuJoCo plant and samples the controller.
 
-Each control period ``dt`` (default 1 ms)::
+Each control period ``dt`` (default 1 ms), three compiled calls (:mod:`arm_clac.period`)::
 
-    read q_k, q̇_k  →  τ_k = controller.command(t_k, q_k, q̇_k)  →  record sample k
+    read q_k, q̇_k, q_r(t_k)  →  errors  →  Pinocchio terms  →  command: τ_k, record sample k
     →  hold τ_k for ``substeps`` MuJoCo steps of ``dt / substeps``  →  q̈_k measured
-    →  controller.learn(q_k, q̇_k, q̈_k, τ_applied)  →  divergence check  →  k + 1
+    →  Pinocchio term  →  learn: law, filters, memory with the sample of t_k, checks  →  k + 1
 
 The measured acceleration ``q̈_k`` is MuJoCo's forward-dynamics acceleration at
 ``(q_k, q̇_k, τ_k)`` — what the plant integrates from — and the regression is fed the
 torque the actuators applied (``qfrc_actuator``: τ_k, or its clamped value where an effort
 limit cut it), so ``τ_applied = Y(q_k, q̇_k, q̇_k, q̈_k) θ`` holds to the cross-engine
-agreement (≈1e-13 N·m). With
-one substep and the ``Euler``/``implicit``/``implicitfast`` integrators it is read after
-``mj_step`` for free; with ``RK4`` or several substeps (where ``mj_step`` leaves a later
-stage's acceleration in ``qacc``) one ``mj_forward`` per period computes it first.
+agreement (≈1e-13 N·m). With one substep and the ``Euler``/``implicit``/``implicitfast``
+integrators it is read after ``mj_step``; with ``RK4`` or several substeps (where
+``mj_step`` leaves a later stage's acceleration in ``qacc``) one ``mj_forward`` per period
+computes it first. The reference is evaluated :data:`REFERENCE_CHUNK` periods at a time.
 
 Scenarios (:mod:`arm_clac.scenarios`, via ``scenario=``) hook into this loop and nowhere
 else: a plant switch replaces MuJoCo's model and data at the start of step ``k_s`` (state,
@@ -21,17 +21,12 @@ controls and warm start copied; the true θ switches with it); sensor noise is a
 the ``q, q̇`` the controller sees and to the measured ``q̈`` (the recorded ``q`` and ``e``
 stay the plant's, the measured ``q`` is recorded as ``q_measured``); a disturbance torque
 ``d_k`` is held over the period as ``qfrc_applied`` (``ctrl`` stays the controller's τ;
-``d_k`` is recorded as ``disturbance``). Without a scenario the loop's arithmetic is the
-plain loop's, bit for bit.
+``d_k`` is recorded as ``disturbance``).
 
 A divergence — a non-finite state, torque or estimate, a MuJoCo instability warning, or a
 value beyond the bounds of :class:`DivergenceConfig` — stops the run cleanly: everything up
 to the last good sample stays recorded, with the time and the reason. It is a result, not
 an exception.
-
-The controller's arithmetic of a period is three compiled calls (:mod:`arm_clac.period`);
-what stays in Python here is the plant, the Pinocchio calls and the scenario hooks. The
-reference is evaluated :data:`REFERENCE_CHUNK` periods at a time.
 """
 
 from __future__ import annotations
@@ -48,14 +43,7 @@ from arm_clac import period as P
 from arm_clac.config import check_positive
 from arm_clac.controller import CompositeLearningController, errors
 from arm_clac.jit import bind
-from arm_clac.plant import (
-    BAD_WARNINGS,
-    INTEGRATORS,
-    SimulationConfig,
-    copy_model,
-    start_plant,
-    switched_plant,
-)
+from arm_clac.plant import BAD_WARNINGS, SimulationConfig, start_plant, switched_plant
 from arm_clac.scenarios import ScenarioHooks
 from arm_clac.trace import SignalSpec, Trace, TraceBuffer
 
@@ -240,29 +228,19 @@ def run_closed_loop(
 
     qpos, qvel, qacc, qfrc, warn, xanchor, tool, tool_row = plant_arrays(d, site, tool_body)
     # Compile (or load) the kernels before the clock starts, and bind the loop's calls to
-    # their entry points for these argument types (jit.bind): one period on copies. (On the
-    # Python path the components' own methods run, on their own state: no dry period.)
-    dry_ctrl, dry_theta, dry_lre = ctrl.copy(), theta.copy(), lre.copy()
-    dry_errors = (dry_ctrl, ctrl_params, chunk, 0, qpos, qvel, qidx, vidx, True)
-    errors_call = bind(errors, *dry_errors)
-    errors_call(*dry_errors)
+    # their entry points for these argument types (jit.bind; nothing is run).
+    errors_call = bind(errors, ctrl, ctrl_params, chunk, 0, qpos, qvel, qidx, vidx, True)
     command, learn = period.command, period.learn
     if period.loop == "compiled":
-        dry_terms = command_terms(q, vd, w1, w2)
-        dry_command = (
-            dry_ctrl, ctrl_params, consts, dry_terms, dry_theta, theta_now, dry_lre, lre_params,
-            block.copy()[:1], 0, not read, squares, points[:1].copy(), xanchor, anchors, tool,
-            tool_row,
+        terms = command_terms(q, vd, w1, w2)
+        command = bind(
+            command, ctrl, ctrl_params, consts, terms, theta, theta_now, lre, lre_params, block,
+            0, not read, squares, points, xanchor, anchors, tool, tool_row,
         )  # fmt: skip
-        command = bind(command, *dry_command)
-        command(*dry_command)
-        dry_learn = (
-            dry_ctrl, ctrl_params, consts, learn_terms(q, qd, qdd, dry_terms), dry_theta,
-            law_params, dry_lre, lre_params, qvel, qacc, qfrc, vidx, True, warn, BAD_WARNINGS,
-            squares,
+        learn = bind(
+            learn, ctrl, ctrl_params, consts, learn_terms(q, qd, qdd, terms), theta,
+            law_params, lre, lre_params, qvel, qacc, qfrc, vidx, True, warn, BAD_WARNINGS, squares,
         )  # fmt: skip
-        learn = bind(learn, *dry_learn)
-        learn(*dry_learn)
     start = time.perf_counter()
     k = 0
     for k in range(n_steps + 1):
@@ -332,18 +310,3 @@ def run_closed_loop(
     return ClosedLoopResult(
         trace, points[:n_samples].copy(), divergence, wall, period.loop, period.reason
     )
-
-
-__all__ = [
-    "INTEGRATORS",
-    "ClosedLoopResult",
-    "Divergence",
-    "DivergenceConfig",
-    "SimulationConfig",
-    "allocate_records",
-    "arm_signal_specs",
-    "copy_model",
-    "run_closed_loop",
-    "start_plant",
-    "switched_plant",
-]

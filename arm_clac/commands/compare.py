@@ -29,8 +29,8 @@ from arm_clac.commands._experiment import name_list
 from arm_clac.commands.case_a import add_common_arguments, execute, overrides
 from arm_clac.config import check_int_range
 from arm_clac.errors import ConfigError
+from arm_clac.plant import SimulationConfig
 from arm_clac.reference import ReferenceConfig
-from arm_clac.simulation import SimulationConfig
 from arm_clac.tuning import TuningConfig
 
 DEFAULT_DURATION = 20.0

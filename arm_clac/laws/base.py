@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from arm_clac.config import check_choice, check_int_range, check_positive
+from arm_clac.config import check_choice, check_int_range, check_positive, check_settings
 from arm_clac.errors import ConfigError
 from arm_clac.memory import Memory
 
@@ -65,11 +65,7 @@ class Law:
         check_int_range("n_params", n_params, 1)
         check_positive("dt", dt)
         self.config = config if config is not None else self.Config()
-        if not isinstance(self.config, self.Config):
-            raise ConfigError(
-                f"the {self.name} law takes a {self.Config.__name__}, "
-                f"got {type(self.config).__name__}"
-            )
+        check_settings(f"{self.name} law", self.config, self.Config)
         self.dt = float(dt)
         self.theta_hat = np.zeros(n_params)
         if theta_hat0 is not None:

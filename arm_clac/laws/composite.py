@@ -130,8 +130,3 @@ class CompositeAdaptiveLaw(Law):
         cfg = self.config
         semi = 1.0 if cfg.discretisation == "semi-implicit" else 0.0
         return (cfg.gamma * cfg.k_theta, cfg.mu, semi, cfg.noise_floor)
-
-    @property
-    def composite_gain(self) -> float:
-        """γ k_θ, the factor of the composite term ``Z − W θ̂``."""
-        return float(self.params[2])

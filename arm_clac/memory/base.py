@@ -38,7 +38,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from arm_clac.config import check_choice, check_int_range, check_positive
+from arm_clac.config import check_choice, check_int_range, check_positive, check_settings
 from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel, views
 from arm_clac.linalg import matvec
@@ -168,6 +168,12 @@ class Memory:
         step_kernel: ``step(state, params, phi, dz)``, the kernel of one period.
         state: The state vector (see the module docstring).
         params: The parameter vector ``[p, dt, ε, *own_params()]``.
+        W: (p, p) read-only view of the excitation matrix W (symmetric PSD).
+        Z: (p,) read-only view of the LRE vector Z (``Z = W θ`` for exact data).
+        eigenvalues: (p,) read-only view of W's eigenvalues, ascending (0 at first).
+        eigenvectors: (p, p) read-only view of W's orthonormal eigenvectors (column k
+            for λ_k).
+        unexcited_mask: (p,) read-only view: 1.0 where ``λ < ε`` (unexcited), else 0.0.
     """
 
     name: ClassVar[str]
@@ -181,11 +187,7 @@ class Memory:
         check_positive("dt", dt)
         check_positive("estimator.rank_threshold", rank_threshold)
         self.config = config if config is not None else self.Config()
-        if not isinstance(self.config, self.Config):
-            raise ConfigError(
-                f"the {self.name} memory takes a {self.Config.__name__}, "
-                f"got {type(self.config).__name__}"
-            )
+        check_settings(f"{self.name} memory", self.config, self.Config)
         self.n_params = n_params
         self.dt = float(dt)
         self.rank_threshold = float(rank_threshold)
@@ -199,12 +201,24 @@ class Memory:
         self._v[:, :] = np.eye(n_params)
         self._mask[:] = 1.0
         self.reset_extra(extra(self.state, self.params))
+        self.W, self.Z, self.eigenvalues, self.eigenvectors, self.unexcited_mask = (
+            _read_only(a) for a in (self._w, self._z, self._lam, self._v, self._mask)
+        )
 
     # -- what a memory defines ------------------------------------------------------------
 
     @classmethod
     def check(cls, config: Any, dt: float, rank_threshold: float) -> None:
         """Refuse settings this memory cannot use with ``dt`` and ε (raise ConfigError)."""
+
+    @staticmethod
+    def check_rank_kept(rank_threshold: float, floor: float, key: str, what: str) -> None:
+        """Refuse ``ε ≥ floor``: ``what`` (forgetting, attenuation) could lower the rank."""
+        if rank_threshold >= floor:
+            raise ConfigError(
+                f"estimator.rank_threshold must be < estimator.{key} (= {floor!r}) so that "
+                f"{what} never lowers the rank, got {rank_threshold!r}"
+            )
 
     def own_params(self) -> tuple[float, ...]:
         """The memory's own entries of the parameter vector (after ``p, dt, ε``)."""
@@ -219,31 +233,6 @@ class Memory:
         """Initial values of the memory's own state entries (default 0)."""
 
     # -- state ----------------------------------------------------------------------------
-
-    @property
-    def W(self) -> np.ndarray:
-        """(p, p) read-only view of the excitation matrix W (symmetric PSD)."""
-        return _read_only(self._w)
-
-    @property
-    def Z(self) -> np.ndarray:
-        """(p,) read-only view of the LRE vector Z (``Z = W θ`` for exact data)."""
-        return _read_only(self._z)
-
-    @property
-    def eigenvalues(self) -> np.ndarray:
-        """(p,) read-only view of W's eigenvalues, ascending (0 before the first step)."""
-        return _read_only(self._lam)
-
-    @property
-    def eigenvectors(self) -> np.ndarray:
-        """(p, p) read-only view of W's orthonormal eigenvectors (column k for λ_k)."""
-        return _read_only(self._v)
-
-    @property
-    def unexcited_mask(self) -> np.ndarray:
-        """(p,) 1.0 where ``λ < ε`` (unexcited direction), else 0.0."""
-        return _read_only(self._mask)
 
     @property
     def rank(self) -> int:

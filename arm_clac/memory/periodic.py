@@ -19,7 +19,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from arm_clac.config import check_positive
-from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
 from arm_clac.memory.base import (
     BASE_PARAMS,
@@ -92,12 +91,7 @@ class PeriodicAttenuation(Memory):
     @classmethod
     def check(cls, config: PeriodicConfig, dt: float, rank_threshold: float) -> None:
         """Refuse ``ε ≥ η`` (attenuation could then lower the rank)."""
-        if rank_threshold >= config.eta:
-            raise ConfigError(
-                f"estimator.rank_threshold must be < estimator.periodic.eta "
-                f"(= {config.eta!r}) so that attenuation never lowers the rank, "
-                f"got {rank_threshold!r}"
-            )
+        cls.check_rank_kept(rank_threshold, config.eta, "periodic.eta", "attenuation")
 
     def own_params(self) -> tuple[float, ...]:
         """``η, Δt``."""

@@ -162,12 +162,7 @@ class SpectralForgetting(Memory):
     @classmethod
     def check(cls, config: SpectralConfig, dt: float, rank_threshold: float) -> None:
         """Refuse ``ε ≥ σ_min`` (forgetting could then lower the rank)."""
-        if rank_threshold >= config.sigma_min:
-            raise ConfigError(
-                f"estimator.rank_threshold must be < estimator.spectral.sigma_min "
-                f"(= {config.sigma_min!r}) so that forgetting never lowers the rank, "
-                f"got {rank_threshold!r}"
-            )
+        cls.check_rank_kept(rank_threshold, config.sigma_min, "spectral.sigma_min", "forgetting")
 
     def own_params(self) -> tuple[float, ...]:
         """``σ_min, σ_max``."""

@@ -7,12 +7,10 @@ from pathlib import Path
 import numpy as np
 
 from arm_clac.errors import ModelError
+from arm_clac.regressor.base import IDENTIFICATION_SEED
 
 RANK_TOLERANCE = 1e-9
 """A scaled pivot ``|R_kk| ≤ RANK_TOLERANCE · |R_00|`` counts as dependent."""
-
-IDENTIFICATION_SEED = 1
-"""Seed of the random θ of the reconstruction check."""
 
 
 def identify_base(

@@ -10,9 +10,10 @@ from arm_clac.config import from_mapping, load_toml, to_mapping
 from arm_clac.controller import ControllerConfig
 from arm_clac.errors import ConfigError
 from arm_clac.laws import AdaptiveLawConfig
+from arm_clac.plant import SimulationConfig
 from arm_clac.reference import ReferenceConfig
 from arm_clac.scenarios import ScenarioConfig
-from arm_clac.simulation import DivergenceConfig, SimulationConfig
+from arm_clac.simulation import DivergenceConfig
 from arm_clac.tuning import TuningConfig
 from arm_clac.variants import EstimatorConfig, check_variant
 
