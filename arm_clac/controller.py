@@ -232,11 +232,6 @@ class CompositeLearningController:
         self.tau_applied, self.qdd, self._growth = views[17], views[18], views[19]
 
     @property
-    def theta_hat(self) -> np.ndarray:
-        """(p,) the current estimate θ̂ (the law's array)."""
-        return self.law.theta_hat
-
-    @property
     def max_step_growth(self) -> float:
         """The largest ``dt‖Φ_f‖_F²`` so far (bounds one step's eigenvalue growth)."""
         return float(self._growth[0])

@@ -34,9 +34,9 @@ import tempfile
 import types
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar
 
-from numba import njit
+from numba import config, njit
 from numba.core.registry import CPUDispatcher
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -44,18 +44,27 @@ F = TypeVar("F", bound=Callable[..., Any])
 PACKAGE_DIR = Path(__file__).resolve().parent
 
 
-def kernel(fn: F) -> F:
-    """Compile ``fn`` with Numba (``njit``, no fastmath, cached on disk)."""
-    return njit(cache=True)(fn)  # type: ignore[return-value]
+def kernel(fn: F, inline: Literal["never", "always"] = "never") -> F:
+    """Compile ``fn`` with Numba (``njit``, no fastmath), cached on disk.
+
+    Numba keys a cached kernel by its own file only: a kernel would keep an old copy of the
+    kernels it calls from other files. The cache of these kernels is therefore a folder per
+    version of this package's sources (:func:`cache_dir` ``/numba/<hash>``).
+    """
+    saved = config.CACHE_DIR  # type: ignore[attr-defined]
+    config.CACHE_DIR = str(cache_dir() / "numba" / _package_fingerprint())  # type: ignore[attr-defined]
+    try:
+        return njit(cache=True, inline=inline)(fn)  # type: ignore[return-value]
+    finally:
+        config.CACHE_DIR = saved  # type: ignore[attr-defined]
 
 
 def views(fn: F) -> F:
-    """:func:`kernel` for a function that slices a state vector into views.
+    """:func:`kernel` inlined into its callers, for a function that slices state into views.
 
-    Inlined into its callers (Numba IR inlining), so the views it returns cost no reference
-    counting across a call boundary.
+    Inlined at Numba IR level, the views cost no reference counting across a call.
     """
-    return njit(cache=True, inline="always")(fn)  # type: ignore[return-value]
+    return kernel(fn, inline="always")
 
 
 def is_compiled(fn: object) -> bool:

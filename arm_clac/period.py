@@ -17,7 +17,6 @@ Python calling the components' methods (:attr:`Period.reason` says why; the loop
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -278,11 +277,6 @@ class Period:
             law_step=slots["law_step"],
             memory_step=slots["memory_step"],
         )
-
-    def warn(self) -> None:
-        """One-line warning when the Python path runs."""
-        if self.reason is not None:
-            warnings.warn(f"slow loop: {self.reason}", RuntimeWarning, stacklevel=2)
 
 
 def _missing(*args: Any) -> None:  # pragma: no cover - replaced by the Python adapters

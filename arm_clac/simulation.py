@@ -32,6 +32,7 @@ an exception.
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -177,7 +178,8 @@ def run_closed_loop(
         The trace, the arm points, the divergence (if any) and the wall time.
     """
     period = P.Period(controller)
-    period.warn()
+    if period.reason is not None:
+        warnings.warn(f"slow loop: {period.reason}", RuntimeWarning, stacklevel=2)
     m, d = start_plant(model, qpos_index, qvel_index, q0, qd0, sim)
     forward_first = sim.substeps > 1 or sim.integrator == "RK4"
     n_steps = sim.n_steps

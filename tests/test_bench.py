@@ -21,6 +21,7 @@ def test_bench_json_has_every_key(capsys: pytest.CaptureFixture[str]) -> None:
             assert run[key] > 0
         assert run["rtf_min"] <= run["rtf"] <= run["rtf_max"]
         assert 0 < run["recording_share"] < 1
+        assert run["loop"] == "compiled" and run["status"] == "ok"
 
 
 def test_bench_table_and_bad_input(capsys: pytest.CaptureFixture[str]) -> None:

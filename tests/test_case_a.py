@@ -81,8 +81,13 @@ def test_outputs_are_complete(paper_run: tuple[Path, dict]) -> None:
             "unexcited_parameter_error_final",
             "wall_time",
             "real_time_factor",
+            "loop",
+            "loop_reason",
+            "lre_residual_final",
         ):
             assert key in run
+        # The one loop of arm_clac.simulation ran its compiled period.
+        assert run["loop"] == "compiled" and run["loop_reason"] is None
 
 
 def test_paper_findings(paper_run: tuple[Path, dict]) -> None:
@@ -207,6 +212,7 @@ def test_same_command_twice_gives_identical_metrics(tmp_path: Path) -> None:
     ("flags", "fragment"),
     [
         (["--variants", "none,spectal"], "unknown variant 'spectal'"),
+        (["--variants", "spectral+fancy"], "unknown law 'fancy'"),
         (["--regressor", "fancy"], "robot.regressor"),
         (["--update", "implicit"], "adaptive_law.discretisation"),
         (["--duration", "-1"], "--duration"),
@@ -229,7 +235,16 @@ def test_bad_flags_are_refused(
         ("experiment = 'case_a'\n[simulation\nduration = 1\n", "malformed TOML"),
         ("[simulation]\nduraton = 1.0\n", "unknown key 'simulation.duraton'"),
         ("[simulation]\nduration = 'long'\n", "simulation.duration must be a number"),
-        ("[estimator]\nsigma_min = 10.0\nsigma_max = 5.0\n", "sigma_min must be < "),
+        (
+            "[estimator.spectral]\nsigma_min = 10.0\nsigma_max = 5.0\n",
+            "estimator.spectral.sigma_min must be < estimator.spectral.sigma_max",
+        ),
+        ("[estimator.uniform]\nforgetting_rate = 2000.0\n", "forgetting_rate·dt must be < 1"),
+        (
+            "variants = ['periodic']\n[estimator.periodic]\neta = 0.001\n",
+            "estimator.rank_threshold must be < estimator.periodic.eta",
+        ),
+        ("[estimator.spectral]\nsigmamax = 5.0\n", "unknown key 'estimator.spectral.sigmamax'"),
         ("[simulation]\nduration = -3.0\n", "simulation.duration must be a finite number > 0"),
         ("variants = ['none', 'spectral', 'none']\n", "variants must not repeat"),
         ("[initial]\nq0 = [0.0]\n", "initial.q0 must have 2 entries"),
@@ -245,6 +260,64 @@ def test_bad_config_files_are_refused(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and fragment in err[0], err
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        # A table of an unknown memory.
+        ("[estimator.xyz]\nrate = 1.0\n", "unknown key 'estimator.xyz'"),
+        # The flat keys of before the restructuring: each memory's settings are its table.
+        ("[estimator]\nsigma_min = 1.0\n", "unknown key 'estimator.sigma_min'"),
+        ("[estimator]\nforgetting_rate = 5.0\n", "unknown key 'estimator.forgetting_rate'"),
+        # There is one loop: simulation.loop is gone.
+        ("[simulation]\nloop = 'reference'\n", "unknown key 'simulation.loop'"),
+        # A key of the other reference kind.
+        (
+            "[reference]\nkind = 'paper'\nharmonics = 5\n",
+            "reference.harmonics applies to reference.kind 'sinusoids' only",
+        ),
+        (
+            "[reference]\nkind = 'sinusoids'\nswitch_time = 1.0\n",
+            "reference.switch_time applies to reference.kind 'paper' only",
+        ),
+    ],
+)
+def test_bad_config_keys_are_refused_by_name(
+    text: str, fragment: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(text)
+    out = tmp_path / "out"
+    assert main(["case-a", "--config", str(cfg), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("arm-clac case-a: error: bad.toml: "), err
+    assert fragment in err[0], err
+    assert not out.exists()
+
+
+def test_memory_tables_reach_their_memory(tmp_path: Path) -> None:
+    """``[estimator.NAME]`` settings are used by that memory only; ``MEMORY+LAW`` names work."""
+    from arm_clac.cases.case_a import load_config, prepare, run_variant, with_overrides
+    from arm_clac.paths import experiment
+
+    base = with_overrides(
+        load_config(experiment("case_a.toml")),
+        **{"simulation.duration": 0.5, "variants": ["uniform", "spectral", "spectral+composite"]},
+    )
+    assert base.estimator.settings("uniform").forgetting_rate == 5.0
+    assert base.estimator.settings("spectral").sigma_max == 10.0
+    setup = prepare(base)
+    runs = {v: run_variant(setup, v).result.trace for v in base.variants}
+    # The default law is the composite law: the two names are one variant.
+    for signal in runs["spectral"].signals:
+        np.testing.assert_array_equal(runs["spectral+composite"][signal], runs["spectral"][signal])
+    faster = prepare(with_overrides(base, **{"estimator.uniform.forgetting_rate": 20.0}))
+    assert faster.config.estimator.settings("spectral") == base.estimator.settings("spectral")
+    uniform = run_variant(faster, "uniform").result.trace
+    spectral = run_variant(faster, "spectral").result.trace
+    assert uniform["eigenvalues"][-1, -1] < runs["uniform"]["eigenvalues"][-1, -1]
+    np.testing.assert_array_equal(spectral["theta_hat"], runs["spectral"]["theta_hat"])
 
 
 def test_existing_output_is_never_overwritten(
@@ -403,8 +476,7 @@ def test_errors_found_with_the_arm_name_the_config_file(
 
     text = experiment("case_a.toml").read_text()
     lines = [
-        "k_q = [1.0, 2.0, 3.0]" if line.startswith("k_q = ") else line
-        for line in text.splitlines()
+        "k_q = [1.0, 2.0, 3.0]" if line.startswith("k_q = ") else line for line in text.splitlines()
     ]
     cfg = tmp_path / "three_gains.toml"
     cfg.write_text("\n".join(lines) + "\n")

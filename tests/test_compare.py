@@ -147,9 +147,15 @@ def test_tuning_rules_hold() -> None:
     t, cfg = setup.tuning, setup.config
     assert t is not None and not cfg.tuning.auto
     dt, gamma = cfg.simulation.dt, cfg.adaptive_law.gamma
-    assert dt * gamma * cfg.adaptive_law.k_theta * cfg.estimator.sigma_max == pytest.approx(0.5)
-    assert cfg.estimator.sigma_min == pytest.approx(0.5 * cfg.estimator.sigma_max)
-    assert cfg.estimator.sigma_max == pytest.approx(t.gram_max * 1.0)
+    spectral = cfg.estimator.settings("spectral")
+    assert dt * gamma * cfg.adaptive_law.k_theta * spectral.sigma_max == pytest.approx(0.5)
+    assert spectral.sigma_min == pytest.approx(0.5 * spectral.sigma_max)
+    assert spectral.sigma_max == pytest.approx(t.gram_max * 1.0)
+    # ε and the periodic memory's η are derived too; the other memories keep their tables.
+    assert cfg.estimator.rank_threshold == pytest.approx(t.rank_threshold)
+    assert cfg.estimator.rank_threshold < spectral.sigma_min
+    assert cfg.estimator.settings("periodic").eta == pytest.approx(spectral.sigma_max)
+    assert cfg.estimator.settings("uniform") == default_config(ARM).estimator.settings("uniform")
     np.testing.assert_allclose(cfg.controller.k_q, 10.0 * np.array(t.mass_diagonal))
     assert t.fastest_mode <= 0.2
     assert np.all(np.array(t.peak_torque) < setup.robot.effort_limits)

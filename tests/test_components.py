@@ -1,7 +1,8 @@
 """A memory written in this file runs on the compiled path; a Python override is honoured.
 
 The memory below is the whole recipe of ``docs/ARCHITECTURE.md``: a settings dataclass, a
-``step`` kernel, a class registered with ``register_memory`` — no other file touched.
+``step`` kernel, a class registered with ``register_memory`` (by a fixture here, so the other
+test files see the built-in registry) — no other file touched.
 """
 
 from __future__ import annotations
@@ -54,7 +55,6 @@ def constant_step(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np
     accumulate(state, params, phi, dz)
 
 
-@register_memory
 class ConstantForgetting(Memory):
     """Forgetting by a constant factor per period (discrete exponential forgetting)."""
 
@@ -75,6 +75,14 @@ class CountingSpectral(SpectralForgetting):
     def step_increment(self, regressor: np.ndarray, z_increment: np.ndarray) -> None:
         type(self).calls += 1
         super().step_increment(regressor, z_increment)
+
+
+@pytest.fixture(autouse=True)
+def constant_memory():
+    """The plug-in is registered for this file's tests only (the registry is global)."""
+    register_memory(ConstantForgetting)
+    yield
+    del MEMORIES["constant"]
 
 
 def _setup(duration: float = 0.3, **changes: object):

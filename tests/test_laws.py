@@ -84,7 +84,7 @@ def test_registry_and_defaults() -> None:
         0.0,
     )
     np.testing.assert_array_equal(law.theta_hat, np.zeros(3))
-    assert law.gamma == 5.0 and law.composite_gain == 50.0
+    assert law.gamma == 5.0
 
 
 def test_theta_hat_is_one_array_updated_in_place() -> None:

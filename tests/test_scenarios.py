@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from tolerances import PARAM_ATOL
 
-from arm_clac.adaptive_law import AdaptiveLawConfig, CompositeAdaptiveLaw
 from arm_clac.cases.case_a import (
     ArmExperimentConfig,
     load_config,
@@ -30,7 +30,8 @@ from arm_clac.cases.case_a import (
 from arm_clac.cli import main
 from arm_clac.config import from_mapping
 from arm_clac.errors import ConfigError
-from arm_clac.estimators import EstimatorConfig, make_estimator
+from arm_clac.laws import AdaptiveLawConfig, CompositeAdaptiveLaw
+from arm_clac.memory import make_memory
 from arm_clac.paths import asset, experiment
 from arm_clac.regressor import make_regressor
 from arm_clac.robot import load_robot
@@ -46,7 +47,6 @@ from arm_clac.scenarios import (
     compose_payload,
     payload_recovery,
 )
-from tests.tolerances import PARAM_ATOL
 
 SIGMA_MAX = 10.0
 NOISE_TRACKING_FACTOR = 1.1
@@ -274,7 +274,7 @@ def test_noise_is_at_the_sensor_only() -> None:
 
     import mujoco
 
-    from arm_clac.simulation import INTEGRATORS
+    from arm_clac.plant import INTEGRATORS
 
     sim, robot = setup.config.simulation, setup.robot
     m = copy.copy(robot.mj_model)
@@ -354,7 +354,7 @@ def test_disturbance_bounded_and_tracking_growth_bounded(
 
 def _lre_with_data(seed: int, p: int = 5) -> tuple:
     rng = np.random.default_rng(seed)
-    lre = make_estimator("spectral", p, EstimatorConfig(), dt=0.001)
+    lre = make_memory("spectral", p, 0.001)
     scale = np.array([1e-3, 0.05, 1.0, 3.0, 10.0])[:p]
     for _ in range(3000):
         phi = (rng.standard_normal((p, 2)).T * scale).T * 30
@@ -368,9 +368,9 @@ def test_remark7_weights_reconstruct_the_lre(discretisation: str) -> None:
     lam, v = np.linalg.eigh(np.array(lre.W))
     floor = float(lam[2])  # drops the two weakest directions (plus ties)
     p, dt = lre.n_params, 0.001
-    cfg = AdaptiveLawConfig(discretisation=discretisation)
+    cfg = AdaptiveLawConfig(discretisation=discretisation, noise_floor=floor)
     th0 = rng.standard_normal(p)
-    law = CompositeAdaptiveLaw(p, dt, cfg, th0, noise_floor=floor)
+    law = CompositeAdaptiveLaw(p, dt, cfg, th0)
     tracking = rng.standard_normal(p)
     s = (lre.eigenvalues >= floor).astype(float)
     assert s.tolist() == [0.0, 0.0, 1.0, 1.0, 1.0]
@@ -393,8 +393,9 @@ def test_remark7_floor_off_is_the_plain_law_and_floor_on_differs() -> None:
     lre, rng = _lre_with_data(1)
     th0, tracking = rng.standard_normal(5), rng.standard_normal(5)
     plain = CompositeAdaptiveLaw(5, 0.001, None, th0)
-    off = CompositeAdaptiveLaw(5, 0.001, None, th0, noise_floor=0.0)
-    on = CompositeAdaptiveLaw(5, 0.001, None, th0, noise_floor=float(lre.eigenvalues[-1]))
+    off = CompositeAdaptiveLaw(5, 0.001, AdaptiveLawConfig(noise_floor=0.0), th0)
+    top_floor = AdaptiveLawConfig(noise_floor=float(lre.eigenvalues[-1]))
+    on = CompositeAdaptiveLaw(5, 0.001, top_floor, th0)
     for law in (plain, off, on):
         law.step(tracking, lre)
     np.testing.assert_array_equal(plain.theta_hat, off.theta_hat)
@@ -406,25 +407,31 @@ def test_remark7_floor_off_is_the_plain_law_and_floor_on_differs() -> None:
 
 
 def test_noise_floor_config_is_checked() -> None:
-    with pytest.raises(ConfigError, match=r"estimator\.noise_floor must be a finite number >= 0"):
-        EstimatorConfig(noise_floor=-1.0)
-    with pytest.raises(ConfigError, match=r"noise_floor must be < estimator\.sigma_max"):
-        EstimatorConfig(noise_floor=10.0)
+    pattern = r"adaptive_law\.noise_floor must be a finite number >= 0"
+    for bad in (-1.0, math.inf, math.nan):
+        with pytest.raises(ConfigError, match=pattern):
+            AdaptiveLawConfig(noise_floor=bad)
+    # Independent of any memory's settings now: a floor above spectral's σ_max is allowed.
+    assert AdaptiveLawConfig(noise_floor=20.0).noise_floor == 20.0
 
 
-def test_noise_floor_applies_to_spectral_only() -> None:
-    short = {"simulation.duration": 1.0, "variants": ["uniform", "spectral"]}
-    cfg = _config("case_a_noise.toml", **short)
-    floored = _config("case_a_noise.toml", **short, **{"estimator.noise_floor": 1.0})
-    a, b = prepare(cfg), prepare(floored)
-    np.testing.assert_array_equal(
-        run_variant(a, "uniform").result.trace["theta_hat"],
-        run_variant(b, "uniform").result.trace["theta_hat"],
-    )
-    assert not np.array_equal(
-        run_variant(a, "spectral").result.trace["theta_hat"],
-        run_variant(b, "spectral").result.trace["theta_hat"],
-    )
+def test_noise_floor_applies_to_every_variants_composite_law() -> None:
+    """``adaptive_law.noise_floor`` > 0 changes every variant's run; 0 is the plain law."""
+    variants = ["none", "uniform", "spectral", "periodic"]
+    short = {"simulation.duration": 1.0, "variants": variants}
+    plain = prepare(_config("case_a_noise.toml", **short))
+    zero = prepare(_config("case_a_noise.toml", **short, **{"adaptive_law.noise_floor": 0.0}))
+    floored = prepare(_config("case_a_noise.toml", **short, **{"adaptive_law.noise_floor": 1.0}))
+    assert floored.config.adaptive_law.noise_floor == 1.0
+    for variant in variants:
+        base = run_variant(plain, variant).result.trace
+        np.testing.assert_array_equal(
+            run_variant(zero, variant).result.trace["theta_hat"], base["theta_hat"]
+        )
+        floor = run_variant(floored, variant).result.trace
+        assert not np.array_equal(floor["theta_hat"], base["theta_hat"]), variant
+        # The floor weights the law only: the LRE of the first period is the same.
+        np.testing.assert_array_equal(floor["eigenvalues"][:2], base["eigenvalues"][:2])
 
 
 # -- bad settings ---------------------------------------------------------------------------
@@ -450,7 +457,10 @@ def test_noise_floor_applies_to_spectral_only() -> None:
             "[[scenario.disturbance.sinusoids]]\namplitude = [1.0]\nfrequency = 1.0\n",
             "amplitude must have 2 entries",
         ),
-        ("[estimator]\nnoise_floor = -1.0\n", "estimator.noise_floor"),
+        ("[adaptive_law]\nnoise_floor = -1.0\n", "adaptive_law.noise_floor must be"),
+        ("[adaptive_law]\nnoise_floor = 'high'\n", "adaptive_law.noise_floor must be a number"),
+        # Its old place, spectral-only before the restructuring, is refused by name.
+        ("[estimator]\nnoise_floor = 1.0\n", "unknown key 'estimator.noise_floor'"),
     ],
 )
 def test_bad_scenario_settings_are_one_line_and_write_nothing(
