@@ -36,7 +36,7 @@ import numpy as np
 from arm_clac.config import check_choice, check_positive
 from arm_clac.errors import ConfigError
 from arm_clac.filters import lowpass
-from arm_clac.jit import kernel, views
+from arm_clac.jit import inlined, kernel
 from arm_clac.linalg import matvec
 
 if TYPE_CHECKING:
@@ -86,7 +86,7 @@ VECTORS = ("q", "qd", "q_r", "qd_r", "qdd_r", "e", "ed", "ef", "v", "vd", "w1", 
 """The (n,) entries of the controller's state, in order (then Y, Y_full, Φ_f, τ_f, …)."""
 
 
-@views
+@inlined
 def controller_views(state: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, ...]:
     """Views of the controller's state (shared memory).
 
@@ -144,7 +144,7 @@ def errors(
         w2[i] = w1[i] - v[i]
 
 
-@kernel
+@inlined
 def torque(
     tau: np.ndarray, y: np.ndarray, theta: np.ndarray, k_q: np.ndarray, ef: np.ndarray
 ) -> None:
@@ -154,7 +154,7 @@ def torque(
         tau[i] -= k_q[i] * ef[i]
 
 
-@kernel
+@inlined
 def tracking(gain: float, ef: np.ndarray, y: np.ndarray) -> np.ndarray:
     """The law's Lyapunov term ``∓γ Yᵀ e_f`` (``gain`` carries the sign of ``tracking_sign``)."""
     return gain * matvec(y.T, ef)

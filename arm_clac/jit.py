@@ -59,10 +59,11 @@ def kernel(fn: F, inline: Literal["never", "always"] = "never") -> F:
         config.CACHE_DIR = saved  # type: ignore[attr-defined]
 
 
-def views(fn: F) -> F:
-    """:func:`kernel` inlined into its callers, for a function that slices state into views.
+def inlined(fn: F) -> F:
+    """:func:`kernel` inlined into its callers (at Numba IR level), for small helpers.
 
-    Inlined at Numba IR level, the views cost no reference counting across a call.
+    An inlined helper is compiled as part of each caller: no call, no reference counting of
+    the views it returns, and no compilation of its own per argument layout.
     """
     return kernel(fn, inline="always")
 

@@ -40,7 +40,7 @@ import numpy as np
 
 from arm_clac.config import check_choice, check_int_range, check_positive, check_settings
 from arm_clac.errors import ConfigError
-from arm_clac.jit import kernel, views
+from arm_clac.jit import inlined, kernel
 from arm_clac.linalg import matvec
 
 BASE_PARAMS = 3
@@ -53,7 +53,7 @@ def base_size(p: int) -> int:
     return 2 * p * p + 3 * p + 2
 
 
-@views
+@inlined
 def lre_views(state: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, ...]:
     """Views ``(W, Z, λ, V, mask, counters)`` of a memory's state vector (shared memory).
 
@@ -69,13 +69,13 @@ def lre_views(state: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, ...]:
     return w, z, lam, v, mask, counters
 
 
-@views
+@inlined
 def extra(state: np.ndarray, params: np.ndarray) -> np.ndarray:
     """The memory's own entries of its state vector (after :func:`lre_views`')."""
     return state[base_size(int(params[0])) :]
 
 
-@kernel
+@inlined
 def project_unexcited(v: np.ndarray, mask: np.ndarray, x: np.ndarray) -> np.ndarray:
     """``W⊥ x = V diag(mask) Vᵀ x``: the part of ``x`` in the unexcited subspace N[W]."""
     return matvec(v, mask * matvec(v.T, x))
@@ -99,7 +99,7 @@ def decompose(w: np.ndarray, lam: np.ndarray, v: np.ndarray) -> None:
     v[:, :] = v_new
 
 
-@kernel
+@inlined
 def update_rank(lam: np.ndarray, mask: np.ndarray, counters: np.ndarray, threshold: float) -> None:
     """Rank and unexcited mask from the ascending eigenvalues (``λ < ε``: unexcited)."""
     n_unexcited = np.searchsorted(lam, threshold)
@@ -108,7 +108,7 @@ def update_rank(lam: np.ndarray, mask: np.ndarray, counters: np.ndarray, thresho
     counters[0] = lam.shape[0] - n_unexcited
 
 
-@kernel
+@inlined
 def symmetrise(w: np.ndarray) -> None:
     """``W ← (W + Wᵀ)/2``, exactly symmetric (``(a + b)/2`` is the same float as ``(b + a)/2``)."""
     for i in range(w.shape[0]):
