@@ -144,7 +144,7 @@ def errors(
         w2[i] = w1[i] - v[i]
 
 
-@inlined
+@kernel
 def torque(
     tau: np.ndarray, y: np.ndarray, theta: np.ndarray, k_q: np.ndarray, ef: np.ndarray
 ) -> None:
@@ -154,7 +154,7 @@ def torque(
         tau[i] -= k_q[i] * ef[i]
 
 
-@inlined
+@kernel
 def tracking(gain: float, ef: np.ndarray, y: np.ndarray) -> np.ndarray:
     """The law's Lyapunov term ``∓γ Yᵀ e_f`` (``gain`` carries the sign of ``tracking_sign``)."""
     return gain * matvec(y.T, ef)

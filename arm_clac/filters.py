@@ -17,10 +17,10 @@ import math
 import numpy as np
 
 from arm_clac.config import check_positive
-from arm_clac.jit import inlined
+from arm_clac.jit import kernel
 
 
-@inlined
+@kernel
 def lowpass(state: np.ndarray, signal: np.ndarray, decay: float) -> None:
     """One exact-ZOH period of ``a/(s+a)``: ``x_f ← e^{−a dt} (x_f − u) + u`` in place."""
     x, u = state.reshape(-1), signal.reshape(-1)  # both C-contiguous, of one shape

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from arm_clac.jit import inlined
+from arm_clac.jit import kernel
 
 BLAS_WORK = 4096
 """Multiply-adds of a product above which BLAS is called."""
 
 
-@inlined
+@kernel
 def matvec(a: np.ndarray, x: np.ndarray) -> np.ndarray:
     """``a @ x`` for an (m, k) matrix (any layout) and a (k,) vector."""
     m, k = a.shape
@@ -30,7 +30,7 @@ def matvec(a: np.ndarray, x: np.ndarray) -> np.ndarray:
     return out
 
 
-@inlined
+@kernel
 def matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a @ b`` for (m, k) and (k, n) matrices (any layout)."""
     m, k = a.shape

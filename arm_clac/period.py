@@ -29,7 +29,7 @@ from arm_clac.controller import (
     torque,
     tracking,
 )
-from arm_clac.jit import compose, inlined, is_compiled, kernel, python_overrides
+from arm_clac.jit import compose, is_compiled, kernel, python_overrides
 from arm_clac.linalg import matvec
 from arm_clac.memory import lre_views, project_unexcited
 
@@ -89,7 +89,7 @@ def record_sample(
         row[6 * n + 2 * p + 2] = math.sqrt(u2)
 
 
-@inlined
+@kernel
 def record_pose(
     points: np.ndarray, xanchor: np.ndarray, anchors: np.ndarray, tool: np.ndarray, tool_row: int
 ) -> None:
@@ -101,7 +101,7 @@ def record_pose(
         points[anchors.shape[0], c] = tool[tool_row, c]
 
 
-@inlined
+@kernel
 def divergence_status(
     theta: np.ndarray, lam: np.ndarray, qvel: np.ndarray, bounds: np.ndarray
 ) -> int:

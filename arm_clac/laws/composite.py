@@ -36,7 +36,7 @@ from typing import Literal
 import numpy as np
 
 from arm_clac.config import check_choice, check_nonnegative, check_positive
-from arm_clac.jit import inlined, kernel
+from arm_clac.jit import kernel
 from arm_clac.laws.base import Law, register_law
 from arm_clac.linalg import matvec
 from arm_clac.memory import lre_views, project_unexcited
@@ -108,7 +108,7 @@ def step(
     theta[:] = matvec(v, projected)
 
 
-@inlined
+@kernel
 def weights(lam: np.ndarray, floor: float) -> np.ndarray:
     """Remark 7's ``s_k``: 1 where ``λ_k ≥`` the floor, else 0 (all 1 when the floor is 0)."""
     out = np.empty_like(lam)

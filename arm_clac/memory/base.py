@@ -75,7 +75,7 @@ def extra(state: np.ndarray, params: np.ndarray) -> np.ndarray:
     return state[base_size(int(params[0])) :]
 
 
-@inlined
+@kernel
 def project_unexcited(v: np.ndarray, mask: np.ndarray, x: np.ndarray) -> np.ndarray:
     """``W⊥ x = V diag(mask) Vᵀ x``: the part of ``x`` in the unexcited subspace N[W]."""
     return matvec(v, mask * matvec(v.T, x))
@@ -99,7 +99,7 @@ def decompose(w: np.ndarray, lam: np.ndarray, v: np.ndarray) -> None:
     v[:, :] = v_new
 
 
-@inlined
+@kernel
 def update_rank(lam: np.ndarray, mask: np.ndarray, counters: np.ndarray, threshold: float) -> None:
     """Rank and unexcited mask from the ascending eigenvalues (``λ < ε``: unexcited)."""
     n_unexcited = np.searchsorted(lam, threshold)
@@ -108,7 +108,7 @@ def update_rank(lam: np.ndarray, mask: np.ndarray, counters: np.ndarray, thresho
     counters[0] = lam.shape[0] - n_unexcited
 
 
-@inlined
+@kernel
 def symmetrise(w: np.ndarray) -> None:
     """``W ← (W + Wᵀ)/2``, exactly symmetric (``(a + b)/2`` is the same float as ``(b + a)/2``)."""
     for i in range(w.shape[0]):

@@ -32,7 +32,7 @@ import numpy as np
 
 from arm_clac.config import check_positive
 from arm_clac.errors import ConfigError
-from arm_clac.jit import inlined, kernel
+from arm_clac.jit import kernel
 from arm_clac.linalg import matmul, matvec
 from arm_clac.memory.base import (
     BASE_PARAMS,
@@ -92,7 +92,7 @@ def gram_max_eigenvalue(phi: np.ndarray) -> float:
     return np.linalg.eigvalsh(gram)[-1]
 
 
-@inlined
+@kernel
 def rate(lam: float, gram_max: float, sigma_min: float, inverse_band: float) -> float:
     """The paper's β(λ) (eq. forgetting) of one eigenvalue.
 
