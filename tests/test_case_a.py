@@ -248,23 +248,6 @@ def test_bad_flags_are_refused(
         ("[simulation]\nduration = -3.0\n", "simulation.duration must be a finite number > 0"),
         ("variants = ['none', 'spectral', 'none']\n", "variants must not repeat"),
         ("[initial]\nq0 = [0.0]\n", "initial.q0 must have 2 entries"),
-    ],
-)
-def test_bad_config_files_are_refused(
-    text: str, fragment: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    cfg = tmp_path / "bad.toml"
-    cfg.write_text(text)
-    out = tmp_path / "out"
-    assert main(["case-a", "--config", str(cfg), "--out", str(out), "--quiet"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and fragment in err[0], err
-    assert not out.exists()
-
-
-@pytest.mark.parametrize(
-    ("text", "fragment"),
-    [
         # A table of an unknown memory.
         ("[estimator.xyz]\nrate = 1.0\n", "unknown key 'estimator.xyz'"),
         # The flat keys of before the restructuring: each memory's settings are its table.
@@ -283,7 +266,7 @@ def test_bad_config_files_are_refused(
         ),
     ],
 )
-def test_bad_config_keys_are_refused_by_name(
+def test_bad_config_files_are_refused(
     text: str, fragment: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     cfg = tmp_path / "bad.toml"
@@ -291,8 +274,8 @@ def test_bad_config_keys_are_refused_by_name(
     out = tmp_path / "out"
     assert main(["case-a", "--config", str(cfg), "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("arm-clac case-a: error: bad.toml: "), err
-    assert fragment in err[0], err
+    assert len(err) == 1 and err[0].startswith("arm-clac case-a: error: "), err
+    assert "bad.toml: " in err[0] and fragment in err[0], err  # names the file, then the key
     assert not out.exists()
 
 
