@@ -15,6 +15,10 @@ Three figures per arm, each a real-time factor ``RTF = simulated seconds / wall 
 * **recorded** — the closed loop plus the common metrics and the Rerun recording of the
   run (as ``arm-clac case-a`` writes it, figures excluded).
 
+With ``end_to_end``, :func:`end_to_end` also times ``arm-clac case-a`` as a whole process
+[s]: first with an empty kernel cache (the first run after installing, compiling every
+kernel), then warm.
+
 ``overhead_ratio = bare_rtf / rtf`` is the cost of a step relative to the floor. Every
 figure is the median of ``repeat`` runs (with min and max). Timings live here, never in
 a test.
@@ -22,7 +26,10 @@ a test.
 
 from __future__ import annotations
 
+import os
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -88,6 +95,7 @@ class BenchResult:
     bare: Timing
     bare_numpy: Timing
     variants: dict[str, VariantBench] = field(default_factory=dict)
+    end_to_end: dict[str, Timing] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The ``--json`` object."""
@@ -115,6 +123,7 @@ class BenchResult:
                 }
                 for name, v in self.variants.items()
             },
+            "case_a_seconds": {k: vars(v) for k, v in self.end_to_end.items()},
         }
 
 
@@ -157,6 +166,24 @@ def bare_loop_rtf(
         regressor(model, data, q, qd, qdd)
         eigh(w)
     return n_steps * dt / (time.perf_counter() - start)
+
+
+def end_to_end(repeat: int) -> dict[str, Timing]:
+    """Wall seconds of ``arm-clac case-a`` as a fresh process, ``repeat`` times each.
+
+    ``first_run``: with an empty kernel cache (``$ARM_CLAC_CACHE_DIR`` a new folder), as the
+    first run after installing; ``warm``: again with that cache.
+    """
+    seconds: dict[str, list[float]] = {"first_run": [], "warm": []}
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory(prefix="arm_clac_bench_") as tmp:
+            env = {**os.environ, "ARM_CLAC_CACHE_DIR": str(Path(tmp) / "cache")}
+            command = [sys.executable, "-m", "arm_clac", "case-a", "--out", f"{tmp}/out"]
+            for times in seconds.values():
+                start = time.perf_counter()
+                subprocess.run([*command, "--overwrite"], env=env, check=True, capture_output=True)
+                times.append(time.perf_counter() - start)
+    return {k: Timing.of(v) for k, v in seconds.items()}
 
 
 def run_bench(config: ArmExperimentConfig, repeat: int) -> BenchResult:
@@ -242,5 +269,10 @@ def format_bench(result: BenchResult) -> str:
             f"{name:<10} {v.loop_kind:<9} {status:<9} {v.loop.median:>7.1f} "
             f"{f'[{v.loop.minimum:.1f}, {v.loop.maximum:.1f}]':>15} {v.recorded.median:>9.1f} "
             f"{result.bare.median / v.loop.median:>9.2f} {100 * v.recording_share:>9.1f}%"
+        )
+    for name, t in result.end_to_end.items():
+        label = "first run (empty kernel cache)" if name == "first_run" else "warm"
+        lines.append(
+            f"arm-clac case-a, {label}: {t.median:.1f} s [{t.minimum:.1f}, {t.maximum:.1f}]"
         )
     return "\n".join(lines)

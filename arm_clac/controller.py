@@ -149,9 +149,9 @@ def torque(
     tau: np.ndarray, y: np.ndarray, theta: np.ndarray, k_q: np.ndarray, ef: np.ndarray
 ) -> None:
     """``τ = Y θ̂ − k_q e_f`` [N·m]."""
-    tau[:] = matvec(y, theta)
+    y_theta = matvec(y, theta)
     for i in range(tau.shape[0]):
-        tau[i] -= k_q[i] * ef[i]
+        tau[i] = y_theta[i] - k_q[i] * ef[i]
 
 
 @kernel

@@ -1,8 +1,8 @@
-"""Matrix products for the per-period kernels: plain loops when small, BLAS when large.
+"""Products for the per-period kernels: loops, and BLAS for large products.
 
-A BLAS call from compiled code costs ~0.2 µs of overhead, many times the arithmetic of a
-7×7 product; above :data:`BLAS_WORK` multiply-adds the BLAS routine is faster. Both compute
-the same products (the summation order, hence the last bits, may differ).
+Numba's ``@`` and ``a[:] = b`` compile BLAS wrappers and shape-error formatting into every
+caller (seconds of first-run compilation); :func:`matmul` calls BLAS above
+:data:`BLAS_WORK` multiply-adds (the last bits may then differ).
 """
 
 from __future__ import annotations
@@ -16,11 +16,18 @@ BLAS_WORK = 4096
 
 
 @kernel
+def dot(x: np.ndarray, y: np.ndarray) -> float:
+    """``x @ y`` for two (k,) vectors."""
+    total = 0.0
+    for i in range(x.shape[0]):
+        total += x[i] * y[i]
+    return total
+
+
+@kernel
 def matvec(a: np.ndarray, x: np.ndarray) -> np.ndarray:
     """``a @ x`` for an (m, k) matrix (any layout) and a (k,) vector."""
     m, k = a.shape
-    if m * k > BLAS_WORK and (a.flags.c_contiguous or a.flags.f_contiguous):
-        return a @ x
     out = np.empty(m)
     for i in range(m):
         total = 0.0
@@ -40,10 +47,18 @@ def matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )
     if m * k * n > BLAS_WORK and contiguous:
         return a @ b
-    out = np.zeros((m, n))
-    for i in range(m):
-        for j in range(k):
-            aij = a[i, j]
-            for c in range(n):
-                out[i, c] += aij * b[j, c]
+    out = np.empty((m, n))
+    matmul_into(out, a, b)
     return out
+
+
+@kernel
+def matmul_into(out: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
+    """``out[:, :] = a @ b`` for (m, k) and (k, n) matrices (any layout), as loops."""
+    for i in range(out.shape[0]):
+        for c in range(out.shape[1]):
+            out[i, c] = 0.0
+        for j in range(a.shape[1]):
+            aij = a[i, j]
+            for c in range(out.shape[1]):
+                out[i, c] += aij * b[j, c]

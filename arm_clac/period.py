@@ -30,7 +30,7 @@ from arm_clac.controller import (
     tracking,
 )
 from arm_clac.jit import compose, is_compiled, kernel, python_overrides
-from arm_clac.linalg import matvec
+from arm_clac.linalg import dot, matvec
 from arm_clac.memory import lre_views, project_unexcited
 
 # learn() status codes
@@ -84,7 +84,7 @@ def record_sample(
         row[6 * n + 2 * p + 1], row[6 * n + 2 * p + 2] = math.sqrt(total), 0.0
     else:
         unexcited = project_unexcited(v, mask, theta_true - theta)
-        u2 = unexcited @ unexcited
+        u2 = dot(unexcited, unexcited)
         row[6 * n + 2 * p + 1] = math.sqrt(max(total - u2, 0.0))
         row[6 * n + 2 * p + 2] = math.sqrt(u2)
 
@@ -106,11 +106,11 @@ def divergence_status(
     theta: np.ndarray, lam: np.ndarray, qvel: np.ndarray, bounds: np.ndarray
 ) -> int:
     """The first failed check at t_{k+1}: ‖θ̂‖, a non-finite W, ‖q̇‖ (``bounds``: squares)."""
-    if not theta @ theta <= bounds[1]:  # a NaN fails every `<=`
+    if not dot(theta, theta) <= bounds[1]:  # a NaN fails every `<=`
         return THETA_BOUND
     if not math.isfinite(lam[-1]):
         return W_NOT_FINITE
-    if not qvel @ qvel <= bounds[2]:
+    if not dot(qvel, qvel) <= bounds[2]:
         return VELOCITY_BOUND
     return OK
 
@@ -181,7 +181,7 @@ def command(
         block[k], q, q_r, e, ef, tau, y, k_q, theta, theta_true, lam, v, mask, counters[0], noisy
     )
     record_pose(points[k], xanchor, anchors, tool, tool_row)
-    return bool(tau @ tau <= bounds[0])
+    return bool(dot(tau, tau) <= bounds[0])
 
 
 def learn(
@@ -221,7 +221,7 @@ def learn(
     for code in bad_warnings:
         if plant_warnings[code] != 0:
             return PLANT_UNSTABLE
-    if not math.isfinite(qdd @ qdd):
+    if not math.isfinite(dot(qdd, qdd)):
         return PLANT_UNSTABLE
     assemble_full(consts, terms, qd, yfull_t.T)
     track = tracking(ctrl_params[4], ef, y)

@@ -25,15 +25,11 @@ ReferenceKind = Literal["paper", "sinusoids"]
 
 
 class Reference(Protocol):
-    """A joint reference q_r(t): :meth:`evaluate_many` at many times, :meth:`evaluate` at one."""
+    """A joint reference q_r(t), evaluated at many times at once."""
 
     @property
     def n(self) -> int:
         """Number of joints."""
-        ...
-
-    def evaluate(self, t: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> None:
-        """Write q_r(t) [rad], q̇_r(t) [rad/s], q̈_r(t) [rad/s²] into the given arrays."""
         ...
 
     def evaluate_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -53,11 +49,6 @@ class PaperCaseAReference:
     amplitude: float = math.pi / 2
     switch_time: float = 2 * math.pi
     n: int = 2
-
-    def evaluate(self, t: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> None:
-        """Write q_r(t), q̇_r(t), q̈_r(t) (:meth:`evaluate_many` at the one time ``t``)."""
-        many = self.evaluate_many(np.array([t]))
-        q[:], qd[:], qdd[:] = many[0][0], many[1][0], many[2][0]
 
     def evaluate_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(T, 2) q_r, q̇_r, q̈_r at each of ``times`` [s]."""
@@ -97,11 +88,6 @@ class SinusoidReference:
         if np.shape(self.centre) != (shape[0],):
             raise ConfigError("reference centre must have one entry per joint")
         object.__setattr__(self, "n", int(shape[0]))
-
-    def evaluate(self, t: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> None:
-        """Write q_r(t), q̇_r(t), q̈_r(t) (:meth:`evaluate_many` at the one time ``t``)."""
-        many = self.evaluate_many(np.array([t]))
-        q[:], qd[:], qdd[:] = many[0][0], many[1][0], many[2][0]
 
     def evaluate_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(T, n) q_r, q̇_r, q̈_r at each of ``times`` [s].

@@ -179,7 +179,7 @@ def tune(
     n, p = robot.nv, regressor.n_params
     steps = max(1, round(config.probe_duration / dt))
     crba_every = max(1, round(0.01 / dt))  # M(q) every 10 ms is plenty for its maximum
-    q, qd, qdd = np.zeros(n), np.zeros(n), np.zeros(n)
+    q_r, qd_r, qdd_r = reference.evaluate_many(np.arange(steps) * dt)
     lpf = LowPassFilter(filter_bandwidth, dt, (p, n))
     gram = np.zeros((p, p))
     peak = np.zeros(n)
@@ -188,7 +188,7 @@ def tune(
     data = robot.pin_model.createData()
     theta = np.asarray(regressor.theta_true, dtype=float)
     for k in range(steps):
-        reference.evaluate(k * dt, q, qd, qdd)
+        q, qd, qdd = q_r[k], qd_r[k], qdd_r[k]
         y = regressor.full(q, qd, qdd)
         np.maximum(peak, np.abs(y @ theta), out=peak)
         phi_f = lpf.update(y.T)

@@ -128,12 +128,7 @@ def test_sinusoid_reference_respects_the_bounds() -> None:
     limits = joint_limits(robot)
     cfg = ReferenceConfig(kind="sinusoids", seed=7, margin=0.2, max_acceleration=3.0)
     ref = cfg.build(3, limits)
-    q, qd, qdd = np.zeros(3), np.zeros(3), np.zeros(3)
-    qs, qds, qdds = [], [], []
-    for t in np.arange(0.0, 60.0, 0.005):
-        ref.evaluate(float(t), q, qd, qdd)
-        qs.append(q.copy()), qds.append(qd.copy()), qdds.append(qdd.copy())
-    qs, qds, qdds = np.array(qs), np.array(qds), np.array(qdds)
+    qs, qds, qdds = ref.evaluate_many(np.arange(0.0, 60.0, 0.005))
     centre = 0.5 * (limits.low + limits.high)
     half = 0.5 * (limits.high - limits.low)
     assert np.all(np.abs(qs - centre) <= np.minimum(0.8 * half, cfg.max_amplitude) + 1e-12)

@@ -35,6 +35,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     )
     p.add_argument("--repeat", type=int, default=3, help="repeats per figure (default 3)")
     p.add_argument("--variants", default=None, help="comma-separated variants")
+    p.add_argument(
+        "--end-to-end",
+        action="store_true",
+        help="also time `arm-clac case-a` as a process: first run (empty kernel cache), warm",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -54,5 +59,9 @@ def run(args: argparse.Namespace) -> int:
         base = default_config(args.robot)
     config = with_overrides(base, **changes)
     result = run_bench(config, args.repeat)
+    if args.end_to_end:
+        from arm_clac.bench import end_to_end
+
+        result.end_to_end.update(end_to_end(args.repeat))
     print(json.dumps(result.to_dict(), indent=2) if args.json else format_bench(result))
     return 0

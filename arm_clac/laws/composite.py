@@ -105,7 +105,9 @@ def step(
     s = weights(lam, floor)
     for k in range(p):
         projected[k] /= 1.0 + (dt * gain) * s[k] * lam[k]
-    theta[:] = matvec(v, projected)
+    new = matvec(v, projected)
+    for i in range(p):
+        theta[i] = new[i]
 
 
 @kernel

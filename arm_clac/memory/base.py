@@ -95,14 +95,18 @@ def decompose(w: np.ndarray, lam: np.ndarray, v: np.ndarray) -> None:
                 v[:, :] = math.nan
                 return
     lam_new, v_new = np.linalg.eigh(w)
-    lam[:] = lam_new
-    v[:, :] = v_new
+    for i in range(p):
+        lam[i] = lam_new[i]
+        for j in range(p):
+            v[i, j] = v_new[i, j]
 
 
 @kernel
 def update_rank(lam: np.ndarray, mask: np.ndarray, counters: np.ndarray, threshold: float) -> None:
     """Rank and unexcited mask from the ascending eigenvalues (``λ < ε``: unexcited)."""
-    n_unexcited = np.searchsorted(lam, threshold)
+    n_unexcited = 0  # λ ascending (NaN, from a non-finite W, counts as excited)
+    while n_unexcited < lam.shape[0] and lam[n_unexcited] < threshold:
+        n_unexcited += 1
     for i in range(lam.shape[0]):
         mask[i] = 1.0 if i < n_unexcited else 0.0
     counters[0] = lam.shape[0] - n_unexcited

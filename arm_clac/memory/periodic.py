@@ -20,6 +20,7 @@ import numpy as np
 
 from arm_clac.config import check_positive
 from arm_clac.jit import kernel
+from arm_clac.linalg import matmul_into, matvec
 from arm_clac.memory.base import (
     BASE_PARAMS,
     Memory,
@@ -73,10 +74,11 @@ def step(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray)
         return
     ratio = np.where(lam > eta, eta / np.maximum(lam, eta), 1.0)
     capped = np.minimum(lam, eta)
-    z[:] = v @ (ratio * (v.T @ z))
-    w[:, :] = (v * capped) @ v.T
+    z_new = matvec(v, ratio * matvec(v.T, z))
+    matmul_into(w, v * capped, v.T)
     symmetrise(w)
-    lam[:] = capped
+    for i in range(lam.shape[0]):
+        z[i], lam[i] = z_new[i], capped[i]
     update_rank(lam, mask, counters, params[2])
 
 

@@ -71,7 +71,8 @@ class SpectralConfig:
 def gram_max_eigenvalue(phi: np.ndarray) -> float:
     """``λ_max(Φ Φᵀ)`` of a (p, m) regressor via the smaller Gram matrix (no eigh of W).
 
-    Closed forms for ``min(p, m) ≤ 2``, else ``eigvalsh`` of the min(p, m)² Gram matrix.
+    Closed forms for ``min(p, m) ≤ 2``, else ``eigh`` of the min(p, m)² Gram matrix (the
+    LAPACK routine W's decomposition compiles anyway).
     """
     rows, cols = phi.shape
     a = phi if cols <= rows else phi.T
@@ -89,7 +90,7 @@ def gram_max_eigenvalue(phi: np.ndarray) -> float:
     if size == 2:
         x, y, z = gram[0, 0], gram[0, 1], gram[1, 1]
         return 0.5 * (x + z) + math.hypot(0.5 * (x - z), y)
-    return np.linalg.eigvalsh(gram)[-1]
+    return np.linalg.eigh(gram)[0][-1]
 
 
 @kernel
@@ -138,11 +139,15 @@ def step(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray)
             ratio[k] = decrement / max(lam[k], sigma_min)
             for i in range(p):
                 scaled[i, k] = v[i, k] * decrement
-        w -= matmul(scaled, v.T)  # V diag(d) Vᵀ
+        forgotten = matmul(scaled, v.T)  # V diag(d) Vᵀ
         projected = matvec(v.T, z)
         for k in range(p):
             projected[k] *= ratio[k]
-        z -= matvec(v, projected)  # V diag(d/λ) Vᵀ Z
+        forgotten_z = matvec(v, projected)  # V diag(d/λ) Vᵀ Z
+        for i in range(p):
+            z[i] -= forgotten_z[i]
+            for j in range(p):
+                w[i, j] -= forgotten[i, j]
     accumulate(state, params, phi, dz)
 
 

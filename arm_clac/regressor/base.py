@@ -161,9 +161,10 @@ class Regressor:
         """Regressor at ``v = q̇``: ``Y(q, q̇, q̇, q̈) θ = M q̈ + C q̇ + D q̇ + g``.
 
         Returns:
-            (nv, p) regressor (a new array).
+            (nv, p) regressor (a new array, in the closed loop's column-major layout: one
+            compilation of ``assemble_full`` serves both).
         """
-        out = np.zeros((self.robot.nv, self.n_params))
+        out = np.zeros((self.n_params, self.robot.nv)).T
         qd = np.ascontiguousarray(qd, dtype=float)
         type(self).assemble_full(self.consts, self.learn_terms(q, qd, qdd, None), qd, out)
         return out

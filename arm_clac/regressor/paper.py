@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
-from arm_clac.linalg import matmul
+from arm_clac.linalg import matmul_into
 from arm_clac.regressor.base import (
     IDENTIFICATION_STATES,
     Regressor,
@@ -45,10 +45,12 @@ def stacked_into(
     width = len(blocks) * ni + n
     rows = np.zeros((n, width))
     for b, block in enumerate(blocks):
-        rows[:, b * ni : (b + 1) * ni] = block
+        for i in range(n):
+            for j in range(ni):
+                rows[i, b * ni + j] = block[i, j]
     for i in range(n):
         rows[i, width - n + i] = qd[i]
-    out[:, :] = matmul(rows, stack)
+    matmul_into(out, rows, stack)
 
 
 @kernel

@@ -94,8 +94,7 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
         config = _apply_tuning(config, tuning)
     if isinstance(config.controller.k_q, tuple) and len(config.controller.k_q) != n:
         raise ConfigError(f"controller.k_q must have {n} entries, got {len(config.controller.k_q)}")
-    q_r, qd_r, qdd_r = np.zeros(n), np.zeros(n), np.zeros(n)
-    reference.evaluate(0.0, q_r, qd_r, qdd_r)
+    q_r = reference.evaluate_many(np.zeros(1))[0][0]
     init = config.initial
     return ArmSetup(
         config=config,
