@@ -117,6 +117,7 @@ def build_estimator(
     estimator: EstimatorConfig,
     law: AdaptiveLawConfig,
     theta_hat0: np.ndarray | None = None,
+    n_outputs: int = 1,
 ) -> tuple[Memory, Law]:
     """The memory and the law of ``variant`` for ``n_params`` parameters.
 
@@ -127,10 +128,11 @@ def build_estimator(
         estimator: ε and the memories' settings.
         law: The law's settings (``[adaptive_law]``).
         theta_hat0: (p,) initial estimate (default 0).
+        n_outputs: m, the columns of the regressor Φ (p, m) the memory is stepped with.
     """
     memory_name, law_name = parse_variant(variant)
     memory = MEMORIES[memory_name](
-        n_params, dt, estimator.settings(memory_name), estimator.rank_threshold
+        n_params, dt, estimator.settings(memory_name), estimator.rank_threshold, n_outputs
     )
     law_cls = LAWS[law_name]
     law_settings = law if isinstance(law, law_cls.Config) else law_cls.Config()

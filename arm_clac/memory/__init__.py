@@ -29,7 +29,12 @@ from arm_clac.memory.uniform import UniformConfig, UniformForgetting
 
 
 def make_memory(
-    name: str, n_params: int, dt: float, config: Any = None, rank_threshold: float = 0.01
+    name: str,
+    n_params: int,
+    dt: float,
+    config: Any = None,
+    rank_threshold: float = 0.01,
+    n_outputs: int = 1,
 ) -> Memory:
     """Build the memory ``name`` for ``n_params`` parameters.
 
@@ -39,12 +44,13 @@ def make_memory(
         dt: Sampling period [s].
         config: The memory's own settings (default: its defaults).
         rank_threshold: ε (eigenvalues below it are unexcited).
+        n_outputs: m, the columns of the regressor Φ (p, m).
 
     Raises:
         ConfigError: unknown ``name`` or invalid settings.
     """
     check_memory(name, "memory")
-    return MEMORIES[name](n_params, dt, config, rank_threshold)
+    return MEMORIES[name](n_params, dt, config, rank_threshold, n_outputs)
 
 
 __all__ = [

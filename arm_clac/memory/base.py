@@ -165,6 +165,8 @@ class Memory:
         config: The memory's own settings (an instance of its ``Config``; default: defaults).
         rank_threshold: ε, the "threshold of effective excitation richness": eigenvalues
             ``λ < ε`` span the unexcited subspace N[W] (paper eq. proj-unexcited).
+        n_outputs: m, the columns of every regressor Φ (p, m) the memory will be stepped
+            with (the arm's controlled joints; a memory that stores samples needs it).
 
     Attributes:
         name: Registry name.
@@ -185,20 +187,26 @@ class Memory:
     step_kernel: ClassVar[Callable[..., None] | None] = None
 
     def __init__(
-        self, n_params: int, dt: float, config: Any = None, rank_threshold: float = 0.01
+        self,
+        n_params: int,
+        dt: float,
+        config: Any = None,
+        rank_threshold: float = 0.01,
+        n_outputs: int = 1,
     ) -> None:
         check_int_range("n_params", n_params, 1)
+        check_int_range("n_outputs", n_outputs, 1)
         check_positive("dt", dt)
         check_positive("estimator.rank_threshold", rank_threshold)
         self.config = config if config is not None else self.Config()
         check_settings(f"{self.name} memory", self.config, self.Config)
-        self.n_params = n_params
+        self.n_params, self.n_outputs = n_params, n_outputs
         self.dt = float(dt)
         self.rank_threshold = float(rank_threshold)
         self.check(self.config, self.dt, self.rank_threshold)
         own = [float(x) for x in self.own_params()]
         self.params = np.array([n_params, self.dt, self.rank_threshold, *own])
-        self.state = np.zeros(base_size(n_params) + self.extra_size(n_params))
+        self.state = np.zeros(base_size(n_params) + self.extra_size(n_params, n_outputs))
         self._w, self._z, self._lam, self._v, self._mask, self._counters = lre_views(
             self.state, self.params
         )
@@ -229,8 +237,8 @@ class Memory:
         return ()
 
     @classmethod
-    def extra_size(cls, p: int) -> int:
-        """Number of the memory's own state entries for ``p`` parameters."""
+    def extra_size(cls, p: int, m: int) -> int:
+        """Number of the memory's own state entries for ``p`` parameters, ``m`` outputs."""
         return 0
 
     def reset_extra(self, own: np.ndarray) -> None:

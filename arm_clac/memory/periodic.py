@@ -100,7 +100,7 @@ class PeriodicAttenuation(Memory):
         return (self.config.eta, self.config.attenuation_period)
 
     @classmethod
-    def extra_size(cls, p: int) -> int:
+    def extra_size(cls, p: int, m: int) -> int:
         """The schedule: next instant, instants passed, attenuated this step."""
         return 3
 

@@ -174,7 +174,7 @@ class SpectralForgetting(Memory):
         return (self.config.sigma_min, self.config.sigma_max)
 
     @classmethod
-    def extra_size(cls, p: int) -> int:
+    def extra_size(cls, p: int, m: int) -> int:
         """β(λ_k) of the last step."""
         return p
 

@@ -34,7 +34,9 @@ def run_variant(
     cfg = setup.config
     dt = cfg.simulation.dt
     p = len(setup.theta_true)
-    memory, law = build_estimator(variant, p, dt, cfg.estimator, cfg.adaptive_law, setup.theta_hat0)
+    memory, law = build_estimator(
+        variant, p, dt, cfg.estimator, cfg.adaptive_law, setup.theta_hat0, setup.robot.nv
+    )
     plan = setup.scenario
     controller = CompositeLearningController(
         setup.regressor, setup.reference(), memory, law, cfg.controller, dt

@@ -135,6 +135,7 @@ def simulate_run(config: CaseBConfig, name: str, initial_state: tuple[float, ...
         config.estimator,
         law_cfg,
         np.array(config.theta_hat0, dtype=float),
+        N_STATES,
     )
     th_hat = law.theta_hat
     buf = TraceBuffer(dt, n_steps + 1, SIGNALS)

@@ -179,7 +179,7 @@ def simulate_run(config: CaseCConfig, name: str, ideal: IdealWeights | None = No
     centres = np.asarray(config.rbf_centres, dtype=float)
 
     lre, law = build_estimator(
-        config.variant, p, dt, config.estimator, config.adaptive_law, np.array(config.theta_hat0)
+        config.variant, p, dt, config.estimator, config.adaptive_law, np.array(config.theta_hat0), n
     )
     th = law.theta_hat  # C.I updates the same array with its own law
     th_blocks = th.reshape(n, pj)
