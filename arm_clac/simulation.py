@@ -167,7 +167,8 @@ def run_closed_loop(
         qd0: (n,) initial joint velocities [rad/s].
         sim: Time settings.
         bounds: Divergence bounds.
-        specs: The recorded signals, :func:`arm_signal_specs` first (in that order).
+        specs: The recorded signals, :func:`arm_signal_specs` first (in that order), and
+            the memory's own (:meth:`~arm_clac.memory.Memory.signals`).
         progress: Called now and then with the fraction of the run done.
         events: Named instants [s] to mark in the recording and figures.
         scenario: Payload switch, sensor noise and disturbance to apply (see the module
@@ -203,6 +204,7 @@ def run_closed_loop(
     rec_theta = buf["theta_true"] if switch is not None else None
     rec_qm = buf["q_measured"] if noise is not None else rec_q
     rec_dist = buf["disturbance"] if disturbance is not None else None
+    kept = [(buf[spec.name], view) for spec, view in mem.signals()]  # the memory's own
     theta_now = np.array(theta_true, dtype=float)
     # Bounds compared on squared 2-norms: a NaN fails every `<=` and is caught too.
     squares = np.array([bounds.torque_bound, bounds.estimate_bound, bounds.velocity_bound]) ** 2
@@ -264,6 +266,8 @@ def run_closed_loop(
             rec_theta[k] = theta_now
         if rec_dist is not None and disturbance is not None:
             rec_dist[k] = disturbance.at(k)
+        for rec, view in kept:
+            rec[k] = view
         terms = command_terms(q, vd, w1, w2)
         tau_ok = command(
             ctrl, ctrl_params, consts, terms, theta, theta_now, lre, lre_params, block, k,
@@ -308,7 +312,8 @@ def run_closed_loop(
         progress(1.0)
     n_samples = k + 1
     reached = (n_samples - 1) * sim.dt
-    trace = buf.finish(n_samples, {k: v for k, v in (events or {}).items() if v <= reached})
+    marks = {**(events or {}), **mem.events()}
+    trace = buf.finish(n_samples, {k: v for k, v in marks.items() if v <= reached})
     return ClosedLoopResult(
         trace, points[:n_samples].copy(), divergence, wall, period.loop, period.reason
     )

@@ -101,6 +101,19 @@ def parse_variant(name: str) -> tuple[str, str]:
     return memory, law
 
 
+def all_variants() -> list[str]:
+    """Every registered memory (with the default law), then every other law by its name."""
+    names = list(MEMORIES)
+    for law in LAWS:
+        if law != DEFAULT_LAW and law not in names:
+            try:
+                parse_variant(law)
+            except ConfigError:  # a law that names no default memory
+                continue
+            names.append(law)
+    return names
+
+
 def check_variant(
     name: str, estimator: EstimatorConfig | None = None, dt: float | None = None
 ) -> None:

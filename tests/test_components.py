@@ -26,6 +26,7 @@ from arm_clac.memory.base import BASE_PARAMS, accumulate, lre_views
 from arm_clac.paths import experiment
 from arm_clac.regressor import PaperRegressor
 from arm_clac.simulation import arm_signal_specs, run_closed_loop
+from arm_clac.trace import SignalSpec
 from arm_clac.variants import build_estimator
 
 RELATIVE = 1e-9
@@ -64,6 +65,13 @@ class ConstantForgetting(Memory):
 
     def own_params(self) -> tuple[float, ...]:
         return (self.config.keep,)
+
+    def signals(self) -> list[tuple[SignalSpec, np.ndarray]]:
+        """Recorded beside the common signals: the steps taken (a view of the state)."""
+        return [(SignalSpec("memory_steps", ("steps",)), lre_views(self.state, self.params)[5][1:])]
+
+    def events(self) -> dict[str, float]:
+        return {"constant: 100 steps": 100 * self.dt} if self.steps >= 100 else {}
 
 
 class CountingSpectral(SpectralForgetting):
@@ -120,6 +128,10 @@ def test_the_plugin_runs_compiled_in_an_arm_comparison() -> None:
     # Exact samples: Z = W θ holds to round-off whatever the forgetting (same operator).
     assert metrics.extra["lre_residual_final"] < LRE_ROUNDOFF * max(1.0, metrics.eigenvalue_max)
     assert setup.config.estimator.settings("constant").keep == 0.995
+    # What the memory keeps is recorded at every sample, its events marked.
+    trace = result.result.trace
+    np.testing.assert_array_equal(trace["memory_steps"][:, 0], np.arange(len(trace)))
+    assert trace.events["constant: 100 steps"] == pytest.approx(0.1)
 
 
 def test_a_bad_plugin_setting_is_refused_naming_its_key() -> None:

@@ -20,6 +20,7 @@ from arm_clac.memory import (
 )
 from arm_clac.variants import (
     EstimatorConfig,
+    all_variants,
     build_estimator,
     check_variant,
     parse_variant,
@@ -165,3 +166,12 @@ def test_build_estimator_pairs_the_configured_memory_and_law() -> None:
         ConfigError, match=r"rank_threshold must be < estimator\.spectral\.sigma_min"
     ):
         build_estimator("spectral", 2, 0.01, EstimatorConfig(6.0), AdaptiveLawConfig())
+
+
+def test_all_variants_names_every_memory_and_each_parses() -> None:
+    names = all_variants()
+    assert set(MEMORIES) <= set(names)
+    assert len(names) == len(set(names))
+    for name in names:
+        memory, law = parse_variant(name)
+        assert memory in MEMORIES and law in LAWS

@@ -34,7 +34,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         help="simulated seconds (default: the configuration's, 20 s for Case A)",
     )
     p.add_argument("--repeat", type=int, default=3, help="repeats per figure (default 3)")
-    p.add_argument("--variants", default=None, help="comma-separated variants")
+    p.add_argument("--variants", default=None, help="comma-separated variants, or all")
     p.add_argument(
         "--end-to-end",
         action="store_true",

@@ -18,6 +18,7 @@ from arm_clac.config import check_choice, check_int_range, load_toml
 from arm_clac.errors import ConfigError
 from arm_clac.outputs import default_run_dir
 from arm_clac.paths import experiment
+from arm_clac.variants import all_variants
 
 SCENARIOS: tuple[str, ...] = ("disturbance", "noise", "payload")
 """``--scenario`` names: the ``[scenario.NAME]`` table of ``experiments/case_a_NAME.toml``."""
@@ -29,7 +30,9 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
     p.add_argument("--duration", type=float, help="simulated seconds per variant")
     p.add_argument(
-        "--variants", help="comma-separated LRE variants (none, periodic, spectral, uniform)"
+        "--variants",
+        help="comma-separated LRE variants, MEMORY or MEMORY+LAW (e.g. none,uniform,spectral), "
+        "or all (every registered memory, then every other law)",
     )
     p.add_argument("--regressor", help="parameterisation: paper, base or standard")
     p.add_argument("--update", help="θ̂ update discretisation: explicit (default) or semi-implicit")
@@ -71,7 +74,9 @@ def overrides(args: argparse.Namespace) -> dict[str, Any]:
         if not args.duration > 0:
             raise ConfigError(f"--duration must be > 0 seconds, got {args.duration}")
         changes["simulation.duration"] = args.duration
-    if args.variants is not None:
+    if args.variants == "all":
+        changes["variants"] = all_variants()
+    elif args.variants is not None:
         changes["variants"] = name_list("--variants", args.variants, "variant")
     if args.regressor is not None:
         changes["robot.regressor"] = args.regressor

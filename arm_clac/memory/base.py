@@ -42,6 +42,7 @@ from arm_clac.config import check_choice, check_int_range, check_positive, check
 from arm_clac.errors import ConfigError
 from arm_clac.jit import inlined, kernel
 from arm_clac.linalg import matvec
+from arm_clac.trace import SignalSpec
 
 BASE_PARAMS = 3
 """Entries of every memory's parameter vector before its own: ``p, dt, ε``."""
@@ -243,6 +244,18 @@ class Memory:
 
     def reset_extra(self, own: np.ndarray) -> None:
         """Initial values of the memory's own state entries (default 0)."""
+
+    def signals(self) -> list[tuple[SignalSpec, np.ndarray]]:
+        """What the memory keeps that is worth seeing: ``(spec, view into the state)`` pairs.
+
+        The arm loop records each view's value at every sample, beside the common signals
+        (e.g. a stack's size, a forgetting factor). Default: none.
+        """
+        return []
+
+    def events(self) -> dict[str, float]:
+        """Named instants [s] of the run so far to mark in the recording (default none)."""
+        return {}
 
     # -- state ----------------------------------------------------------------------------
 

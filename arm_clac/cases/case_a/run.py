@@ -54,6 +54,7 @@ def run_variant(
         cfg.simulation,
         cfg.divergence,
         arm_signal_specs(robot.joint_names, setup.param_names)
+        + [spec for spec, _ in memory.signals()]
         + (plan.signal_specs(robot.joint_names, setup.param_names) if plan else []),
         progress,
         events={**cfg.reference.events, **(plan.events() if plan else {})},
