@@ -22,8 +22,8 @@ from tolerances import (
     STATE_ATOL,
 )
 
+from arm_clac.cases import figure_name
 from arm_clac.cases.case_b import CaseBConfig, config_from_mapping, simulate_case_b
-from arm_clac.cases.case_b.outputs import figure_name
 from arm_clac.cases.case_b.simulation import CaseBRun, regressor, simulate_run
 from arm_clac.cli import main
 from arm_clac.config import load_toml, to_mapping
@@ -273,7 +273,13 @@ def test_cli_writes_every_output(tmp_path: Path, capsys: pytest.CaptureFixture[s
     stdout = capsys.readouterr().out
     assert "B.I" in stdout and "B.II" in stdout and f"wrote {out}" in stdout
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["metrics.json", "case_b.rrd", "config.toml", figure_name("B.I"), figure_name("B.II")]
+        [
+            "metrics.json",
+            "case_b.rrd",
+            "config.toml",
+            figure_name("case_b", "B.I"),
+            figure_name("case_b", "B.II"),
+        ]
     )
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["experiment"] == "case_b"
@@ -286,7 +292,7 @@ def test_cli_writes_every_output(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert list(recorded) == ["B.I", "B.II"]
     for name in ("x", "e", "theta_hat", "eigenvalues", "rank", "lyapunov"):
         assert len(recorded["B.II"][name]) == round(SHORT / 1e-3) + 1
-    for png in (figure_name("B.I"), figure_name("B.II")):
+    for png in (figure_name("case_b", "B.I"), figure_name("case_b", "B.II")):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

@@ -34,8 +34,9 @@ from tolerances import (
 )
 
 import arm_clac.cases.case_c as case_c
+from arm_clac.cases import figure_name
 from arm_clac.cases.case_c import CaseCConfig, config_from_mapping, simulate_case_c
-from arm_clac.cases.case_c.outputs import COMPARISON_FIGURES, figure_name
+from arm_clac.cases.case_c.outputs import COMPARISON_FIGURES
 from arm_clac.cases.case_c.simulation import RUNS, CaseCRun, plant_rate, simulate_run
 from arm_clac.cases.dsc import (
     COUPLINGS,
@@ -89,7 +90,7 @@ def test_outputs_are_complete(paper_run: tuple[Path, dict]) -> None:
     out, metrics = paper_run
     assert sorted(p.name for p in out.iterdir()) == sorted(
         ["case_c.rrd", "config.toml", "metrics.json", *COMPARISON_FIGURES]
-        + [figure_name(name) for name in RUNS]
+        + [figure_name("case_c", name) for name in RUNS]
     )
     assert metrics["experiment"] == "case_c"
     assert metrics["duration"] == 20.0 and metrics["dt"] == 0.001
@@ -119,7 +120,7 @@ def test_outputs_are_complete(paper_run: tuple[Path, dict]) -> None:
         recorded["C.II"]["psi_error"].values[:, 0],
     )
     assert has_blueprint(out / "case_c.rrd")
-    for png in [*COMPARISON_FIGURES, *(figure_name(n) for n in RUNS)]:
+    for png in [*COMPARISON_FIGURES, *(figure_name("case_c", n) for n in RUNS)]:
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

@@ -31,11 +31,6 @@ def _panels() -> list[Any]:
     return panels
 
 
-def figure_name(run_name: str) -> str:
-    """File name of a run's PNG figure: ``case_b_<run>.png`` with ``.`` → ``_``."""
-    return cases.figure_name("case_b", run_name)
-
-
 def run_case_b(config: CaseBConfig, out_dir: Path) -> dict[str, Any]:
     """Run Case B and write its outputs into ``out_dir``; return the ``metrics.json`` object.
 

@@ -31,11 +31,6 @@ def _panels(n_params: int) -> list[Any]:
     return panels
 
 
-def figure_name(run_name: str) -> str:
-    """File name of a run's PNG figure: ``case_c_<run>.png`` with ``.`` → ``_``."""
-    return cases.figure_name("case_c", run_name)
-
-
 COMPARISON_FIGURES: tuple[str, ...] = ("case_c_tracking.png", "case_c_psi_error.png")
 """The overlay PNGs of C.I and C.II: z1, and ψ̂_j − ψ_j per subsystem."""
 
