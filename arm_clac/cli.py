@@ -2,19 +2,23 @@
 
 Every subcommand module defines ``add_parser(subparsers)`` and ``run(args) -> int``.
 User mistakes (:class:`~arm_clac.errors.ArmClacError`, bad flags) become one line on
-stderr and exit status 2, never a traceback.
+stderr and exit status 2, never a traceback. SIGINT (Ctrl-C) and SIGTERM stop every
+command within about a second, with one line, exit status 130 or 143, and no output
+written (a run's outputs are staged and only moved into place when complete).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
 from arm_clac import __version__
 from arm_clac.errors import ArmClacError
+from arm_clac.workers import Interrupted, stop_on_signals
 
 COMMANDS: tuple[str, ...] = (
     "bench",
@@ -54,10 +58,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``arm-clac`` console script."""
+    # Rerun's own log lines (e.g. a file sink's I/O error) would add to our one-line errors;
+    # its failures surface as exceptions, reported once. RUST_LOG=warn shows them again.
+    os.environ.setdefault("RUST_LOG", "off")
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args))
+        with stop_on_signals():
+            return int(args.func(args))
     except ArmClacError as exc:
         print(f"arm-clac {args.command}: error: {exc}", file=sys.stderr)
         return 2
@@ -68,9 +76,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    except KeyboardInterrupt:
-        print(f"arm-clac {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except (KeyboardInterrupt, Interrupted) as exc:
+        name = "SIGINT" if isinstance(exc, KeyboardInterrupt) else str(exc)
+        print(f"arm-clac {args.command}: stopped by {name}; nothing was written", file=sys.stderr)
+        return 130 if isinstance(exc, KeyboardInterrupt) else 128 + exc.signum
 
 
 if __name__ == "__main__":

@@ -30,9 +30,10 @@ class RunMetrics:
     """Summary of one closed-loop run (one variant, one case).
 
     Attributes:
-        status: ``"ok"`` or ``"diverged"``.
+        status: ``"ok"``, ``"diverged"`` or ``"failed"`` (its process died: no trace, the
+            other fields NaN or empty).
         divergence_time: Simulated time [s] at which divergence was detected, else None.
-        divergence_reason: Why the run was stopped, else None.
+        divergence_reason: Why the run was stopped (or failed), else None.
         rms_tracking_error: ``sqrt(mean_k ‖e_k‖²)`` over the whole run (units of the state).
         rms_tracking_error_last_half: The same over samples with ``t ≥ t_end / 2``.
         eigenvalue_max: ``max_t λ_max(W(t))``.
@@ -50,7 +51,7 @@ class RunMetrics:
         extra: Experiment-specific additions (merged into the run's JSON object).
     """
 
-    status: Literal["ok", "diverged"]
+    status: Literal["ok", "diverged", "failed"]
     divergence_time: float | None
     divergence_reason: str | None
     rms_tracking_error: float
@@ -67,6 +68,13 @@ class RunMetrics:
     wall_time: float
     real_time_factor: float
     extra: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def failed(cls, reason: str) -> RunMetrics:
+        """A run that produced nothing (its worker died): the status and ``reason``."""
+        nan = float("nan")
+        return cls("failed", None, reason, nan, nan, nan, nan, 0, [], [], nan, nan, nan, nan,
+                   nan, nan)  # fmt: skip
 
     @classmethod
     def from_dict(cls, run: dict[str, Any]) -> RunMetrics:
@@ -203,6 +211,9 @@ def format_table(runs: dict[str, RunMetrics]) -> str:
     )
     lines = [header, "-" * len(header)]
     for name, r in runs.items():
+        if r.status == "failed":
+            lines.append(f"{name:<10} {r.status:<9} {r.divergence_reason}")
+            continue
         tdiv = f"{r.divergence_time:.3f}" if r.divergence_time is not None else "-"
         lines.append(
             f"{name:<10} {r.status:<9} {tdiv:>8} {r.rms_tracking_error:>10.3g} "

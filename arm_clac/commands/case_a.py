@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -108,6 +109,10 @@ def shipped_scenario(name: str) -> dict[str, Any]:
     return table
 
 
+FAILED_RUNS = 3
+"""Exit status when some runs failed (their worker died); the others were written."""
+
+
 def execute(
     config: ArmExperimentConfig, args: argparse.Namespace, source: str | Path | None = None
 ) -> int:
@@ -120,13 +125,19 @@ def execute(
         jobs = default_jobs(len(config.variants))
     check_int_range("--jobs", jobs, 1, 64)
     out = args.out if args.out is not None else default_run_dir(config.experiment)
-    _, table = run_comparison(
+    data, table = run_comparison(
         config, out, overwrite=args.overwrite, progress=not args.quiet, jobs=jobs, source=source
     )
     if not args.quiet:
         print(table)
     print(f"wrote {out}")
-    return 0
+    failed = {k: r for k, r in data["runs"].items() if r["status"] == "failed"}
+    for name, r in failed.items():
+        print(
+            f"arm-clac {args.command}: run {name!r} failed: {r['divergence_reason']}",
+            file=sys.stderr,
+        )
+    return FAILED_RUNS if failed else 0
 
 
 def run(args: argparse.Namespace) -> int:

@@ -25,6 +25,7 @@ in the file.
 from __future__ import annotations
 
 import re
+import shutil
 import uuid
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -270,6 +271,9 @@ def write_recording(
             if arm is not None and run in arm.points:
                 _log_arm(rec, f"/{ent}/arm", run, trace, arm, color, pose_rate, i * offset)
         rec.flush()
+    except (RuntimeError, OSError) as exc:  # Rerun's file writer failed (e.g. a full disk)
+        free = shutil.disk_usage(path.parent).free
+        raise OutputError(f"{path}: cannot write: {exc} ({free} bytes free there)") from None
     finally:
         rec.disconnect()
 

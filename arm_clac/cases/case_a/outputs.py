@@ -2,23 +2,23 @@
 
 from __future__ import annotations
 
-import multiprocessing as mp
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 from arm_clac.cases.case_a.config import ArmExperimentConfig
-from arm_clac.cases.case_a.run import VariantResult, run_variants
+from arm_clac.cases.case_a.run import FailedVariant, VariantResult, run_variants
 from arm_clac.cases.case_a.setup import ArmSetup, prepare
 from arm_clac.config import dump_toml, to_mapping
-from arm_clac.errors import ConfigError
+from arm_clac.errors import ConfigError, OutputError
 from arm_clac.figures import Panel, plot_comparison, plot_run
 from arm_clac.metrics import format_table, write_metrics
 from arm_clac.outputs import check_output_dir, staged_output
 from arm_clac.recorder import ArmGeometry, write_recording
 from arm_clac.scenarios import ScenarioPlan
 from arm_clac.trace import Trace
+from arm_clac.workers import Failure, can_fork, run_tasks
 
 RECORDING_VIEWS: tuple[tuple[str, ...], ...] = (
     ("q", "q_ref"),
@@ -66,12 +66,17 @@ def scenario_figure_panels(plan: ScenarioPlan) -> list[Panel]:
 
 
 def write_outputs(
-    out: Path, setup: ArmSetup, results: dict[str, VariantResult], *, jobs: int = 1
+    out: Path,
+    setup: ArmSetup,
+    results: dict[str, VariantResult | FailedVariant],
+    *,
+    jobs: int = 1,
 ) -> dict[str, Any]:
     """Write metrics, resolved config, recording and figures of a comparison into ``out``.
 
     With ``jobs > 1`` the figures are drawn in forked worker processes while this one
-    writes the recording (the files do not depend on ``jobs``).
+    writes the recording (the files do not depend on ``jobs``). A failed run (no trace) is
+    in ``metrics.json`` only.
     """
     cfg = setup.config
     name = cfg.experiment
@@ -97,7 +102,8 @@ def write_outputs(
         },
     )
     (out / "config.toml").write_text(dump_toml(to_mapping(cfg)))
-    traces = {v: r.result.trace for v, r in results.items()}
+    finished = {v: r.result for v, r in results.items() if r.result is not None}
+    traces = {v: r.trace for v, r in finished.items()}
     figures: list[tuple[Callable[..., None], tuple[Any, ...]]] = []
     if cfg.output.figures:
         p = len(setup.theta_true)
@@ -106,38 +112,39 @@ def write_outputs(
         )
         for v, trace in traces.items():
             figures.append((plot_run, (out / f"{name}_{v}.png", trace, panels, f"{name}: {v}")))
-        figures.append((plot_comparison, (out / f"{name}_eigenvalues.png", traces, "eigenvalues")))
-    pool = None
-    if jobs > 1 and len(figures) > 1 and "fork" in mp.get_all_start_methods():
-        pool = ProcessPoolExecutor(
-            max_workers=min(jobs, len(figures)), mp_context=mp.get_context("fork")
-        )
-    try:
-        pending = [pool.submit(f, *args) for f, args in figures] if pool is not None else []
-        _write_recording(out, setup, traces, results)
-        if pool is None:
-            for f, args in figures:
-                f(*args)
-        for future in pending:
-            future.result()
-    finally:
-        if pool is not None:
-            pool.shutdown(cancel_futures=True)
+        if traces:
+            figures.append(
+                (plot_comparison, (out / f"{name}_eigenvalues.png", traces, "eigenvalues"))
+            )
+    if jobs > 1 and len(figures) > 1 and can_fork():  # drawn while the recording is written
+        tasks: list[Callable[[], Any]] = [partial(_write_recording, out, setup, traces, finished)]
+        tasks += [partial(f, *args) for f, args in figures]
+        for outcome in run_tasks(_call, tasks, min(jobs, len(tasks))):
+            if isinstance(outcome, Failure):
+                raise OutputError(f"{out}: a figure was not drawn: {outcome.reason}")
+    else:
+        _write_recording(out, setup, traces, finished)
+        for f, args in figures:
+            f(*args)
     return data
 
 
+def _call(task: Callable[[], Any]) -> Any:
+    return task()
+
+
 def _write_recording(
-    out: Path, setup: ArmSetup, traces: dict[str, Trace], results: dict[str, VariantResult]
+    out: Path, setup: ArmSetup, traces: dict[str, Trace], results: dict[str, Any]
 ) -> None:
     """The comparison's ``<experiment>.rrd`` (when ``output.recording``)."""
     cfg = setup.config
     name = cfg.experiment
-    if cfg.output.recording:
+    if cfg.output.recording and traces:
         write_recording(
             out / f"{name}.rrd",
             f"arm_clac_{name}",
             traces,
-            arm=ArmGeometry(points={v: r.result.arm_points for v, r in results.items()}),
+            arm=ArmGeometry(points={v: r.arm_points for v, r in results.items()}),
             overlay=RECORDING_VIEWS + (scenario_views(setup.scenario) if setup.scenario else ()),
             static={}
             if setup.scenario and setup.scenario.config.payload

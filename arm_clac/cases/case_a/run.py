@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import os
 import sys
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,6 +14,7 @@ from arm_clac.controller import CompositeLearningController
 from arm_clac.metrics import RunMetrics, summarize_run
 from arm_clac.simulation import ClosedLoopResult, arm_signal_specs, run_closed_loop
 from arm_clac.variants import build_estimator
+from arm_clac.workers import Failure, can_fork, run_tasks
 
 
 @dataclass(frozen=True)
@@ -25,6 +24,15 @@ class VariantResult:
     variant: str
     result: ClosedLoopResult
     metrics: RunMetrics
+
+
+@dataclass(frozen=True)
+class FailedVariant:
+    """A variant whose worker process died: ``metrics.status == "failed"``, no result."""
+
+    variant: str
+    metrics: RunMetrics
+    result: None = None
 
 
 def run_variant(
@@ -114,21 +122,6 @@ class Progress:
         sys.stderr.flush()
 
 
-_WORKER_SETUP: ArmSetup | None = None
-"""The comparison a worker process of :func:`run_variants` runs (set once per worker)."""
-
-
-def _init_worker(setup: ArmSetup) -> None:
-    global _WORKER_SETUP
-    _WORKER_SETUP = setup
-
-
-def _run_in_worker(variant: str) -> VariantResult:
-    if _WORKER_SETUP is None:  # pragma: no cover - the initializer always runs first
-        raise RuntimeError("worker has no comparison to run")
-    return run_variant(_WORKER_SETUP, variant)
-
-
 def default_jobs(n_variants: int) -> int:
     """Worker processes used by default: one per variant, at most one per CPU core."""
     return max(1, min(n_variants, os.cpu_count() or 1))
@@ -136,28 +129,30 @@ def default_jobs(n_variants: int) -> int:
 
 def run_variants(
     setup: ArmSetup, *, jobs: int = 1, progress: bool = False
-) -> dict[str, VariantResult]:
+) -> dict[str, VariantResult | FailedVariant]:
     """Run every variant of ``setup``, in ``jobs`` worker processes when ``jobs > 1``.
 
     Each variant is a pure function of the setup, so the results do not depend on
-    ``jobs`` (only the wall-clock fields do: parallel runs share the machine). Workers
-    are forked, inheriting the loaded arm; on platforms without ``fork`` the variants run
-    one after the other.
+    ``jobs`` (only the wall-clock fields do: parallel runs share the machine). Each variant
+    runs in its own forked process (:func:`arm_clac.workers.run_tasks`), inheriting the
+    loaded arm: one that dies (killed, out of memory, a crash in a native library) is a
+    ``"failed"`` result with the reason, and the others still finish. On platforms without
+    ``fork`` the variants run one after the other.
     """
     variants = setup.config.variants
-    if jobs <= 1 or len(variants) <= 1 or "fork" not in mp.get_all_start_methods():
-        return {v: run_variant(setup, v, Progress(v, progress)) for v in variants}
-    results: dict[str, VariantResult] = {}
-    with ProcessPoolExecutor(
-        max_workers=min(jobs, len(variants)),
-        mp_context=mp.get_context("fork"),
-        initializer=_init_worker,
-        initargs=(setup,),
-    ) as pool:
-        futures = {pool.submit(_run_in_worker, v): v for v in variants}
-        for future in as_completed(futures):
-            result = future.result()
-            results[result.variant] = result
-            if progress and sys.stderr.isatty():
-                sys.stderr.write(f"{result.variant:<12} done ({result.metrics.status})\n")
-    return {v: results[v] for v in variants}
+    if jobs <= 1 or len(variants) <= 1 or not can_fork():
+        done: dict[str, VariantResult | FailedVariant] = {
+            v: run_variant(setup, v, Progress(v, progress)) for v in variants
+        }
+        return done
+
+    def report(variant: str, outcome: VariantResult | Failure) -> None:
+        if progress and sys.stderr.isatty():
+            status = outcome.reason if isinstance(outcome, Failure) else outcome.metrics.status
+            sys.stderr.write(f"{variant:<12} done ({status})\n")
+
+    outcomes = run_tasks(lambda v: run_variant(setup, v), variants, jobs, report)
+    return {
+        v: FailedVariant(v, RunMetrics.failed(o.reason)) if isinstance(o, Failure) else o
+        for v, o in zip(variants, outcomes, strict=True)
+    }
