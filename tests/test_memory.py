@@ -19,6 +19,7 @@ from tolerances import ACCUMULATED_RTOL, PSD_RTOL, ROUNDOFF_RTOL, STEP_RTOL
 from arm_clac.errors import ConfigError
 from arm_clac.memory import (
     MEMORIES,
+    HistoryStack,
     Memory,
     NoForgetting,
     PeriodicAttenuation,
@@ -33,6 +34,7 @@ from arm_clac.memory import (
 )
 
 BUILT_IN = {
+    "history_stack": HistoryStack,
     "none": NoForgetting,
     "periodic": PeriodicAttenuation,
     "spectral": SpectralForgetting,
@@ -44,9 +46,10 @@ PERIODIC_NAMES = sorted(n for n, c in MEMORIES.items() if issubclass(c, Periodic
 RANK_PRESERVING = sorted(
     n
     for n, c in MEMORIES.items()
-    if issubclass(c, NoForgetting | SpectralForgetting | PeriodicAttenuation)
+    if issubclass(c, NoForgetting | SpectralForgetting | PeriodicAttenuation | HistoryStack)
 )
-"""Memories whose forgetting never lowers an eigenvalue below ε (rank W never decreases)."""
+"""Memories whose forgetting never lowers an eigenvalue below ε (rank W never decreases; the
+history stack keeps a replacement only if it does not lower the rank)."""
 
 PROPERTY = settings(derandomize=True, deadline=None, max_examples=30)
 SPECTRAL = SpectralConfig()  # σ_min = 5, σ_max = 10
@@ -54,6 +57,8 @@ UNIFORM = UniformConfig()  # β = 5
 PERIODIC = PeriodicConfig()  # η = 10, Δt = 1 s
 EPSILON = 0.01  # ε, the default rank threshold
 DT = 0.05  # large enough that forgetting and attenuation happen within a few dozen steps
+MAX_OUTPUTS = 3
+"""m the memories of these tests are built for (a memory that stores samples needs it)."""
 RAISE = {"divide": "raise", "invalid": "raise", "over": "raise"}
 
 
@@ -63,7 +68,7 @@ def _memory(name: str, p: int, dt: float = DT, **changes: Any) -> Memory:
     config = cls.Config()
     fields = {f.name for f in dataclasses.fields(config)}
     config = dataclasses.replace(config, **{k: v for k, v in changes.items() if k in fields})
-    return make_memory(name, p, dt, config)
+    return make_memory(name, p, dt, config, n_outputs=MAX_OUTPUTS)
 
 
 @st.composite

@@ -17,6 +17,7 @@ from arm_clac.memory.base import (
     project_unexcited,
     register_memory,
 )
+from arm_clac.memory.history_stack import HistoryStack, HistoryStackConfig
 from arm_clac.memory.none import NoForgetting
 from arm_clac.memory.periodic import PeriodicAttenuation, PeriodicConfig
 from arm_clac.memory.spectral import (
@@ -55,6 +56,8 @@ def make_memory(
 
 __all__ = [
     "MEMORIES",
+    "HistoryStack",
+    "HistoryStackConfig",
     "Memory",
     "NoForgetting",
     "PeriodicAttenuation",
