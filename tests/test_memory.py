@@ -57,13 +57,17 @@ DT = 0.05  # large enough that forgetting and attenuation happen within a few do
 RAISE = {"divide": "raise", "invalid": "raise", "over": "raise"}
 
 
-def _memory(name: str, p: int, dt: float = DT, **changes: Any) -> Memory:
-    """The memory ``name`` with its default settings, ``changes`` applied where they exist."""
+def _memory(name: str, p: int, dt: float = DT, n_outputs: int = 3, **changes: Any) -> Memory:
+    """The memory ``name`` with its default settings, ``changes`` applied where they exist.
+
+    ``n_outputs``: the most columns of Φ it is stepped with (3, the most the sequences draw;
+    a memory that stores samples pads fewer).
+    """
     cls = MEMORIES[name]
     config = cls.Config()
     fields = {f.name for f in dataclasses.fields(config)}
     config = dataclasses.replace(config, **{k: v for k, v in changes.items() if k in fields})
-    return make_memory(name, p, dt, config)
+    return make_memory(name, p, dt, config, n_outputs=n_outputs)
 
 
 @st.composite

@@ -17,8 +17,10 @@ from arm_clac.memory.base import (
     project_unexcited,
     register_memory,
 )
+from arm_clac.memory.interval_excitation import IntervalExcitation, IntervalExcitationConfig
 from arm_clac.memory.none import NoForgetting
 from arm_clac.memory.periodic import PeriodicAttenuation, PeriodicConfig
+from arm_clac.memory.sliding_window import SlidingWindow, SlidingWindowConfig
 from arm_clac.memory.spectral import (
     SpectralConfig,
     SpectralForgetting,
@@ -55,10 +57,14 @@ def make_memory(
 
 __all__ = [
     "MEMORIES",
+    "IntervalExcitation",
+    "IntervalExcitationConfig",
     "Memory",
     "NoForgetting",
     "PeriodicAttenuation",
     "PeriodicConfig",
+    "SlidingWindow",
+    "SlidingWindowConfig",
     "SpectralConfig",
     "SpectralForgetting",
     "UniformConfig",
