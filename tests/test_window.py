@@ -222,11 +222,14 @@ def test_a_window_within_1e_9_of_whole_periods_is_accepted(name: str) -> None:
 
 
 def test_memory_of_the_state() -> None:
-    # Case A: p = 7, m = 2; a 7-DoF arm: p = 50 base parameters, m = 7; τ_d = 2 s, dt = 1 ms.
-    memory = make_memory("sliding_window", 7, 1e-3, SlidingWindowConfig(2.0), n_outputs=2)
+    # Case A: p = 7, m = 2; a 7-DoF arm: p = 50 base parameters, m = 7; τ_d = 3 s, dt = 1 ms.
+    memory = make_memory("sliding_window", 7, 1e-3, n_outputs=2)
     assert isinstance(memory, SlidingWindow)
-    assert memory.state.nbytes == state_bytes(7, 2, 2000) == 8 * (121 + 3 + 2000 * 21)
-    assert state_bytes(50, 7, 2000) == 8 * (5152 + 3 + 2000 * 400)
+    assert memory.periods == 3000
+    assert memory.state.nbytes == state_bytes(7, 2, 3000) == 8 * (121 + 3 + 3000 * 21)
+    assert state_bytes(50, 7, 3000) == 8 * (5152 + 3 + 3000 * 400)
+    kept = make_memory("interval_excitation", 7, 1e-3, n_outputs=2)  # + W_w, Z_w, 4 entries
+    assert kept.state.nbytes == memory.state.nbytes + 8 * (49 + 7 + 4)
 
 
 # -- closed loop --------------------------------------------------------------------------------

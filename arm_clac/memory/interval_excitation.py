@@ -73,10 +73,11 @@ class IntervalExcitationConfig:
 
     Attributes:
         window: τ_d [s] of the sliding window whose most exciting instant is kept; a
-            whole number of periods dt. Default 2 s, as ``sliding_window``.
+            whole number of periods dt. Default 3 s, as ``sliding_window`` (and for the
+            same reasons).
     """
 
-    window: float = 2.0
+    window: float = 3.0
 
     def __post_init__(self) -> None:
         check_positive("estimator.interval_excitation.window", self.window)

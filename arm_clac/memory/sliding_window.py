@@ -62,14 +62,18 @@ class SlidingWindowConfig:
     """Settings of the ``sliding_window`` memory (``[estimator.sliding_window]``).
 
     Attributes:
-        window: τ_d [s], the length of the window; a whole number of periods dt. Default
-            2 s: about a third of Case A's first reference period (2π s) and two thirds of
-            its second (π s); with Case A's gains the explicit update needs
-            ``dt γ k_θ λ_max(W) < 2``, i.e. ``λ_max(W) < 40``, which 2 s keeps (see the
-            README's table).
+        window: τ_d [s], the length of the window; a whole number of periods dt. Not set
+            by the papers; default 3 s, about the period π s of Case A's reference after
+            its switch (and half the 2π s before it), so a full window spans about one
+            period of the fast reference. In Case A (semi-implicit update) 3 s gives
+            λ_min(W) ≈ 1.3 at 20 s against 0.2 for 2 s, and longer windows little more
+            (1.7 at 4 s) for a λ_max(W) growing with τ_d (≈ 80 τ_d). The explicit update is
+            stable only while ``dt γ k_θ λ_max(W) < 2`` (``λ_max(W) < 40`` with Case A's
+            gains), which needs τ_d ≲ 0.3 s there: a window that short hardly excites
+            (λ_min ≈ 1e-6), so the default is for the semi-implicit update.
     """
 
-    window: float = 2.0
+    window: float = 3.0
 
     def __post_init__(self) -> None:
         check_positive("estimator.sliding_window.window", self.window)
