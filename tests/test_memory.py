@@ -62,13 +62,19 @@ MAX_OUTPUTS = 3
 RAISE = {"divide": "raise", "invalid": "raise", "over": "raise"}
 
 
-def _memory(name: str, p: int, dt: float = DT, **changes: Any) -> Memory:
-    """The memory ``name`` with its default settings, ``changes`` applied where they exist."""
+def _memory(
+    name: str, p: int, dt: float = DT, n_outputs: int = MAX_OUTPUTS, **changes: Any
+) -> Memory:
+    """The memory ``name`` with its default settings, ``changes`` applied where they exist.
+
+    ``n_outputs``: the most columns of Φ it is stepped with (3, the most the sequences draw;
+    a memory that stores samples pads fewer).
+    """
     cls = MEMORIES[name]
     config = cls.Config()
     fields = {f.name for f in dataclasses.fields(config)}
     config = dataclasses.replace(config, **{k: v for k, v in changes.items() if k in fields})
-    return make_memory(name, p, dt, config, n_outputs=MAX_OUTPUTS)
+    return make_memory(name, p, dt, config, n_outputs=n_outputs)
 
 
 @st.composite

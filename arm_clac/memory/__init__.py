@@ -18,8 +18,10 @@ from arm_clac.memory.base import (
     register_memory,
 )
 from arm_clac.memory.history_stack import HistoryStack, HistoryStackConfig
+from arm_clac.memory.interval_excitation import IntervalExcitation, IntervalExcitationConfig
 from arm_clac.memory.none import NoForgetting
 from arm_clac.memory.periodic import PeriodicAttenuation, PeriodicConfig
+from arm_clac.memory.sliding_window import SlidingWindow, SlidingWindowConfig
 from arm_clac.memory.spectral import (
     SpectralConfig,
     SpectralForgetting,
@@ -58,10 +60,14 @@ __all__ = [
     "MEMORIES",
     "HistoryStack",
     "HistoryStackConfig",
+    "IntervalExcitation",
+    "IntervalExcitationConfig",
     "Memory",
     "NoForgetting",
     "PeriodicAttenuation",
     "PeriodicConfig",
+    "SlidingWindow",
+    "SlidingWindowConfig",
     "SpectralConfig",
     "SpectralForgetting",
     "UniformConfig",
