@@ -151,6 +151,15 @@ def _default(f: dataclasses.Field[Any]) -> Any:
     return None
 
 
+def convert_value(tp: Any, value: Any, path: str) -> Any:
+    """Convert a TOML value to the annotated type ``tp`` (for a ``from_table`` hook).
+
+    Raises:
+        ConfigError: a value of the wrong type, naming ``path``.
+    """
+    return _convert(tp, value, path)
+
+
 def _convert(tp: Any, value: Any, path: str) -> Any:
     """Convert a TOML value to the annotated type ``tp`` or raise a ConfigError."""
     origin = typing.get_origin(tp)

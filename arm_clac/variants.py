@@ -2,12 +2,16 @@
 
 A variant name such as ``spectral`` stands for that memory with the default law
 (:data:`arm_clac.laws.DEFAULT_LAW`, the composite law); ``uniform+composite`` names the pair
-explicitly, so any registered memory can be paired with any registered law.
+explicitly, so any registered memory can be paired with any registered law that accepts it
+(:meth:`arm_clac.laws.Law.check_memory`). A law with a ``default_memory`` may be named alone:
+``drem`` is ``uniform+drem``.
 
 Settings: ``[estimator]`` holds ``rank_threshold`` (ε, shared by every memory: it defines
 rank W and W⊥) and one table per memory, ``[estimator.NAME]`` (its ``Config``); the law's
-gains are ``[adaptive_law]``. A table of a memory that the comparison does not run is
-validated and kept, so ``--variants`` can switch to it.
+settings are ``[adaptive_law]`` (shared keys and the composite law's gains) and
+``[adaptive_law.NAME]`` for a law with its own (:class:`arm_clac.laws.AdaptiveLawConfig`).
+A table of a memory (or law) that the comparison does not run is validated and kept, so
+``--variants`` can switch to it.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from arm_clac.config import check_positive, from_mapping, to_mapping
+from arm_clac.config import check_choice, check_positive, from_mapping, to_mapping
 from arm_clac.errors import ConfigError
 from arm_clac.laws import DEFAULT_LAW, LAWS, AdaptiveLawConfig, Law, check_law
 from arm_clac.memory import MEMORIES, Memory, check_memory
@@ -89,25 +93,49 @@ class EstimatorConfig:
 
 
 def parse_variant(name: str) -> tuple[str, str]:
-    """``(memory, law)`` of a variant name ``MEMORY`` or ``MEMORY+LAW``.
+    """``(memory, law)`` of a variant name ``MEMORY``, ``LAW`` or ``MEMORY+LAW``.
+
+    ``MEMORY`` alone uses the default law; ``LAW`` alone (a registered law with a
+    ``default_memory``, not a memory's name) uses that memory.
 
     Raises:
-        ConfigError: an unknown memory or law (naming the registered ones).
+        ConfigError: an unknown memory or law (naming the registered ones), or a law the
+            memory cannot be used with.
     """
-    memory, _, law = name.partition("+")
-    check_memory(memory, "variant")
+    memory, plus, law = name.partition("+")
+    if not plus and memory not in MEMORIES and memory in _solo_laws():
+        memory, law = LAWS[memory].default_memory or "", memory
+    if plus:
+        check_memory(memory, "variant")
+    else:
+        check_choice("variant", memory, [*MEMORIES, *_solo_laws()])
     law = law or DEFAULT_LAW
     check_law(law, "law")
+    LAWS[law].check_memory(MEMORIES[memory])
     return memory, law
 
 
+def _solo_laws() -> list[str]:
+    """Laws that name a variant alone (those with a ``default_memory``)."""
+    return [name for name, cls in LAWS.items() if cls.default_memory is not None]
+
+
 def check_variant(
-    name: str, estimator: EstimatorConfig | None = None, dt: float | None = None
+    name: str,
+    estimator: EstimatorConfig | None = None,
+    dt: float | None = None,
+    law: AdaptiveLawConfig | None = None,
 ) -> None:
-    """Refuse an unknown variant, or settings its memory cannot use with ``dt``."""
-    memory, _ = parse_variant(name)
+    """Refuse an unknown variant or a law paired with a memory it cannot use.
+
+    With ``dt``, also settings its memory (``estimator``) or its law (``law``) cannot use.
+    """
+    memory, law_name = parse_variant(name)
     if estimator is not None and dt is not None:
         MEMORIES[memory].check(estimator.settings(memory), dt, estimator.rank_threshold)
+    law_cls = LAWS[law_name]
+    if law is not None and dt is not None and isinstance(law, law_cls.Config):
+        law_cls.check(law, dt)
 
 
 def build_estimator(

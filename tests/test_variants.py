@@ -52,15 +52,20 @@ def test_variant_names_are_memory_and_law() -> None:
 @pytest.mark.parametrize(
     ("name", "message"),
     [
-        ("spectal", "unknown variant 'spectal'; choose one of: {memories}"),
-        ("spectral+foo", "unknown law 'foo'; choose one of: composite"),
+        ("spectal", "unknown variant 'spectal'; choose one of: {solo}"),
+        ("spectral+foo", "unknown law 'foo'; choose one of: {laws}"),
         ("+composite", "unknown variant ''; choose one of: {memories}"),
     ],
 )
 def test_unknown_variant_names_the_choices(name: str, message: str) -> None:
+    # Alone, a name may be a memory or a law with a default memory (drem).
+    solo = sorted([*MEMORIES, *(n for n, c in LAWS.items() if c.default_memory is not None)])
     with pytest.raises(ConfigError) as info:
         parse_variant(name)
-    assert str(info.value) == message.format(memories=", ".join(sorted(MEMORIES)))
+    assert str(info.value) == message.format(
+        memories=", ".join(sorted(MEMORIES)), laws=", ".join(sorted(LAWS)), solo=", ".join(solo)
+    )
+    assert "drem" in solo
 
 
 def test_estimator_tables_round_trip_through_toml() -> None:

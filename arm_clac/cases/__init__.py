@@ -39,7 +39,7 @@ def check_ode_settings(config: Any, experiment: str) -> None:
     if not isinstance(config.estimator, EstimatorConfig):
         raise ConfigError("estimator must be an EstimatorConfig")
     # Variant-specific limits that depend on dt (e.g. uniform: β·dt < 1).
-    check_variant(config.variant, config.estimator, dt)
+    check_variant(config.variant, config.estimator, dt, config.adaptive_law)
 
 
 def check_vector(name: str, vec: tuple[float, ...], size: int, check: Any) -> None:

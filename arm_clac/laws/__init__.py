@@ -1,6 +1,7 @@
 """Laws: how θ̂ uses the memory's ``Z`` and ``W`` (one module each, a registry).
 
-:data:`LAWS` maps a name to its class. The default law of every memory is ``composite``.
+:data:`LAWS` maps a name to its class. The default law of every memory is ``composite``;
+``drem`` (dynamic regressor extension and mixing) is the other shipped law.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from arm_clac.laws.composite import (
     CompositeAdaptiveLaw,
     Discretisation,
 )
+from arm_clac.laws.drem import SCALINGS, DremConfig, DremLaw
 
 DEFAULT_LAW = "composite"
 """The law a variant named by its memory alone uses."""
@@ -20,9 +22,12 @@ __all__ = [
     "DEFAULT_LAW",
     "DISCRETISATIONS",
     "LAWS",
+    "SCALINGS",
     "AdaptiveLawConfig",
     "CompositeAdaptiveLaw",
     "Discretisation",
+    "DremConfig",
+    "DremLaw",
     "Law",
     "check_law",
     "register_law",

@@ -6,6 +6,13 @@ control period with its kernel ``step(theta, params, lre_state, lre_params, trac
 sign), ``lre_state``/``lre_params`` are the memory's vectors (read through
 :func:`arm_clac.memory.lre_views`: Z, W and the period's eigendecomposition). ``params`` is
 the law's parameter vector ``[p, dt, <the law's own>]``.
+
+Settings: ``[adaptive_law]`` holds the keys the laws share (γ of the tracking term, the
+discretisation) and the composite law's gains; a law with settings of its own declares their
+dataclass as ``Table`` and reads them from ``[adaptive_law.NAME]``
+(:meth:`arm_clac.laws.AdaptiveLawConfig.settings`). A law may name a ``default_memory``
+(then its name alone is a variant) and refuse a memory it cannot use (:meth:`Law.check_memory`)
+or settings it cannot use with ``dt`` (:meth:`Law.check`).
 """
 
 from __future__ import annotations
@@ -45,7 +52,10 @@ class Law:
 
     Attributes:
         name: Registry name.
-        Config: The dataclass of the law's settings.
+        Config: The dataclass of the law's settings (what the constructor takes).
+        Table: The dataclass of its own table ``[adaptive_law.NAME]``; None: it has none.
+        default_memory: The memory of the variant named by the law alone (``drem`` =
+            ``uniform+drem``); None: the law must be paired explicitly (``MEMORY+LAW``).
         step_kernel: ``step(theta, params, lre_state, lre_params, tracking)``.
         theta_hat: (p,) the estimate, updated in place (same array for the law's lifetime).
         params: ``[p, dt, *own_params()]``.
@@ -53,6 +63,8 @@ class Law:
 
     name: ClassVar[str]
     Config: ClassVar[type]
+    Table: ClassVar[type | None] = None
+    default_memory: ClassVar[str | None] = None
     step_kernel: ClassVar[Callable[..., None] | None] = None
 
     def __init__(
@@ -66,6 +78,7 @@ class Law:
         check_positive("dt", dt)
         self.config = config if config is not None else self.Config()
         check_settings(f"{self.name} law", self.config, self.Config)
+        self.check(self.config, float(dt))
         self.dt = float(dt)
         self.theta_hat = np.zeros(n_params)
         if theta_hat0 is not None:
@@ -79,6 +92,14 @@ class Law:
             self.theta_hat[:] = theta0
         own = [float(x) for x in self.own_params()]
         self.params = np.array([n_params, self.dt, *own])
+
+    @classmethod
+    def check(cls, config: Any, dt: float) -> None:
+        """Refuse settings this law cannot use with ``dt`` (raise ConfigError naming the key)."""
+
+    @classmethod
+    def check_memory(cls, memory: type[Memory]) -> None:
+        """Refuse a memory this law cannot use (raise ConfigError, one line); default: any."""
 
     def own_params(self) -> tuple[float, ...]:
         """The law's own entries of its parameter vector (after ``p, dt``)."""

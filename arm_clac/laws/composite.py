@@ -30,14 +30,25 @@ for weak directions "overpowered" by noise. The μ-modification still acts on N[
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Literal
+import dataclasses
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
 
 import numpy as np
 
-from arm_clac.config import check_choice, check_nonnegative, check_positive
+from arm_clac.config import (
+    check_choice,
+    check_nonnegative,
+    check_positive,
+    convert_value,
+    from_mapping,
+    to_mapping,
+)
+from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
-from arm_clac.laws.base import Law, register_law
+from arm_clac.laws.base import LAWS, Law, register_law
 from arm_clac.linalg import matvec
 from arm_clac.memory import lre_views, project_unexcited
 
@@ -47,7 +58,13 @@ DISCRETISATIONS: tuple[str, ...] = ("explicit", "semi-implicit")
 
 @dataclass(frozen=True)
 class AdaptiveLawConfig:
-    """Gains of the composite adaptive law (``[adaptive_law]``; the paper's Case A values).
+    """``[adaptive_law]``: the laws' shared keys, the composite law's gains, the laws' tables.
+
+    Defaults: the paper's Case A values. ``gamma`` and ``discretisation`` apply to every law
+    (γ of the tracking term; how the law's own term is discretised); ``k_theta``, ``mu`` and
+    ``noise_floor`` are the composite law's. A law with settings of its own (``Law.Table``)
+    reads them from ``[adaptive_law.NAME]`` (e.g. ``[adaptive_law.drem]``); a table of a law
+    that the comparison does not run is validated and kept.
 
     Attributes:
         gamma: γ > 0, adaptation gain (also inside the caller's tracking term).
@@ -56,6 +73,8 @@ class AdaptiveLawConfig:
         discretisation: ``"explicit"`` or ``"semi-implicit"``.
         noise_floor: Remark 7's floor on λ_k (units of W): ``s_k = 0`` below it; 0 (default):
             off, every direction used.
+        laws: Law name → its own settings (an instance of its ``Table``), from the tables
+            ``[adaptive_law.NAME]``; a law without a table uses its defaults.
     """
 
     gamma: float = 5.0
@@ -63,6 +82,7 @@ class AdaptiveLawConfig:
     mu: float = 5.0
     discretisation: Discretisation = "explicit"
     noise_floor: float = 0.0
+    laws: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         check_positive("adaptive_law.gamma", self.gamma)
@@ -70,6 +90,56 @@ class AdaptiveLawConfig:
         check_positive("adaptive_law.mu", self.mu)
         check_choice("adaptive_law.discretisation", self.discretisation, DISCRETISATIONS)
         check_nonnegative("adaptive_law.noise_floor", self.noise_floor)
+        tables = _law_tables()
+        for name, settings in self.laws.items():
+            check_choice("adaptive_law table", name, tables)
+            if not isinstance(settings, tables[name]):
+                raise ConfigError(
+                    f"adaptive_law.{name} must be a {tables[name].__name__}, "
+                    f"got {type(settings).__name__}"
+                )
+
+    def settings(self, law: str) -> Any:
+        """The own settings of ``law`` (its ``[adaptive_law.NAME]`` table, else defaults)."""
+        tables = _law_tables()
+        check_choice("law with a table", law, tables)
+        found = self.laws.get(law)
+        return found if found is not None else tables[law]()
+
+    @classmethod
+    def from_table(cls, data: Mapping[str, Any], where: str) -> AdaptiveLawConfig:
+        """Parse ``[adaptive_law]``: the shared and composite keys, one table per law."""
+        hints = typing.get_type_hints(cls)
+        scalars = [f.name for f in dataclasses.fields(cls) if f.name != "laws"]
+        tables = _law_tables()
+        kwargs: dict[str, Any] = {}
+        laws: dict[str, Any] = {}
+        for key, value in data.items():
+            if key in scalars:
+                kwargs[key] = convert_value(hints[key], value, f"{where}.{key}")
+            elif key in tables:
+                laws[key] = from_mapping(tables[key], value, f"{where}.{key}")
+            else:
+                allowed = ", ".join([*sorted(scalars), *sorted(tables)])
+                raise ConfigError(
+                    f"unknown key '{where}.{key}'; allowed keys: {allowed} (a law's own "
+                    f"settings are its table, e.g. [{where}.drem])"
+                )
+        return cls(**kwargs, laws=laws)
+
+    def to_table(self) -> dict[str, Any]:
+        """The ``[adaptive_law]`` table (resolved config): keys, then the laws' tables."""
+        out: dict[str, Any] = {
+            f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "laws"
+        }
+        for name in sorted(self.laws):
+            out[name] = to_mapping(self.laws[name])
+        return out
+
+
+def _law_tables() -> dict[str, type]:
+    """Law name → the dataclass of its ``[adaptive_law.NAME]`` table (laws that have one)."""
+    return {name: cls.Table for name, cls in LAWS.items() if cls.Table is not None}
 
 
 @kernel

@@ -115,7 +115,7 @@ class ArmExperimentConfig:
         if not self.variants:
             raise ConfigError("variants must name at least one LRE variant")
         for v in self.variants:
-            check_variant(v, self.estimator, self.simulation.dt)
+            check_variant(v, self.estimator, self.simulation.dt, self.adaptive_law)
         self.scenario.check_against(self.simulation.duration, self.simulation.dt)
         if len(set(self.variants)) != len(self.variants):
             raise ConfigError(f"variants must not repeat, got {list(self.variants)}")
