@@ -76,6 +76,11 @@ class DremConfig:
             the rate is ``γ_D Δ²/(μ_D + Δ²)``, so directions of W far weaker than the mean
             (``Δ² ≪ μ_D``) slow the learning down instead of amplifying noise.
         scaling: ``"trace"`` (W, Z divided by ``max(tr W/p, ε)``: 0 ≤ Δ ≤ 1) or ``"none"``.
+
+    Defaults (chosen on Case A, p = 7, dt = 1 ms): γ_D = 20 /s (time constant 50 ms, well
+    inside the explicit limit γ_D dt < 2); μ_D = 1e-12, inside the range of Δ² that the
+    trace-scaled uniform memory (``drem``'s default) reaches in the second half of Case A
+    (Δ ≈ 2e-8 … 2e-6): larger μ_D (1e-10) leaves θ̃ at 0.3, smaller (1e-14) gains nothing.
     """
 
     gamma: float = 20.0
