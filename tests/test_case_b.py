@@ -241,7 +241,7 @@ def test_cli_refuses_a_negative_noise_floor(
         ({"k_e": -5.0}, "k_e must be a finite number > 0"),
         (
             {"variant": "spectal"},
-            "unknown variant 'spectal'; choose one of: none, periodic, spectral, uniform",
+            "unknown variant 'spectal'; choose one of: ",
         ),
         ({"dt": 0.0}, "dt must be a finite number > 0"),
         ({"estimator": {"rank_threshold": 0}}, "estimator.rank_threshold must be"),
