@@ -17,6 +17,8 @@ from arm_clac.memory.base import (
     project_unexcited,
     register_memory,
 )
+from arm_clac.memory.bounded_gain import BoundedGainConfig, BoundedGainForgetting
+from arm_clac.memory.directional import DirectionalConfig, DirectionalForgetting
 from arm_clac.memory.none import NoForgetting
 from arm_clac.memory.periodic import PeriodicAttenuation, PeriodicConfig
 from arm_clac.memory.spectral import (
@@ -55,6 +57,10 @@ def make_memory(
 
 __all__ = [
     "MEMORIES",
+    "BoundedGainConfig",
+    "BoundedGainForgetting",
+    "DirectionalConfig",
+    "DirectionalForgetting",
     "Memory",
     "NoForgetting",
     "PeriodicAttenuation",
