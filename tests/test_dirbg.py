@@ -122,7 +122,7 @@ def test_bounded_gain_stops_forgetting_once_lambda_min_reaches_one_over_k0() -> 
     assert memory.forgetting_rate == 0.0  # nothing excited: no forgetting
     # Weak excitation (λ_min < 1/k₀): β = 0, W is the plain sum of the samples.
     plain = np.zeros((p, p))
-    while True:
+    for _ in range(10_000):  # ~300 steps without forgetting
         lam_min = float(memory.eigenvalues[0])
         if lam_min >= floor:
             break
@@ -131,6 +131,7 @@ def test_bounded_gain_stops_forgetting_once_lambda_min_reaches_one_over_k0() -> 
         plain += dt * phi @ phi.T
         if lam_min >= memory.rank_threshold:
             assert memory.forgetting_rate == 0.0
+    assert memory.eigenvalues[0] >= floor  # reached by plain integration
     np.testing.assert_allclose(memory.W, plain, rtol=0, atol=ROUNDOFF_RTOL * np.abs(plain).max())
     # Strong excitation drives λ_min far above the floor, where β → β₀.
     for _ in range(300):

@@ -50,7 +50,10 @@ class BoundedGainConfig:
             Case A.II value.
         max_gain: k₀ [1/units of W], the bound on ``‖P‖ = 1/λ_min(W)``: forgetting stops
             once ``λ_min ≤ 1/k₀``. Default 0.2 (forgetting stops at λ_min = 5, Case A's
-            σ_min, so the weakest excited direction keeps what ``spectral`` keeps).
+            σ_min, so the weakest excited direction keeps what ``spectral`` keeps). It
+            bounds ‖P‖, not ‖W‖: while the weakest excited direction is below 1/k₀ nothing
+            is forgotten and λ_max(W) grows as without forgetting (Case A with the explicit
+            θ̂ update diverges like ``none`` for every k₀ from 0.2 to 90).
     """
 
     forgetting_rate: float = 5.0

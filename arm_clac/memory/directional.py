@@ -60,8 +60,10 @@ class DirectionalConfig:
         forgetting_rate: β [1/s], the rate along the directions the data excite (the
             full rate when ``Φᵀ W Φ ≫ δ``). Default 5, uniform's Case A.II value.
         regularisation: δ > 0 [units of W·|Φ|²], added to ``Φᵀ W Φ``: forgetting fades
-            out when ``Φᵀ W Φ ≲ δ`` (weak or unexcited data). Default 1 (Case A: ``Φᵀ W Φ``
-            is O(10–10³) while the arm moves, so the data forget at almost the full rate).
+            out when ``Φᵀ W Φ ≲ δ`` (weak or unexcited data). Default 1: Case A's metrics
+            barely change for δ from 1e-3 to 1e2 (the moving arm's ``Φᵀ W Φ`` is well
+            above it, so the data forget at almost the full rate), while with δ = 1e4 they
+            forget markedly less (λ_max(W) 63 instead of 31).
     """
 
     forgetting_rate: float = 5.0
