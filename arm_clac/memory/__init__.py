@@ -17,6 +17,8 @@ from arm_clac.memory.base import (
     project_unexcited,
     register_memory,
 )
+from arm_clac.memory.bounded_gain import BoundedGainConfig, BoundedGainForgetting
+from arm_clac.memory.directional import DirectionalConfig, DirectionalForgetting
 from arm_clac.memory.history_stack import HistoryStack, HistoryStackConfig
 from arm_clac.memory.interval_excitation import IntervalExcitation, IntervalExcitationConfig
 from arm_clac.memory.none import NoForgetting
@@ -58,6 +60,10 @@ def make_memory(
 
 __all__ = [
     "MEMORIES",
+    "BoundedGainConfig",
+    "BoundedGainForgetting",
+    "DirectionalConfig",
+    "DirectionalForgetting",
     "HistoryStack",
     "HistoryStackConfig",
     "IntervalExcitation",
