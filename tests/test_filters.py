@@ -93,7 +93,7 @@ def test_increment_is_exact_for_a_constant_regressor(name: str) -> None:
     phi = rng.normal(size=(p, n))
     theta = rng.normal(size=p)
     b = rng.normal(size=n)
-    lre = make_memory(name, p, dt)
+    lre = make_memory(name, p, dt, n_outputs=n)
     x = np.zeros(n)
     for _ in range(2000):
         x_next = x + dt * (b + phi.T @ theta)

@@ -42,7 +42,7 @@ def _excited(name: str, scale: float = 3.0, weak: float = 0.5) -> Memory:
     zero at θ).
     """
     rng = np.random.default_rng(5)
-    memory = make_memory(name, 3, DT)
+    memory = make_memory(name, 3, DT, n_outputs=2)
     phi = np.array([[1.0, 0.0], [1.0, 0.0], [0.0, weak]]) * scale
     for _ in range(200):
         memory.step(phi, phi.T @ THETA + 0.1 * rng.normal(size=2))
@@ -266,13 +266,13 @@ COUNT_EIGH = textwrap.dedent(
     for other in ("eig", "eigvalsh", "solve", "inv", "svd", "lstsq", "cholesky"):
         setattr(np.linalg, other, refuse)
     out = {}
-    for name in sorted(MEMORIES):
+    for name in sorted(set(MEMORIES) - set(EXTRA_EIGH)):
         for discretisation in ("explicit", "semi-implicit"):
             for floor in (0.0, 1.0):
                 calls.clear()
                 rng = np.random.default_rng(4)
                 config = PeriodicConfig(attenuation_period=0.05) if name == "periodic" else None
-                memory = make_memory(name, 4, 0.01, config)
+                memory = make_memory(name, 4, 0.01, config, n_outputs=2)
                 cfg = AdaptiveLawConfig(discretisation=discretisation, noise_floor=floor)
                 law = CompositeAdaptiveLaw(4, 0.01, cfg)
                 for _ in range(30):
@@ -287,6 +287,13 @@ COUNT_EIGH = textwrap.dedent(
 )
 
 
+EXTRA_EIGH = {
+    "history_stack": "scores each candidate slot with an eigh of the replaced W",
+    "interval_excitation": "decomposes its running window as well as the kept W",
+}
+"""Memories that document more than one eigendecomposition per period, and why."""
+
+
 def test_one_eigendecomposition_per_step() -> None:
     """Memory and law together call ``eigh`` once per period and factorise nothing else.
 
@@ -294,12 +301,13 @@ def test_one_eigendecomposition_per_step() -> None:
     ``np.linalg`` can be instrumented), in a fresh interpreter.
     """
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    script = f"EXTRA_EIGH = {sorted(EXTRA_EIGH)!r}\n" + COUNT_EIGH
     proc = subprocess.run(
-        [sys.executable, "-c", COUNT_EIGH], capture_output=True, text=True, env=env, check=False
+        [sys.executable, "-c", script], capture_output=True, text=True, env=env, check=False
     )
     assert proc.returncode == 0, proc.stderr
     counts = json.loads(proc.stdout)
-    assert {key.split()[0] for key in counts} == {"none", "periodic", "spectral", "uniform"}
+    assert {key.split()[0] for key in counts} == set(MEMORIES) - set(EXTRA_EIGH)
     for key, calls in counts.items():
         assert calls == [[4, 4]] * 30, key
 
