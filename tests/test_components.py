@@ -233,3 +233,22 @@ def test_a_law_or_regressor_override_is_never_bypassed(part: str) -> None:
         1 if part == "law" else 0
     )
     np.testing.assert_allclose(slow.trace["q"], fast.trace["q"], rtol=RELATIVE, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["bounded_gain", "history_stack", "interval_excitation"])
+def test_what_a_shipped_memory_keeps_is_recorded(name: str) -> None:
+    setup = _setup(0.3, variants=[name])
+    result = run_variant(setup, name)
+    p = len(setup.theta_true)
+    memory, _ = build_estimator(name, p, 1e-3, setup.config.estimator, setup.config.adaptive_law)
+    trace = result.result.trace
+    assert memory.signals(), name
+    for spec, _ in memory.signals():
+        assert trace[spec.name].shape == (len(trace), spec.width)
+        assert np.all(np.isfinite(trace[spec.name]))
+    if name == "history_stack":
+        assert trace["stack_size"][-1, 0] > 0
+    if name == "interval_excitation":
+        switches = trace["switches"][:, 0]
+        assert switches[-1] >= 1 and np.all(np.diff(switches) >= 0)
+        assert trace.events["kept window ends"] <= trace.time[-1]

@@ -39,6 +39,7 @@ from arm_clac.memory.base import (
     lre_views,
     register_memory,
 )
+from arm_clac.trace import SignalSpec
 
 
 @dataclass(frozen=True)
@@ -131,3 +132,8 @@ class BoundedGainForgetting(Memory):
     def forgetting_rate(self) -> float:
         """β(t) [1/s] of the last step (read-only; 0 before the first step)."""
         return float(extra(self.state, self.params)[0])
+
+    def signals(self) -> list[tuple[SignalSpec, np.ndarray]]:
+        """β(t), recorded at every sample."""
+        spec = SignalSpec("forgetting_rate", ("β",), "1/s", "bounded-gain forgetting rate β(t)")
+        return [(spec, extra(self.state, self.params)[:1])]

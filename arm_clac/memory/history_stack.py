@@ -66,6 +66,7 @@ from arm_clac.memory.base import (
     symmetrise,
     update_rank,
 )
+from arm_clac.trace import SignalSpec
 
 PER_PARAMETER = 3
 """Default stack size per parameter: ``size = 0`` means ``N = 3 p``."""
@@ -284,6 +285,11 @@ class HistoryStack(Memory):
     def stack_size(self) -> int:
         """Number of samples in the stack (≤ N)."""
         return int(stack_views(self.state, self.params)[2][0])
+
+    def signals(self) -> list[tuple[SignalSpec, np.ndarray]]:
+        """The number of stored samples, recorded at every sample."""
+        spec = SignalSpec("stack_size", ("N",), "", "samples in the history stack")
+        return [(spec, stack_views(self.state, self.params)[2][:1])]
 
     @property
     def last_recorded(self) -> int:

@@ -62,6 +62,7 @@ from arm_clac.memory.sliding_window import (
     slide,
     window_periods,
 )
+from arm_clac.trace import SignalSpec
 
 META = 4
 """Own entries before the window: best measure, last switch step, switches, switched."""
@@ -192,6 +193,22 @@ class IntervalExcitation(Memory):
         """End time [s] of the step of the last switch, ``t_e`` (None: never switched)."""
         step_index = self.last_switch_step
         return step_index * self.dt if step_index else None
+
+    def signals(self) -> list[tuple[SignalSpec, np.ndarray]]:
+        """The kept excitation and the number of switches, recorded at every sample."""
+        own = self._own()
+        return [
+            (SignalSpec("best_excitation", ("λ_min kept",), "", "kept window's λ_min"), own[:1]),
+            (SignalSpec("switches", ("switches",), "", "times the kept window changed"), own[2:3]),
+        ]
+
+    def events(self) -> dict[str, float]:
+        """The kept window ``[t_e − τ_d, t_e]`` (its start clipped at 0)."""
+        t_e = self.last_switch_time
+        if t_e is None:
+            return {}
+        start = max(t_e - self.config.window, 0.0)
+        return {"kept window starts": round(start, 12), "kept window ends": round(t_e, 12)}
 
     @property
     def switches(self) -> int:
