@@ -252,6 +252,7 @@ def run_bench(config: ArmExperimentConfig, repeat: int) -> BenchResult:
 
 def format_bench(result: BenchResult) -> str:
     """A plain-text table of a :class:`BenchResult`."""
+    w = max([10, *(len(name) for name in result.variants)])  # the variant names' column
     lines = [
         f"robot {result.robot}, regressor {result.regressor} (p = {result.n_params}), "
         f"{result.duration:g} s simulated, median of {result.repeat}",
@@ -260,13 +261,13 @@ def format_bench(result: BenchResult) -> str:
         f"[{result.bare.minimum:.1f}, {result.bare.maximum:.1f}] "
         f"(with numpy.linalg.eigh: {result.bare_numpy.median:.1f})",
         "",
-        f"{'variant':<10} {'loop':<9} {'status':<9} {'RTF':>7} {'[min, max]':>15} "
+        f"{'variant':<{w}} {'loop':<9} {'status':<9} {'RTF':>7} {'[min, max]':>15} "
         f"{'RTF rec.':>9} {'loop/bare':>9} {'rec. share':>10}",
     ]
     for name, v in result.variants.items():
         status = v.status if v.status == "ok" else f"div@{v.reached:.2f}s"
         lines.append(
-            f"{name:<10} {v.loop_kind:<9} {status:<9} {v.loop.median:>7.1f} "
+            f"{name:<{w}} {v.loop_kind:<9} {status:<9} {v.loop.median:>7.1f} "
             f"{f'[{v.loop.minimum:.1f}, {v.loop.maximum:.1f}]':>15} {v.recorded.median:>9.1f} "
             f"{result.bare.median / v.loop.median:>9.2f} {100 * v.recording_share:>9.1f}%"
         )

@@ -205,18 +205,19 @@ def write_metrics(
 
 def format_table(runs: dict[str, RunMetrics]) -> str:
     """A plain-text summary table of the runs, for stdout."""
+    w = max([10, *(len(name) for name in runs)])  # the run names' column
     header = (
-        f"{'run':<10} {'status':<9} {'t_div[s]':>8} {'rms e':>10} {'rms e 2nd½':>11} "
+        f"{'run':<{w}} {'status':<9} {'t_div[s]':>8} {'rms e':>10} {'rms e 2nd½':>11} "
         f"{'λmax(W)':>10} {'λmin end':>10} {'rank':>4} {'‖θ̃‖':>9} {'‖θ̃_e‖':>9} {'RTF':>7}"
     )
     lines = [header, "-" * len(header)]
     for name, r in runs.items():
         if r.status == "failed":
-            lines.append(f"{name:<10} {r.status:<9} {r.divergence_reason}")
+            lines.append(f"{name:<{w}} {r.status:<9} {r.divergence_reason}")
             continue
         tdiv = f"{r.divergence_time:.3f}" if r.divergence_time is not None else "-"
         lines.append(
-            f"{name:<10} {r.status:<9} {tdiv:>8} {r.rms_tracking_error:>10.3g} "
+            f"{name:<{w}} {r.status:<9} {tdiv:>8} {r.rms_tracking_error:>10.3g} "
             f"{r.rms_tracking_error_last_half:>11.3g} {r.eigenvalue_max:>10.4g} "
             f"{r.eigenvalue_min_final:>10.4g} {r.rank_final:>4d} {r.parameter_error_final:>9.3g} "
             f"{r.excited_parameter_error_final:>9.3g} {r.real_time_factor:>7.1f}"

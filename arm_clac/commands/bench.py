@@ -35,6 +35,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     )
     p.add_argument("--repeat", type=int, default=3, help="repeats per figure (default 3)")
     p.add_argument("--variants", default=None, help="comma-separated variants, or all")
+    p.add_argument("--update", help="θ̂ update discretisation: explicit (default) or semi-implicit")
     p.add_argument(
         "--end-to-end",
         action="store_true",
@@ -48,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the benchmark and print its table (or JSON)."""
     from arm_clac.bench import format_bench, run_bench  # compiled kernels: load on use
 
-    changes = overrides(args)  # --duration, --variants, --regressor
+    changes = overrides(args)  # --duration, --variants, --regressor, --update
     if args.joints is not None:
         changes["robot.joints"] = name_list("--joints", args.joints, "joint")
     if args.robot is None:

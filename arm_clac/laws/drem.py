@@ -7,10 +7,11 @@ dynamic regressor extension and mixing", IEEE TAC 62(7), 2017)::
 
     Y = adj(W) Z = Δ θ,        Δ = det(W),        i.e.  Y_i = Δ θ_i  (i = 1..p),
 
-each estimated by its own scalar gradient law. This law uses the normalised form (Ortega,
-Aranovskiy, Pyrkin, Astolfi, Bobtsov, "New results on parameter estimation via dynamic
-regressor extension and mixing: continuous and discrete-time cases", IEEE TAC 66(5), 2021)
-plus the controller's tracking term::
+each estimated by its own scalar gradient law. The gradient is normalised by ``μ_D + Δ²``
+(normalised DREM laws are discussed by Ortega, Aranovskiy, Pyrkin, Astolfi, Bobtsov, "New
+results on parameter estimation via dynamic regressor extension and mixing: continuous and
+discrete-time cases", IEEE TAC 66(5), 2021; the exact form below is this module's choice,
+not a formula quoted from that paper), plus the controller's tracking term::
 
     θ̂_i' = (tracking)_i + γ_D Δ/(μ_D + Δ²) (Y_i − Δ θ̂_i),
 
