@@ -124,18 +124,29 @@ def symmetrise(w: np.ndarray) -> None:
 
 
 @kernel
-def accumulate(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray) -> None:
-    """``W += dt Φ Φᵀ``, ``Z += dz``, W symmetrised, one step counted, then eigh and rank."""
-    w, z, lam, v, mask, counters = lre_views(state, params)
-    dt = params[1]
+def add_information(
+    w: np.ndarray, z: np.ndarray, phi: np.ndarray, dz: np.ndarray, step: float, sign: float
+) -> None:
+    """``W += step Φ Φᵀ``, ``Z += sign dz`` — one sample's information (no eigh).
+
+    With ``step = −dt``, ``sign = −1`` it removes exactly (bit for bit) what ``step = dt``,
+    ``sign = 1`` added for the same sample: ``(−dt)·x = −(dt·x)`` (a window's leaving sample).
+    """
     p, m = phi.shape
     for i in range(p):
         for j in range(p):
             total = 0.0
             for r in range(m):
                 total += phi[i, r] * phi[j, r]
-            w[i, j] += dt * total
-        z[i] += dz[i]
+            w[i, j] += step * total
+        z[i] += sign * dz[i]
+
+
+@kernel
+def accumulate(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray) -> None:
+    """``W += dt Φ Φᵀ``, ``Z += dz``, W symmetrised, one step counted, then eigh and rank."""
+    w, z, lam, v, mask, counters = lre_views(state, params)
+    add_information(w, z, phi, dz, params[1], 1.0)
     symmetrise(w)
     counters[1] += 1.0
     decompose(w, lam, v)

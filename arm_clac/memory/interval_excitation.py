@@ -49,6 +49,7 @@ from arm_clac.config import check_positive
 from arm_clac.jit import kernel
 from arm_clac.memory.base import (
     Memory,
+    add_information,
     decompose,
     extra,
     lre_views,
@@ -56,7 +57,6 @@ from arm_clac.memory.base import (
     update_rank,
 )
 from arm_clac.memory.sliding_window import (
-    add_sample,
     reset_ring,
     ring_size,
     slide,
@@ -114,7 +114,7 @@ def step(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray)
     w_win = own[META : META + p * p].reshape((p, p))
     z_win = own[META + p * p : META + p * p + p]
     slide(w_win, z_win, own[META + p * p + p :], phi, dz, dt)
-    add_sample(w_win, z_win, phi, dz, dt)
+    add_information(w_win, z_win, phi, dz, dt, 1.0)
     counters[1] += 1.0
     meta[3] = 0.0
     kept_rank = int(counters[0])

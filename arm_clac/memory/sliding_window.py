@@ -44,6 +44,7 @@ from arm_clac.jit import kernel
 from arm_clac.memory.base import (
     Memory,
     accumulate,
+    add_information,
     base_size,
     extra,
     lre_views,
@@ -112,33 +113,14 @@ def add_slot(
 ) -> None:
     """``W += step Φ_s Φ_sᵀ``, ``Z += sign(step) dz_s`` for the sample in ``slot`` of ``ring``.
 
-    ``step = ±dt``: the float subtracted is then bit for bit the one :func:`add_sample` (and
-    ``accumulate``) added for the same sample (``(−dt)·x = −(dt·x)`` exactly).
+    ``step = ±dt``: the float subtracted is then bit for bit the one ``accumulate`` added
+    for the same sample (:func:`~arm_clac.memory.base.add_information`).
     """
     p = z.shape[0]
-    sign = 1.0 if step > 0.0 else -1.0
     offset = RING_META + slot * p * m
     offset_z = RING_META + n * p * m + slot * p
-    for i in range(p):
-        for j in range(p):
-            total = 0.0
-            for r in range(m):
-                total += ring[offset + i * m + r] * ring[offset + j * m + r]
-            w[i, j] += step * total
-        z[i] += sign * ring[offset_z + i]
-
-
-@kernel
-def add_sample(w: np.ndarray, z: np.ndarray, phi: np.ndarray, dz: np.ndarray, dt: float) -> None:
-    """``W += dt Φ Φᵀ``, ``Z += dz`` (the arithmetic of ``accumulate``, without eigh)."""
-    p, m = phi.shape
-    for i in range(p):
-        for j in range(p):
-            total = 0.0
-            for r in range(m):
-                total += phi[i, r] * phi[j, r]
-            w[i, j] += dt * total
-        z[i] += dz[i]
+    phi = ring[offset : offset + p * m].reshape((p, m))
+    add_information(w, z, phi, ring[offset_z : offset_z + p], step, 1.0 if step > 0 else -1.0)
 
 
 @kernel
@@ -147,7 +129,7 @@ def slide(
 ) -> None:
     """Remove the sample leaving the window from (W, Z) and store the new one in the ring.
 
-    The caller then adds the new sample (``accumulate`` or :func:`add_sample`). When the
+    The caller then adds the new sample (``accumulate`` or ``add_information``). When the
     buffer is full and its index wraps to 0 (every N steps), (W, Z) are instead re-summed
     from the N − 1 samples that stay, oldest first (drift control).
 
@@ -234,7 +216,6 @@ def state_bytes(p: int, m: int, n: int, extra_entries: int = 0) -> int:
 __all__ = [
     "SlidingWindow",
     "SlidingWindowConfig",
-    "add_sample",
     "reset_ring",
     "ring_size",
     "slide",
