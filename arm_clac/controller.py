@@ -144,7 +144,7 @@ def errors(
         w2[i] = w1[i] - v[i]
 
 
-@kernel
+@inlined
 def torque(
     tau: np.ndarray, y: np.ndarray, theta: np.ndarray, k_q: np.ndarray, ef: np.ndarray
 ) -> None:
@@ -154,13 +154,13 @@ def torque(
         tau[i] = y_theta[i] - k_q[i] * ef[i]
 
 
-@kernel
+@inlined
 def tracking(gain: float, ef: np.ndarray, y: np.ndarray) -> np.ndarray:
     """The law's Lyapunov term ``∓γ Yᵀ e_f`` (``gain`` carries the sign of ``tracking_sign``)."""
     return gain * matvec(y.T, ef)
 
 
-@kernel
+@inlined
 def filter_regression(
     phif: np.ndarray,
     tauf: np.ndarray,

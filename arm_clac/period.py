@@ -29,7 +29,7 @@ from arm_clac.controller import (
     torque,
     tracking,
 )
-from arm_clac.jit import compose, is_compiled, kernel, python_overrides
+from arm_clac.jit import compose, inlined, is_compiled, python_overrides
 from arm_clac.linalg import dot, matvec
 from arm_clac.memory import lre_views, project_unexcited
 
@@ -37,7 +37,7 @@ from arm_clac.memory import lre_views, project_unexcited
 OK, THETA_BOUND, W_NOT_FINITE, VELOCITY_BOUND, PLANT_UNSTABLE = 0, 1, 2, 3, 4
 
 
-@kernel
+@inlined
 def record_sample(
     row: np.ndarray,
     q: np.ndarray,
@@ -89,7 +89,7 @@ def record_sample(
         row[6 * n + 2 * p + 2] = math.sqrt(u2)
 
 
-@kernel
+@inlined
 def record_pose(
     points: np.ndarray, xanchor: np.ndarray, anchors: np.ndarray, tool: np.ndarray, tool_row: int
 ) -> None:
@@ -101,7 +101,7 @@ def record_pose(
         points[anchors.shape[0], c] = tool[tool_row, c]
 
 
-@kernel
+@inlined
 def divergence_status(
     theta: np.ndarray, lam: np.ndarray, qvel: np.ndarray, bounds: np.ndarray
 ) -> int:

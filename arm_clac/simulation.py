@@ -35,6 +35,7 @@ import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import mujoco
@@ -153,6 +154,7 @@ def run_closed_loop(
     progress: Callable[[float], None] | None = None,
     events: dict[str, float] | None = None,
     scenario: ScenarioHooks | None = None,
+    learn_first: bool = False,
 ) -> ClosedLoopResult:
     """Simulate one closed-loop run of an arm and record it.
 
@@ -174,6 +176,9 @@ def run_closed_loop(
         scenario: Payload switch, sensor noise and disturbance to apply (see the module
             docstring); ``specs`` must then include ``theta_true`` / ``q_measured`` /
             ``disturbance`` for the ones that are set.
+        learn_first: Compile (or load) ``learn`` before ``command``. Workers compiling in
+            parallel for the first time alternate the order, so that each loads from the
+            disk cache most of what the other has just compiled (same results).
 
     Returns:
         The trace, the arm points, the divergence (if any) and the wall time.
@@ -237,14 +242,18 @@ def run_closed_loop(
     command, learn = period.command, period.learn
     if period.loop == "compiled":
         terms = command_terms(q, vd, w1, w2)
-        command = bind(
-            command, ctrl, ctrl_params, consts, terms, theta, theta_now, lre, lre_params, block,
-            0, not read, squares, points, xanchor, anchors, tool, tool_row,
+        bind_command = partial(
+            bind, command, ctrl, ctrl_params, consts, terms, theta, theta_now, lre, lre_params,
+            block, 0, not read, squares, points, xanchor, anchors, tool, tool_row,
         )  # fmt: skip
-        learn = bind(
-            learn, ctrl, ctrl_params, consts, learn_terms(q, qd, qdd, terms), theta,
+        bind_learn = partial(
+            bind, learn, ctrl, ctrl_params, consts, learn_terms(q, qd, qdd, terms), theta,
             law_params, lre, lre_params, qvel, qacc, qfrc, vidx, True, warn, BAD_WARNINGS, squares,
         )  # fmt: skip
+        if learn_first:
+            learn, command = bind_learn(), bind_command()
+        else:
+            command, learn = bind_command(), bind_learn()
     start = time.perf_counter()
     k = 0
     for k in range(n_steps + 1):

@@ -50,7 +50,7 @@ def test_editing_a_called_kernel_changes_its_cached_callers(tmp_path: Path) -> N
     assert w_after_one_step() == 1.0  # compiles and caches every kernel of the copy
     base = package / "memory" / "base.py"
     text = base.read_text()
-    doubled = text.replace("w[i, j] += dt * total", "w[i, j] += 2.0 * dt * total")
-    assert doubled != text, "accumulate() changed: update this test's edit"
+    doubled = text.replace("w[i, j] += step * total", "w[i, j] += 2.0 * step * total")
+    assert doubled != text, "add_information() changed: update this test's edit"
     base.write_text(doubled)
-    assert w_after_one_step() == 2.0  # none.step must now run the edited accumulate()
+    assert w_after_one_step() == 2.0  # none.step must now run the edited add_information()

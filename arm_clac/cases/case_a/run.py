@@ -36,9 +36,16 @@ class FailedVariant:
 
 
 def run_variant(
-    setup: ArmSetup, variant: str, progress: Callable[[float], None] | None = None
+    setup: ArmSetup,
+    variant: str,
+    progress: Callable[[float], None] | None = None,
+    learn_first: bool = False,
 ) -> VariantResult:
-    """Run one LRE variant on a fresh plant, controller, memory and law."""
+    """Run one LRE variant on a fresh plant, controller, memory and law.
+
+    ``learn_first``: the order in which the period's kernels are compiled (see
+    :func:`~arm_clac.simulation.run_closed_loop`); it does not change the results.
+    """
     cfg = setup.config
     dt = cfg.simulation.dt
     p = len(setup.theta_true)
@@ -67,6 +74,7 @@ def run_variant(
         progress,
         events={**cfg.reference.events, **(plan.events() if plan else {})},
         scenario=plan.hooks() if plan else None,
+        learn_first=learn_first,
     )
     trace = result.trace
     div = result.divergence
@@ -151,7 +159,9 @@ def run_variants(
             status = outcome.reason if isinstance(outcome, Failure) else outcome.metrics.status
             sys.stderr.write(f"{variant:<12} done ({status})\n")
 
-    outcomes = run_tasks(lambda v: run_variant(setup, v), variants, jobs, report)
+    # The first tasks of the workers compile in opposite orders (see run_closed_loop).
+    odd = {v: i % 2 == 1 for i, v in enumerate(variants)}
+    outcomes = run_tasks(lambda v: run_variant(setup, v, None, odd[v]), variants, jobs, report)
     return {
         v: FailedVariant(v, RunMetrics.failed(o.reason)) if isinstance(o, Failure) else o
         for v, o in zip(variants, outcomes, strict=True)
