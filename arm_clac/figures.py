@@ -27,6 +27,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from arm_clac.colors import run_colors_float
 from arm_clac.errors import ConfigError, OutputError
 from arm_clac.trace import Trace
 
@@ -295,10 +296,11 @@ def comparison_figure(
     fig, axes = _grid(len(comps), 1, title or signal)
     spec = next(iter(runs.values())).specs.get(signal)
     events = {t: n for tr in runs.values() for n, t in tr.events.items()}
+    colors = run_colors_float(list(data))  # fixed per variant, as in the recording
     for ax, k in zip(axes, comps, strict=True):
-        for i, (name, y) in enumerate(data.items()):
+        for name, y in data.items():
             col = np.linalg.norm(y, axis=1) if norm else y[:, k]
-            _line(ax, runs[name].time, col, max_points, color=RUN_COLORS[i % 10], label=name)
+            _line(ax, runs[name].time, col, max_points, color=colors[name], label=name)
         if reference is not None and ref_trace is not None:
             r = _signal(ref_trace, reference, "reference")
             col = np.linalg.norm(r, axis=1) if norm else r[:, k]

@@ -39,6 +39,7 @@
         <joint name="elbow" type="hinge" axis="0 -1 0" damping="1.6"/>
         <inertial pos="0.4 0 0" mass="1.4" diaginertia="0.005 0.1 0.1"/>
         <geom name="link2" fromto="0 0 0 0.8 0 0" size="0.03" rgba="0.9 0.5 0.2 1"/>
+        <site name="tool" pos="0.8 0 0" size="0.01"/>
       </body>
     </body>
   </worldbody>

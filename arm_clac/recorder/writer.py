@@ -6,7 +6,12 @@ Layout of a recording written by :func:`write_recording`::
     /{run}/run_info           AnyValues run_name, index, dt (static): original name, order
     /{run}/{signal}           Scalars, one series per component (SeriesLines names static)
     /{run}/events             TextLog, one row per Trace event, at the event's time
+                              (and a WARN row "diverged" at a diverged run's end)
     /{run}/arm                LineStrips3D of the arm's joint/tool points (when given)
+    /{run}/overview/{plot}    Scalars: the run's line of an overview plot (‖e‖, λ_min, …)
+    /{run}/overview/{plot}/diverged   SeriesPoints ✕ where a diverged run's line ends
+    /marks/{plot}/{event}     Scalars: a vertical line at a shared event (e.g. payload)
+    /{document}               TextDocument (markdown, static): metrics table, parameters
 
 ``{run}`` is :func:`~arm_clac.recorder.blueprint.entity_name` of the run name (``"B.I"`` →
 ``"B_I"``); ``run_info`` keeps the original name, which :func:`read_recording` returns.
@@ -19,7 +24,7 @@ would truncate and put some stamps 1 ns early). All data are sent with
 sample instead of ≈ 40 µs per entity and step for ``rr.log``.
 
 The default blueprint (:func:`~arm_clac.recorder.blueprint.build_blueprint`) is stored
-in the file.
+in the file. Colours are fixed per variant (:mod:`arm_clac.colors`).
 """
 
 from __future__ import annotations
@@ -28,54 +33,30 @@ import re
 import shutil
 import uuid
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
 
+from arm_clac.colors import RUN_COLORS, run_colors
 from arm_clac.errors import ConfigError, OutputError
-from arm_clac.recorder.blueprint import build_blueprint, entity_name, entity_names
+from arm_clac.recorder.arm import ArmGeometry, arm_layout, log_arm
+from arm_clac.recorder.blueprint import Layout, build_blueprint, entity_name, entity_names
+from arm_clac.recorder.overview import (
+    OverviewPlot,
+    axis_range,
+    reduce_signal,
+    robust_range,
+    shared_events,
+)
 from arm_clac.trace import SignalSpec, Trace
 
-RUN_COLORS: tuple[tuple[int, int, int], ...] = (
-    (31, 119, 180),
-    (255, 127, 14),
-    (44, 160, 44),
-    (214, 39, 40),
-    (148, 103, 189),
-    (140, 86, 75),
-    (227, 119, 194),
-    (127, 127, 127),
-    (188, 189, 34),
-    (23, 190, 207),
-)
-"""Colour of run ``i`` (matplotlib's tab10), shared with :mod:`arm_clac.figures`."""
+__all__ = ["RUN_COLORS", "ArmGeometry", "write_recording"]
 
-RESERVED_ENTITIES: tuple[str, ...] = ("arm", "events", "run_info")
+RESERVED_ENTITIES: tuple[str, ...] = ("arm", "events", "overview", "run_info")
 """Entity names below a run that belong to the recorder, not to signals."""
 
 _ENTITY_PART = re.compile(r"[A-Za-z0-9_\-]+")
-
-
-@dataclass(frozen=True)
-class ArmGeometry:
-    """The arm's pose over time, per run, as the points its links join.
-
-    Attributes:
-        points: Run name → (M, n_links + 1, 3) world positions [m] of the base joint,
-            the following joints and the tool point, in chain order (the simulation takes
-            them from MuJoCo's ``xanchor``/``xpos``). Rows with a non-finite entry (a
-            diverged sample) are skipped.
-        radius: Link radius [m] of the drawn segments.
-        steps: Run name → (M,) control steps of the rows of ``points``; omitted (None or a
-            missing run) means the rows are the samples of the run's :class:`Trace`
-            (M = its length).
-    """
-
-    points: Mapping[str, np.ndarray]
-    radius: float = 0.03
-    steps: Mapping[str, np.ndarray] | None = None
 
 
 def _check_signal_name(name: str) -> None:
@@ -113,7 +94,7 @@ def _shade(color: tuple[int, int, int], k: int, n: int) -> tuple[int, int, int]:
     return (round(c[0]), round(c[1]), round(c[2]))
 
 
-def _time_indexes(step: np.ndarray, dt_ns: int) -> list[rr.TimeColumn]:
+def time_indexes(step: np.ndarray, dt_ns: int) -> list[rr.TimeColumn]:
     step = np.asarray(step, dtype=np.int64)
     return [
         rr.TimeColumn("step", sequence=step),
@@ -135,6 +116,7 @@ def _log_series(
     step: np.ndarray,
     dt_ns: int,
     values: np.ndarray,
+    width_px: float = 1.5,
 ) -> None:
     """Static series names/colours, then all (N, width) samples in one ``send_columns``."""
     width = len(names)
@@ -143,13 +125,14 @@ def _log_series(
         rr.SeriesLines(
             names=list(names),
             colors=[_shade(color, k, width) for k in range(width)],
+            widths=[width_px] * width,
         ),
         static=True,
         strict=True,
     )
     rec.send_columns(
         path,
-        indexes=_time_indexes(step, dt_ns),
+        indexes=time_indexes(step, dt_ns),
         columns=rr.Scalars.columns(scalars=np.ascontiguousarray(values, dtype=np.float64)),
         strict=True,
     )
@@ -164,7 +147,12 @@ def write_recording(
     arm: ArmGeometry | None = None,
     static: Mapping[str, np.ndarray] | None = None,
     pose_rate: float = 50.0,
-    arm_offset: Sequence[float] = (0.0, 0.0, 0.0),
+    arm_offset: Sequence[float] | None = None,
+    overview: Sequence[OverviewPlot] = (),
+    diverged: Mapping[str, float] | None = None,
+    documents: Mapping[str, str] | None = None,
+    labels: Mapping[str, Sequence[str]] | None = None,
+    references: Sequence[str] = (),
 ) -> None:
     """Write every run of a comparison, and its viewer layout, to one ``.rrd`` file.
 
@@ -180,21 +168,32 @@ def write_recording(
             it with a warning), so ``"arm_clac.case_b"`` is stored as ``"arm_clac_case_b"``.
         runs: Run name → trace, in display order. Runs may differ in length (a diverged
             run stops early).
-        overlay: Time-series views, as for :func:`build_blueprint`; None: one per signal.
+        overlay: The views of each run's tab, as for :func:`build_blueprint`; None: one
+            per signal.
         arm: Arm pose per run; runs missing from ``arm.points`` get no 3-D pose.
         static: Name → (width,) constant vector (e.g. the true θ) shown under every run as
-            a flat line from its first to its last step; labels are ``name1…``. A vector
-            that differs between runs or over time belongs in the traces instead.
+            a flat line from its first to its last step; labels are ``name1…`` (or
+            ``labels[name]``). A vector that differs between runs or over time belongs in
+            the traces instead.
         pose_rate: Rate [Hz] of the logged arm pose: every ``round(1/(pose_rate·dt))``-th
             step, plus the last pose sample.
         arm_offset: Translation [m] between consecutive runs' arms (run ``i`` is shifted
-            by ``i · arm_offset``); the default (0, 0, 0) overlays the arms, each in its
-            run's colour, which shows how their motions differ.
+            by ``i · arm_offset``; (0, 0, 0) overlays them); None: side by side on a grid
+            spaced by the arm's reach (:mod:`arm_clac.recorder.arm`), the camera framed on
+            them.
+        overview: The overview tab's plots (one line per run); empty: the overview
+            overlays every run's signals of ``overlay``.
+        diverged: Run name → divergence time [s] of the runs that diverged: their lines
+            end there with a ✕ and a "diverged" event, and never set the overview's axes.
+        documents: Entity name → markdown text, shown as text panels in the overview.
+        labels: Signal (or static) name → component labels replacing its spec's (e.g.
+            ``θ1…θp`` for long base-parameter expressions).
+        references: Signals drawn as thin (0.6 px) lines: the references q_r, H, θ.
 
     Raises:
         ConfigError: Colliding run names, a signal name that is not an entity name, an
             ``overlay`` naming an unknown signal, an arm array of the wrong shape, or bad
-            ``dt``/``pose_rate``/``arm_offset``.
+            ``dt``/``pose_rate``/``arm_offset``/``labels``.
         OutputError: ``path``'s folder does not exist.
     """
     path = Path(path)
@@ -204,12 +203,14 @@ def write_recording(
         raise OutputError(f"{path}: is a directory, expected a .rrd file path")
     if not (np.isfinite(pose_rate) and pose_rate > 0):
         raise ConfigError(f"pose_rate must be a finite number > 0 [Hz], got {pose_rate!r}")
-    offset = np.asarray(arm_offset, dtype=float)
-    if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+    offset = None if arm_offset is None else np.asarray(arm_offset, dtype=float)
+    if offset is not None and (offset.shape != (3,) or not np.all(np.isfinite(offset))):
         raise ConfigError(f"arm_offset must be 3 finite numbers [m], got {arm_offset!r}")
     ents = entity_names(list(runs))
     for run, trace in runs.items():
         _check_trace(run, trace)
+    diverged = {r: float(t) for r, t in (diverged or {}).items() if r in runs}
+    documents = dict(documents or {})
     statics = {k: np.asarray(v, dtype=np.float64).reshape(-1) for k, v in (static or {}).items()}
     specs: dict[str, SignalSpec] = {}
     for trace in runs.values():
@@ -219,17 +220,39 @@ def write_recording(
         if name in specs:
             raise ConfigError(f"static {name!r} has the name of a signal; rename it")
         specs[name] = SignalSpec(name, tuple(f"{name}{i + 1}" for i in range(vec.size)))
-    for name in specs:
+    for name, labs in (labels or {}).items():
+        if name in specs:
+            if len(labs) != len(specs[name].labels):
+                raise ConfigError(
+                    f"labels of {name!r}: {len(labs)} given, it has {len(specs[name].labels)}"
+                )
+            old = specs[name]
+            specs[name] = SignalSpec(name, tuple(labs), old.unit, old.description)
+    for name in [*specs, *documents, *(p.name for p in overview)]:
         _check_signal_name(name)
     has_arm = arm is not None and any(r in arm.points for r in runs)
-    has_events = any(t.events for t in runs.values())
+    arms = arm_layout(list(runs), arm.points, offset) if arm is not None and has_arm else None
+    has_events = any(t.events for t in runs.values()) or bool(diverged)
     mark = None
-    if has_events:
+    if any(t.events for t in runs.values()):
         first = min(v for t in runs.values() for v in t.events.values())
         mark = (first, max(float(t.time[-1]) for t in runs.values() if len(t)))
-    blueprint = build_blueprint(
-        list(runs), specs, overlay, arm=has_arm, events=has_events, mark=mark
+    lines = {p.name: _reduced(runs, p) for p in overview}
+    ranges = {p.name: axis_range(lines[p.name], diverged, integer=p.integer) for p in overview}
+    marks = shared_events(runs) if overview else {}
+    groups = [(g,) if isinstance(g, str) else tuple(g) for g in (overlay or list(specs))]
+    layout = Layout(
+        overview=tuple(overview),
+        ranges={k: v for k, v in ranges.items() if v is not None},
+        run_ranges={r: _run_ranges(runs[r], groups) for r in diverged},
+        marks=frozenset(p.name for p in overview if marks and ranges[p.name] is not None),
+        documents=tuple(documents),
+        camera=None if arms is None else (arms.eye, arms.target),
     )
+    blueprint = build_blueprint(
+        list(runs), specs, overlay, arm=has_arm, events=has_events, mark=mark, layout=layout
+    )
+    colors = run_colors(list(runs))
 
     # Rerun 0.41 renames (with a warning) application ids that are not entry names, e.g.
     # "arm_clac.case_b" -> "arm_clac-case_b<hash>"; sanitise them the way run names are.
@@ -240,8 +263,14 @@ def write_recording(
         raise OutputError(f"{path}: cannot write: {exc}") from None
     try:
         rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True, strict=True)
+        for doc, text in documents.items():
+            rec.log(f"/{doc}", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN),
+                    static=True, strict=True)  # fmt: skip
+        for plot in overview:
+            if plot.name in layout.marks:
+                _log_marks(rec, plot.name, marks, layout.ranges[plot.name])
         for i, (run, trace) in enumerate(runs.items()):
-            ent, color = ents[run], RUN_COLORS[i % len(RUN_COLORS)]
+            ent, color = ents[run], colors[run]
             dt_ns = _dt_ns(trace.dt, run)
             rec.log(
                 f"/{ent}/run_info",
@@ -254,22 +283,24 @@ def write_recording(
                 ends = np.asarray([trace.step[0], trace.step[-1]], dtype=np.int64)
                 series += [(name, ends, np.vstack([v, v])) for name, v in statics.items()]
             for name, step, values in series:
-                labels = [f"{run}: {lab}" for lab in specs[name].labels]
-                _log_series(rec, f"/{ent}/{name}", labels, color, step, dt_ns, values)
-            if trace.events:
-                names = list(trace.events)
-                t_ns = np.asarray([round(trace.events[n] * 1e9) for n in names], dtype=np.int64)
-                rec.send_columns(
-                    f"/{ent}/events",
-                    indexes=[
-                        rr.TimeColumn("step", sequence=np.round(t_ns / dt_ns).astype(np.int64)),
-                        rr.TimeColumn("time", duration=t_ns.astype("timedelta64[ns]")),
-                    ],
-                    columns=rr.TextLog.columns(text=names, level=["INFO"] * len(names)),
-                    strict=True,
-                )
-            if arm is not None and run in arm.points:
-                _log_arm(rec, f"/{ent}/arm", run, trace, arm, color, pose_rate, i * offset)
+                labs = [f"{run}: {lab}" for lab in specs[name].labels]
+                px = 0.6 if name in references else 1.5
+                _log_series(rec, f"/{ent}/{name}", labs, color, step, dt_ns, values, px)
+            for plot in overview:
+                y = lines[plot.name].get(run)
+                if y is not None and len(trace):
+                    path_ = f"/{ent}/overview/{plot.name}"
+                    _log_series(rec, path_, [run], color, trace.step, dt_ns, y[:, None])
+                    if run in diverged:
+                        _log_end(rec, path_, run, color, trace, y, ranges[plot.name])
+            events = dict(trace.events)
+            if run in diverged:
+                events["diverged"] = diverged[run]
+            if events:
+                _log_events(rec, f"/{ent}/events", events, dt_ns, "diverged")
+            if arm is not None and arms is not None and run in arm.points:
+                log_arm(rec, f"/{ent}/arm", run, trace.step, trace.dt, arm, color, pose_rate,
+                        arms.offsets[run])  # fmt: skip
         rec.flush()
     except (RuntimeError, OSError) as exc:  # Rerun's file writer failed (e.g. a full disk)
         free = shutil.disk_usage(path.parent).free
@@ -278,43 +309,97 @@ def write_recording(
         rec.disconnect()
 
 
-def _log_arm(
+def _reduced(runs: Mapping[str, Trace], plot: OverviewPlot) -> dict[str, np.ndarray]:
+    """Run → (N,) values of an overview plot (runs lacking its signal left out)."""
+    out = {}
+    for run, trace in runs.items():
+        y = reduce_signal(trace, plot)
+        if y is not None:
+            out[run] = y
+    return out
+
+
+def _run_ranges(trace: Trace, groups: Sequence[tuple[str, ...]]) -> dict[int, tuple[float, float]]:
+    """View index → robust y-range of a diverged run's own views."""
+    out = {}
+    for k, group in enumerate(groups):
+        arrays = [np.asarray(trace.signals[s]).reshape(-1) for s in group if s in trace.signals]
+        y_range = robust_range(np.concatenate(arrays)) if arrays else None
+        if y_range is not None:
+            out[k] = y_range
+    return out
+
+
+def _log_events(
+    rec: rr.RecordingStream, path: str, events: Mapping[str, float], dt_ns: int, warn: str
+) -> None:
+    """One TextLog row per event, at its time (level WARN for ``warn``, else INFO)."""
+    names = list(events)
+    t_ns = np.asarray([round(events[n] * 1e9) for n in names], dtype=np.int64)
+    rec.send_columns(
+        path,
+        indexes=[
+            rr.TimeColumn("step", sequence=np.round(t_ns / dt_ns).astype(np.int64)),
+            rr.TimeColumn("time", duration=t_ns.astype("timedelta64[ns]")),
+        ],
+        columns=rr.TextLog.columns(
+            text=names, level=["WARN" if n == warn else "INFO" for n in names]
+        ),
+        strict=True,
+    )
+
+
+def _log_end(
     rec: rr.RecordingStream,
     path: str,
     run: str,
-    trace: Trace,
-    arm: ArmGeometry,
     color: tuple[int, int, int],
-    pose_rate: float,
-    offset: np.ndarray,
+    trace: Trace,
+    y: np.ndarray,
+    y_range: tuple[float, float] | None,
 ) -> None:
-    points = np.asarray(arm.points[run], dtype=np.float64)
-    steps = arm.steps.get(run) if arm.steps is not None else None
-    step = np.asarray(trace.step if steps is None else steps, dtype=np.int64)
-    if points.ndim != 3 or points.shape[2] != 3 or points.shape[1] < 2:
-        raise ConfigError(
-            f"arm points of run {run!r} must be (M, n_links + 1 >= 2, 3), got {points.shape}"
-        )
-    if points.shape[0] != step.shape[0]:
-        raise ConfigError(
-            f"arm points of run {run!r} have {points.shape[0]} rows but {step.shape[0]} steps"
-        )
-    stride = max(1, round(1.0 / (pose_rate * trace.dt)))
-    keep = (step % stride) == 0
-    if keep.size:
-        keep[-1] = True
-    keep &= np.all(np.isfinite(points), axis=(1, 2))
+    """A ✕ where a diverged run's line ends: its last finite value, clipped into the axis."""
+    finite = np.flatnonzero(np.isfinite(y))
+    if not finite.size:
+        return
+    k = int(finite[-1])
+    value = float(y[k])
+    if y_range is not None:
+        lo, hi = y_range
+        inset = 0.03 * (hi - lo)
+        value = min(max(value, lo + inset), hi - inset)
     rec.log(
-        path,
-        rr.Transform3D(translation=offset),
-        rr.LineStrips3D.from_fields(radii=[arm.radius], colors=[color], labels=[run]),
+        f"{path}/diverged",
+        rr.SeriesPoints(
+            colors=[color], markers=["cross"], marker_sizes=[9.0], names=[f"{run} diverged"]
+        ),
         static=True,
         strict=True,
     )
-    if np.any(keep):
+    rec.send_columns(
+        f"{path}/diverged",
+        indexes=time_indexes(trace.step[k : k + 1], round(trace.dt * 1e9)),
+        columns=rr.Scalars.columns(scalars=np.array([value])),
+        strict=True,
+    )
+
+
+def _log_marks(
+    rec: rr.RecordingStream, plot: str, events: Mapping[str, float], y_range: tuple[float, float]
+) -> None:
+    """A grey vertical line per shared event across a plot's y-range (two samples 1 ns apart)."""
+    for name, t in events.items():
+        path = f"/marks/{plot}/{entity_name(name)}"
+        rec.log(path, rr.SeriesLines(
+                colors=[(90, 90, 90)], widths=[1.5], names=[name], aggregation_policy="Off"
+            ),
+                static=True, strict=True)  # fmt: skip
+        t_ns = round(t * 1e9)
         rec.send_columns(
             path,
-            indexes=_time_indexes(step[keep], _dt_ns(trace.dt, run)),
-            columns=rr.LineStrips3D.columns(strips=points[keep]),
+            indexes=[
+                rr.TimeColumn("time", duration=np.array([t_ns, t_ns + 1], dtype="timedelta64[ns]"))
+            ],
+            columns=rr.Scalars.columns(scalars=np.array(y_range, dtype=np.float64)),
             strict=True,
         )

@@ -13,7 +13,7 @@ from arm_clac.cases.case_a.setup import ArmSetup, prepare
 from arm_clac.config import dump_toml, to_mapping
 from arm_clac.errors import ConfigError, OutputError
 from arm_clac.figures import Panel, plot_comparison, plot_run
-from arm_clac.metrics import format_table, write_metrics
+from arm_clac.metrics import RunMetrics, format_table, write_metrics
 from arm_clac.outputs import check_output_dir, staged_output
 from arm_clac.recorder import ArmGeometry, write_recording
 from arm_clac.scenarios import ScenarioPlan
@@ -117,13 +117,15 @@ def write_outputs(
                 (plot_comparison, (out / f"{name}_eigenvalues.png", traces, "eigenvalues"))
             )
     if jobs > 1 and len(figures) > 1 and can_fork():  # drawn while the recording is written
-        tasks: list[Callable[[], Any]] = [partial(_write_recording, out, setup, traces, finished)]
+        tasks: list[Callable[[], Any]] = [
+            partial(_write_recording, out, setup, traces, finished, runs)
+        ]
         tasks += [partial(f, *args) for f, args in figures]
         for outcome in run_tasks(_call, tasks, min(jobs, len(tasks))):
             if isinstance(outcome, Failure):
                 raise OutputError(f"{out}: a figure was not drawn: {outcome.reason}")
     else:
-        _write_recording(out, setup, traces, finished)
+        _write_recording(out, setup, traces, finished, runs)
         for f, args in figures:
             f(*args)
     return data
@@ -134,23 +136,64 @@ def _call(task: Callable[[], Any]) -> Any:
 
 
 def _write_recording(
-    out: Path, setup: ArmSetup, traces: dict[str, Trace], results: dict[str, Any]
+    out: Path,
+    setup: ArmSetup,
+    traces: dict[str, Trace],
+    results: dict[str, Any],
+    metrics: dict[str, RunMetrics] | None = None,
 ) -> None:
-    """The comparison's ``<experiment>.rrd`` (when ``output.recording``)."""
+    """The comparison's ``<experiment>.rrd`` (when ``output.recording``).
+
+    Overview: ‖e‖, log10 ‖e‖, λ_min/λ_max(W), rank W, ‖θ̃_e‖, ‖θ̃_u‖ (one line per
+    variant), the arms, the metrics table and the parameters θ1…θp; then a tab per variant.
+    """
+    from arm_clac.recorder.overview import (
+        OverviewPlot,
+        diverged_runs,
+        error_plots,
+        excitation_plots,
+        parameter_labels,
+        parameters_markdown,
+        summary_markdown,
+    )
+
     cfg = setup.config
     name = cfg.experiment
-    if cfg.output.recording and traces:
-        write_recording(
-            out / f"{name}.rrd",
-            f"arm_clac_{name}",
-            traces,
-            arm=ArmGeometry(points={v: r.arm_points for v, r in results.items()}),
-            overlay=RECORDING_VIEWS + (scenario_views(setup.scenario) if setup.scenario else ()),
-            static={}
-            if setup.scenario and setup.scenario.config.payload
-            else {"theta_true": setup.theta_true},
-            pose_rate=cfg.output.pose_rate,
-        )
+    if not (cfg.output.recording and traces):
+        return
+    metrics = metrics or {v: r.metrics for v, r in results.items()}
+    p = len(setup.theta_true)
+    overview = [
+        *error_plots("error", "e", "rad"),
+        *excitation_plots(),
+        OverviewPlot("theta_e", "‖θ̃_e‖ (excited subspace)", "param_error", "first"),
+        OverviewPlot("theta_u", "‖θ̃_u‖ (unexcited subspace)", "param_error", "last"),
+    ]
+    write_recording(
+        out / f"{name}.rrd",
+        f"arm_clac_{name}",
+        traces,
+        arm=ArmGeometry(points={v: r.arm_points for v, r in results.items()}),
+        overlay=RECORDING_VIEWS + (scenario_views(setup.scenario) if setup.scenario else ()),
+        static={}
+        if setup.scenario and setup.scenario.config.payload
+        else {"theta_true": setup.theta_true},
+        pose_rate=cfg.output.pose_rate,
+        overview=overview,
+        diverged=diverged_runs(metrics),
+        documents={
+            "summary": summary_markdown(f"{name}: {len(metrics)} variants", metrics),
+            "parameters": parameters_markdown(setup.param_names),
+        },
+        labels={
+            "theta_hat": parameter_labels(p, True),
+            "theta_true": parameter_labels(p, False),
+            "q_ref": tuple(f"{j} q_r" for j in setup.robot.joint_names),
+            "H": tuple(f"{j} H" for j in setup.robot.joint_names),
+            "H_hat": tuple(f"{j} Ĥ" for j in setup.robot.joint_names),
+        },
+        references=("q_ref", "H", "theta_true"),
+    )
 
 
 def run_comparison(
