@@ -68,6 +68,7 @@ def write_ode_outputs(
     dt: float,
     duration: float,
     extra: dict[str, Any] | None = None,
+    overview: Sequence[Any] = (),
 ) -> dict[str, Any]:
     """Write what every ODE case (B, C) writes into the existing folder ``out_dir``.
 
@@ -85,18 +86,30 @@ def write_ode_outputs(
         dt: Sampling period [s].
         duration: Simulated duration [s].
         extra: Top-level additions to ``metrics.json``.
+        overview: The recording's overview plots
+            (:class:`~arm_clac.recorder.overview.OverviewPlot`, one line per run), shown
+            with the metrics table.
 
     Returns:
         The object written to ``metrics.json``.
     """
     from arm_clac.figures import plot_run
     from arm_clac.recorder import write_recording
+    from arm_clac.recorder.overview import diverged_runs, summary_markdown
 
     out_dir = Path(out_dir)
     (out_dir / "config.toml").write_text(dump_toml(to_mapping(config)))
     traces = {name: trace for name, (trace, _, _) in runs.items()}
+    metrics = {name: m for name, (_, m, _) in runs.items()}
     write_recording(
-        out_dir / f"{experiment}.rrd", f"arm_clac.{experiment}", traces, overlay=overlay
+        out_dir / f"{experiment}.rrd",
+        f"arm_clac.{experiment}",
+        traces,
+        overlay=overlay,
+        overview=overview,
+        diverged=diverged_runs(metrics),
+        documents={"summary": summary_markdown(f"{experiment}: {len(runs)} runs", metrics)},
+        references=("x_ref", "theta_true", "psi"),
     )
     for name, (trace, _, title) in runs.items():
         plot_run(out_dir / figure_name(experiment, name), trace, panels, title, columns=3)

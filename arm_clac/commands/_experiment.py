@@ -71,6 +71,9 @@ class OdeCommand(Generic[C]):
         )
         p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
         p.add_argument("--quiet", action="store_true", help="print only the output folder")
+        from arm_clac.commands.live import add_live_arguments
+
+        add_live_arguments(p)
         p.set_defaults(func=self.run)
 
     def resolve_config(
@@ -88,6 +91,9 @@ class OdeCommand(Generic[C]):
 
     def run_config(self, config: C, args: argparse.Namespace) -> int:
         """Run a validated config into a staged ``--out``; print the table and a line a run."""
+        from arm_clac.commands.live import check_live, stream_recording
+
+        check_live(args)
         out = args.out if args.out is not None else default_run_dir(self.name)
         check_output_dir(out, args.overwrite)
         start = time.perf_counter()
@@ -101,6 +107,7 @@ class OdeCommand(Generic[C]):
                 print(self.describe(run, r))
             print(f"wall time {wall:.1f} s")
         print(f"wrote {out}")
+        stream_recording(Path(out) / f"{self.name}.rrd", args)
         return 0
 
     def run(self, args: argparse.Namespace) -> int:

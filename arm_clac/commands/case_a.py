@@ -15,6 +15,7 @@ from arm_clac.cases.case_a import (
     with_overrides,
 )
 from arm_clac.commands._experiment import name_list
+from arm_clac.commands.live import add_live_arguments, check_live, stream_recording
 from arm_clac.config import check_choice, check_int_range, load_toml
 from arm_clac.errors import ConfigError
 from arm_clac.outputs import default_run_dir
@@ -43,6 +44,7 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
         "table of experiments/case_a_<name>.toml",
     )
     add_jobs_argument(p)
+    add_live_arguments(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
 
 
@@ -124,6 +126,7 @@ def execute(
     if jobs is None:
         jobs = default_jobs(len(config.variants))
     check_int_range("--jobs", jobs, 1, 64)
+    check_live(args)
     out = args.out if args.out is not None else default_run_dir(config.experiment)
     data, table = run_comparison(
         config, out, overwrite=args.overwrite, progress=not args.quiet, jobs=jobs, source=source
@@ -131,6 +134,8 @@ def execute(
     if not args.quiet:
         print(table)
     print(f"wrote {out}")
+    if config.output.recording:
+        stream_recording(out / f"{config.experiment}.rrd", args)
     failed = {k: r for k, r in data["runs"].items() if r["status"] == "failed"}
     for name, r in failed.items():
         print(

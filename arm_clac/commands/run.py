@@ -13,6 +13,7 @@ from pathlib import Path
 
 from arm_clac.commands import _experiment
 from arm_clac.commands.case_a import add_jobs_argument
+from arm_clac.commands.live import add_live_arguments
 from arm_clac.config import load_toml
 from arm_clac.errors import ConfigError
 
@@ -35,6 +36,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     add_jobs_argument(p)
+    add_live_arguments(p)
     p.set_defaults(func=run)
 
 

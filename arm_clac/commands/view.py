@@ -3,7 +3,9 @@
 The viewer is the ``rerun`` executable of the *same* environment as arm_clac (the script
 beside ``sys.executable``, else ``python -m rerun_cli``), so the viewer always matches
 the SDK version that wrote the file. Given a run directory, the single ``*.rrd`` in it
-is opened.
+is opened. ``--web [--port N]`` serves Rerun's web viewer on 127.0.0.1 instead (for
+headless machines and remote work, e.g. through ``ssh -L N:127.0.0.1:N``), prints its URL
+and serves until interrupted (:func:`arm_clac.commands.live.serve_web`).
 """
 
 from __future__ import annotations
@@ -76,6 +78,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="print the viewer command instead of running it",
     )
     p.add_argument(
+        "--web",
+        action="store_true",
+        help="serve Rerun's web viewer on 127.0.0.1, print its URL, serve until Ctrl-C",
+    )
+    p.add_argument("--port", type=int, help="with --web: the web viewer's HTTP port")
+    p.add_argument(
         "--no-analytics",
         action="store_true",
         help="first run `rerun analytics disable` (persists in Rerun's user config; "
@@ -90,6 +98,14 @@ def run(args: argparse.Namespace) -> int:
     commands = []
     if args.no_analytics:
         commands.append([*rerun_executable(), "analytics", "disable"])
+    if args.port is not None and not args.web:
+        raise ConfigError("--port needs --web")
+    if args.web and not args.print_only:
+        for cmd in commands:
+            subprocess.run(cmd, check=False)
+        from arm_clac.commands.live import serve_web
+
+        return serve_web(rerun_executable(), recording, args.port)
     commands.append(viewer_command(recording))
     if args.print_only:
         for cmd in commands:

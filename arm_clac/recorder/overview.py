@@ -8,8 +8,8 @@ run's blow-up ends its line at the divergence and never sets the axes of plots i
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal
 

@@ -42,6 +42,7 @@ from arm_clac.colors import RUN_COLORS, run_colors
 from arm_clac.errors import ConfigError, OutputError
 from arm_clac.recorder.arm import ArmGeometry, arm_layout, log_arm
 from arm_clac.recorder.blueprint import Layout, build_blueprint, entity_name, entity_names
+from arm_clac.recorder.marks import log_end, log_events, log_marks
 from arm_clac.recorder.overview import (
     OverviewPlot,
     axis_range,
@@ -268,7 +269,7 @@ def write_recording(
                     static=True, strict=True)  # fmt: skip
         for plot in overview:
             if plot.name in layout.marks:
-                _log_marks(rec, plot.name, marks, layout.ranges[plot.name])
+                log_marks(rec, plot.name, marks, layout.ranges[plot.name])
         for i, (run, trace) in enumerate(runs.items()):
             ent, color = ents[run], colors[run]
             dt_ns = _dt_ns(trace.dt, run)
@@ -292,12 +293,12 @@ def write_recording(
                     path_ = f"/{ent}/overview/{plot.name}"
                     _log_series(rec, path_, [run], color, trace.step, dt_ns, y[:, None])
                     if run in diverged:
-                        _log_end(rec, path_, run, color, trace, y, ranges[plot.name])
+                        log_end(rec, path_, run, color, trace, y, ranges[plot.name])
             events = dict(trace.events)
             if run in diverged:
                 events["diverged"] = diverged[run]
             if events:
-                _log_events(rec, f"/{ent}/events", events, dt_ns, "diverged")
+                log_events(rec, f"/{ent}/events", events, dt_ns, "diverged")
             if arm is not None and arms is not None and run in arm.points:
                 log_arm(rec, f"/{ent}/arm", run, trace.step, trace.dt, arm, color, pose_rate,
                         arms.offsets[run])  # fmt: skip
@@ -328,78 +329,3 @@ def _run_ranges(trace: Trace, groups: Sequence[tuple[str, ...]]) -> dict[int, tu
         if y_range is not None:
             out[k] = y_range
     return out
-
-
-def _log_events(
-    rec: rr.RecordingStream, path: str, events: Mapping[str, float], dt_ns: int, warn: str
-) -> None:
-    """One TextLog row per event, at its time (level WARN for ``warn``, else INFO)."""
-    names = list(events)
-    t_ns = np.asarray([round(events[n] * 1e9) for n in names], dtype=np.int64)
-    rec.send_columns(
-        path,
-        indexes=[
-            rr.TimeColumn("step", sequence=np.round(t_ns / dt_ns).astype(np.int64)),
-            rr.TimeColumn("time", duration=t_ns.astype("timedelta64[ns]")),
-        ],
-        columns=rr.TextLog.columns(
-            text=names, level=["WARN" if n == warn else "INFO" for n in names]
-        ),
-        strict=True,
-    )
-
-
-def _log_end(
-    rec: rr.RecordingStream,
-    path: str,
-    run: str,
-    color: tuple[int, int, int],
-    trace: Trace,
-    y: np.ndarray,
-    y_range: tuple[float, float] | None,
-) -> None:
-    """A ✕ where a diverged run's line ends: its last finite value, clipped into the axis."""
-    finite = np.flatnonzero(np.isfinite(y))
-    if not finite.size:
-        return
-    k = int(finite[-1])
-    value = float(y[k])
-    if y_range is not None:
-        lo, hi = y_range
-        inset = 0.03 * (hi - lo)
-        value = min(max(value, lo + inset), hi - inset)
-    rec.log(
-        f"{path}/diverged",
-        rr.SeriesPoints(
-            colors=[color], markers=["cross"], marker_sizes=[9.0], names=[f"{run} diverged"]
-        ),
-        static=True,
-        strict=True,
-    )
-    rec.send_columns(
-        f"{path}/diverged",
-        indexes=time_indexes(trace.step[k : k + 1], round(trace.dt * 1e9)),
-        columns=rr.Scalars.columns(scalars=np.array([value])),
-        strict=True,
-    )
-
-
-def _log_marks(
-    rec: rr.RecordingStream, plot: str, events: Mapping[str, float], y_range: tuple[float, float]
-) -> None:
-    """A grey vertical line per shared event across a plot's y-range (two samples 1 ns apart)."""
-    for name, t in events.items():
-        path = f"/marks/{plot}/{entity_name(name)}"
-        rec.log(path, rr.SeriesLines(
-                colors=[(90, 90, 90)], widths=[1.5], names=[name], aggregation_policy="Off"
-            ),
-                static=True, strict=True)  # fmt: skip
-        t_ns = round(t * 1e9)
-        rec.send_columns(
-            path,
-            indexes=[
-                rr.TimeColumn("time", duration=np.array([t_ns, t_ns + 1], dtype="timedelta64[ns]"))
-            ],
-            columns=rr.Scalars.columns(scalars=np.array(y_range, dtype=np.float64)),
-            strict=True,
-        )

@@ -56,4 +56,16 @@ def run_case_b(config: CaseBConfig, out_dir: Path) -> dict[str, Any]:
         _panels(),
         dt=config.dt,
         duration=config.n_steps * config.dt,
+        overview=_overview(),
     )
+
+
+def _overview() -> list[Any]:
+    """The recording's overview: ‖e‖, log10 ‖e‖, λ_min/λ_max(W), rank W, ‖θ − θ̂‖."""
+    from arm_clac.recorder.overview import OverviewPlot, error_plots, excitation_plots
+
+    return [
+        *error_plots("e"),
+        *excitation_plots(),
+        OverviewPlot("theta_error", "‖θ − θ̂‖", "theta_hat", "diffnorm", other="theta_true"),
+    ]

@@ -67,6 +67,7 @@ def run_case_c(config: CaseCConfig, out_dir: Path) -> dict[str, Any]:
         _panels(config.n_params),
         dt=config.dt,
         duration=config.n_steps * config.dt,
+        overview=_overview(),
         extra={
             "theta_true_definition": THETA_TRUE_DEFINITION,
             "ideal_weight_fit_rms": ideal.fit_rms.tolist(),
@@ -81,3 +82,14 @@ def run_case_c(config: CaseCConfig, out_dir: Path) -> dict[str, Any]:
     plot_comparison(out_dir / COMPARISON_FIGURES[1], traces, "psi_error",
                     title="estimation error ψ̂_j − ψ_j")  # fmt: skip
     return metrics
+
+
+def _overview() -> list[Any]:
+    """The recording's overview: ‖z‖, log10 ‖z‖, λ_min/λ_max(W), rank W, ‖ψ̂ − ψ‖."""
+    from arm_clac.recorder.overview import OverviewPlot, error_plots, excitation_plots
+
+    return [
+        *error_plots("z", "z"),
+        *excitation_plots(),
+        OverviewPlot("psi_error", "‖ψ̂ − ψ‖ (network error)", "psi_error", "norm"),
+    ]
