@@ -21,6 +21,7 @@ from arm_clac.recorder import (
     read_recording,
     write_recording,
 )
+from arm_clac.recorder.layout import read_layout
 from arm_clac.trace import SignalSpec, Trace, TraceBuffer
 
 DT = 1e-3
@@ -138,30 +139,17 @@ def test_application_id_is_an_entry_name(recording: Path) -> None:
     assert store.application_id == "arm_clac_test"
 
 
-def test_blueprint_is_stored_with_one_overlay_view_per_quantity(recording: Path) -> None:
+def test_blueprint_is_stored_with_an_overview_and_a_tab_per_run(recording: Path) -> None:
     assert has_blueprint(recording)
-    reader = rr.chunk.RrdReader(recording)
-    (store,) = reader.blueprints()
-    classes: list[str] = []
-    queries: list[str] = []
-    for chunk in reader.stream(store=store):
-        batch = chunk.to_record_batch()
-        if "ViewBlueprint:class_identifier" in batch.schema.names:
-            classes += [v[0] for v in batch.column("ViewBlueprint:class_identifier").to_pylist()]
-        if "ViewContents:query" in batch.schema.names:
-            queries += ["\n".join(v) for v in batch.column("ViewContents:query").to_pylist()]
-    assert sorted(classes) == [
-        "3D",
-        "TextLog",
-        "TimeSeries",
-        "TimeSeries",
-        "TimeSeries",
-        "TimeSeries",
-    ]
-    q_view = next(q for q in queries if "/q_ref" in q)
+    tabs = read_layout(recording)
+    assert [t.name for t in tabs] == ["overview", *RUN_NAMES]
+    kinds = sorted(v.kind for v in tabs[0].views)
+    assert kinds == ["3D", "TextLog", "TimeSeries", "TimeSeries", "TimeSeries", "TimeSeries"]
+    q_view = next(v for v in tabs[0].views if v.name.startswith("q vs q_ref"))
     for ent in ("B_I", "B_II", "spectral"):
-        assert f"/{ent}/q" in q_view
-        assert f"/{ent}/q_ref" in q_view
+        assert f"+ /{ent}/q" in q_view.contents and f"+ /{ent}/q_ref" in q_view.contents
+    # The run's own tab shows that run only.
+    assert tabs[1].view("q vs q_ref [rad]").contents == ["+ /B_I/q", "+ /B_I/q_ref"]
 
 
 def test_rrd_verify_accepts_the_file(recording: Path, tmp_path: Path) -> None:

@@ -80,3 +80,78 @@ def test_missing_path_from_the_console_is_one_line_exit_2(tmp_path: Path) -> Non
     assert proc.stderr.strip().splitlines() == [
         f"arm-clac view: error: {tmp_path / 'nope'}: no such file or directory"
     ]
+
+
+def _recording(tmp_path: Path) -> Path:
+    import numpy as np
+
+    from arm_clac.recorder import write_recording
+    from arm_clac.trace import SignalSpec, TraceBuffer
+
+    buf = TraceBuffer(0.01, 11, [SignalSpec("error", ("e1",))])
+    buf["error"][:] = np.linspace(1.0, 0.0, 11)[:, None]
+    path = tmp_path / "r.rrd"
+    write_recording(path, "arm_clac.test", {"spectral": buf.finish(11)})
+    return path
+
+
+def test_web_prints_a_url_that_serves_the_viewer_until_interrupted(tmp_path: Path) -> None:
+    import os
+    import signal
+    import socket
+    import urllib.request
+
+    if not (Path(sys.executable).parent / "rerun").is_file():
+        pytest.skip("no rerun CLI beside the interpreter")
+    rrd = _recording(tmp_path)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    env = {**os.environ, "HOME": str(tmp_path), "XDG_CONFIG_HOME": str(tmp_path / "cfg")}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "arm_clac", "view", "--web", str(rrd), "--port", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    try:
+        assert proc.stdout is not None
+        line = proc.stdout.readline()
+        assert f"http://127.0.0.1:{port}/?url=rerun%2Bhttp" in line, proc.stderr
+        url = line.split("open ", 1)[1].strip()
+        with urllib.request.urlopen(url, timeout=10) as page:
+            assert page.status == 200
+            assert b"<html" in page.read(4096).lower()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        status = proc.wait(timeout=30)
+    assert status == 130
+    with pytest.raises(OSError):  # the server is gone with it
+        urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2)
+
+
+def test_port_needs_web(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "a.rrd").write_bytes(b"")
+    status, _, err = _run(capsys, str(tmp_path), "--port", "8080")
+    assert status == 2 and err.strip() == "arm-clac view: error: --port needs --web"
+
+
+@pytest.mark.parametrize("command", [["case-a"], ["case-b"]])
+def test_spawn_without_a_display_is_one_line_exit_2(tmp_path: Path, command: list[str]) -> None:
+    import os
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the display check is Linux's")
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    proc = subprocess.run(
+        [sys.executable, "-m", "arm_clac", *command, "--spawn", "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--spawn: no display here" in lines[0]
+    assert not (tmp_path / "o").exists()  # refused before the run

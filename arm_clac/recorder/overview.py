@@ -122,12 +122,14 @@ def axis_range(
     return (lo - pad * span, hi + pad * span)
 
 
-def robust_range(values: np.ndarray, pad: float = 0.1) -> tuple[float, float] | None:
-    """A y-range of a diverged run's own plot: its 1st–99th percentiles, padded.
+def robust_range(rows: np.ndarray, pad: float = 0.1) -> tuple[float, float] | None:
+    """A y-range of a diverged run's own plot: 1st–99th percentiles of its first 95 %.
 
-    The blow-up of the last samples would otherwise flatten everything before it.
+    ``rows``: (N, …) samples in time order. The blow-up of the last samples would
+    otherwise flatten everything before it.
     """
-    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    rows = np.asarray(rows, dtype=np.float64)
+    v = rows[: max(1, int(0.95 * rows.shape[0]))].reshape(-1)
     v = v[np.isfinite(v)]
     if not v.size:
         return None

@@ -324,8 +324,8 @@ def _run_ranges(trace: Trace, groups: Sequence[tuple[str, ...]]) -> dict[int, tu
     """View index → robust y-range of a diverged run's own views."""
     out = {}
     for k, group in enumerate(groups):
-        arrays = [np.asarray(trace.signals[s]).reshape(-1) for s in group if s in trace.signals]
-        y_range = robust_range(np.concatenate(arrays)) if arrays else None
+        arrays = [np.asarray(trace.signals[s]) for s in group if s in trace.signals]
+        y_range = robust_range(np.hstack(arrays)) if arrays else None
         if y_range is not None:
             out[k] = y_range
     return out
