@@ -19,16 +19,23 @@ that assemble Y from those terms, ``assemble(consts, terms, q̇, out)`` and
 ``assemble_full(consts, terms, q̇, out)``, with the constant arrays :attr:`consts`. One
 viscous-friction column per joint follows the inertial ones: ``Y = [Y_R, diag(q̇)]``.
 Every parameterisation has ``θ = standard_map @ θ_standard``.
+
+The q̈-free *momentum form* (:mod:`arm_clac.regressor.momentum`) needs ``Y_p`` (``p = M q̇
+= Y_p θ``) and ``N = Y_g + Y_D − Y_CT`` (``N θ = g + D q̇ − Cᵀ q̇``): Pinocchio's terms from
+:meth:`Regressor.momentum_terms` and a third kernel, ``assemble_momentum(consts, terms, q,
+q̇, y_p, n)`` with the constants :attr:`Regressor.momentum_consts`.
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
 
+from arm_clac.regressor.momentum import coriolis_transpose_into, kinematics
 from arm_clac.robot import RobotModel
 
 INERTIAL_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -74,6 +81,7 @@ class Regressor:
     name: ClassVar[str]
     assemble: ClassVar[Callable[..., None]]
     assemble_full: ClassVar[Callable[..., None]]
+    assemble_momentum: ClassVar[Callable[..., None]]
 
     def __init__(self, robot: RobotModel) -> None:
         self.robot = robot
@@ -133,6 +141,34 @@ class Regressor:
         """Pinocchio's terms of ``Y(q, q̇, q̇, q̈)``; may reuse the same q's ``command_terms``."""
         raise NotImplementedError
 
+    def momentum_terms(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        qdd: np.ndarray,
+        command_terms: tuple[np.ndarray, ...] | None,
+    ) -> tuple[np.ndarray, ...]:
+        """Pinocchio's terms of the momentum form (q̈ unused: the loop's signature).
+
+        Default ``(R_0(q, 0, q̇), R(q, 0, 0))``: ``Y_p`` and ``Y_g`` in standard columns.
+        """
+        pq, z = self.configuration(q), self.zeros
+        model_0g, data_0g = self.zero_gravity
+        return (
+            joint_torque_regressor(model_0g, data_0g, pq, z, qd),
+            joint_torque_regressor(self.model, self.data, pq, z, z),
+        )
+
+    @functools.cached_property
+    def zero_gravity(self) -> tuple[Any, Any]:
+        """A zero-gravity copy of the model and its data (``R_0``)."""
+        return gravity_copy(self.model, 0.0)
+
+    @functools.cached_property
+    def momentum_consts(self) -> tuple[Any, ...]:
+        """``(consts, kinematics)``: what ``assemble_momentum`` reads."""
+        return (self.consts, kinematics(self.model))
+
     # -- evaluation -----------------------------------------------------------------------
 
     def configuration(self, q: np.ndarray) -> np.ndarray:
@@ -167,6 +203,32 @@ class Regressor:
         out = np.zeros((self.n_params, self.robot.nv)).T
         qd = np.ascontiguousarray(qd, dtype=float)
         type(self).assemble_full(self.consts, self.learn_terms(q, qd, qdd, None), qd, out)
+        return out
+
+    def momentum(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The momentum form's regressors at ``(q, q̇)``, each (nv, p), no q̈.
+
+        Returns:
+            ``(Y_p, N)`` with ``Y_p θ = M(q) q̇`` [N·m·s] and
+            ``N θ = g(q) + D q̇ − C(q, q̇)ᵀ q̇`` [N·m] (new arrays).
+        """
+        nv, p = self.robot.nv, self.n_params
+        y_p, n = np.zeros((p, nv)).T, np.zeros((p, nv)).T  # the loop's layout
+        q = np.ascontiguousarray(q, dtype=float)
+        qd = np.ascontiguousarray(qd, dtype=float)
+        terms = self.momentum_terms(q, qd, self.zeros, None)
+        type(self).assemble_momentum(self.momentum_consts, terms, q, qd, y_p, n)
+        return y_p, n
+
+    def coriolis_transpose(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """``Y_CT`` (nv, 10 nb) in the standard inertial columns: ``Y_CT π = C(q, q̇)ᵀ q̇``."""
+        out = np.zeros((self.robot.nv, self.n_inertial))
+        coriolis_transpose_into(
+            self.momentum_consts[1],
+            np.ascontiguousarray(q, dtype=float),
+            np.ascontiguousarray(qd, dtype=float),
+            out,
+        )
         return out
 
     def stacked_standard(self, n: int) -> tuple[np.ndarray, np.ndarray]:

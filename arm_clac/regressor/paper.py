@@ -10,7 +10,11 @@ link 2's first moment feeds both ``θ3 = m2 l1 lc2`` (inertial) and ``θ5 = m2 l
     Y(q, q̇, q̇, q̈) = [R_0(q, q̇, q̈) | R(q, 0, 0) | diag(q̇)] @ stack_full
 
 with ``w1 = (q̇ + v)/2``, ``w2 = w1 − v``. Three Pinocchio calls for the command, one more
-for the regression (``R(q, 0, 0)`` is the command's).
+for the regression (``R(q, 0, 0)`` is the command's). The momentum form
+(:mod:`arm_clac.regressor.momentum`) maps its kinetic-energy terms as inertial ones, one
+call more (``R_0(q, 0, q̇)``)::
+
+    Y_p = [R_0(q, 0, q̇) | 0 | 0] @ stack_full,    N = [−Y_CT(q, q̇) | R(q, 0, 0) | diag(q̇)] @ stack_full
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from arm_clac.regressor.base import (
     gravity_copy,
     joint_torque_regressor,
 )
+from arm_clac.regressor.momentum import coriolis_transpose_into
 
 PAPER_NAMES = ("theta1", "theta2", "theta3", "theta4", "theta5", "kv1", "kv2")
 """The paper's Table IV parameters."""
@@ -75,12 +80,34 @@ def assemble_full(
     stacked_into(out, consts[1], terms, qd)
 
 
+@kernel
+def assemble_momentum(
+    consts: tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, ...]],
+    terms: tuple[np.ndarray, np.ndarray],
+    q: np.ndarray,
+    qd: np.ndarray,
+    y_p: np.ndarray,
+    out_n: np.ndarray,
+) -> None:
+    """``Y_p``, ``N`` from ``(R_0(q, 0, q̇), R(q, 0, 0))`` and Y_CT (module docstring)."""
+    n = qd.shape[0]
+    ct = np.empty((n, 10 * n))
+    coriolis_transpose_into(consts[1], q, qd, ct)
+    for i in range(n):
+        for j in range(10 * n):
+            ct[i, j] = -ct[i, j]
+    stack = consts[0][1]
+    stacked_into(y_p, stack, (terms[0], np.zeros((n, 10 * n))), np.zeros(n))
+    stacked_into(out_n, stack, (ct, terms[1]), qd)
+
+
 class PaperRegressor(Regressor):
     """The paper's 7-parameter regressor of the planar two-link arm (Table IV)."""
 
     name = "paper"
     assemble = assemble
     assemble_full = assemble_full
+    assemble_momentum = assemble_momentum
 
     def build(self) -> tuple[tuple[str, ...], np.ndarray, tuple[np.ndarray, ...]]:
         """The maps ``A_in``, ``A_grav``, ``T`` and the two stacks of the module docstring."""
@@ -120,6 +147,22 @@ class PaperRegressor(Regressor):
             else joint_torque_regressor(self.model, self.data, pq, z, z)
         )
         return (joint_torque_regressor(self.model_0g, self.data_0g, pq, qd, qdd), gravity)
+
+    def momentum_terms(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        qdd: np.ndarray,
+        command_terms: tuple[np.ndarray, ...] | None,
+    ) -> tuple[np.ndarray, ...]:
+        """``(R_0(q, 0, q̇), R(q, 0, 0))``, the second from ``command_terms`` when given."""
+        pq, z = self.configuration(q), self.zeros
+        gravity = (
+            command_terms[1]
+            if command_terms is not None
+            else joint_torque_regressor(self.model, self.data, pq, z, z)
+        )
+        return (joint_torque_regressor(self.model_0g, self.data_0g, pq, z, qd), gravity)
 
     def _paper_maps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Maps of the paper parameterisation: ``A_in``, ``A_grav`` and ``T``.

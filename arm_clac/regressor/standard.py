@@ -6,7 +6,9 @@ is 2g (``R_2g``, :func:`~arm_clac.regressor.base.gravity_copy`)::
     Y_R(q, q̇, v, v̇) = R_2g(q, w1, v̇) − R(q, w2, 0),     w1 = (q̇ + v)/2,  w2 = w1 − v,
 
 since ``B(w1) − B(w2) = B(q̇, v)``, ``M (v̇ − 0) = M v̇`` and gravity enters as ``2g − g``;
-and ``Y(q, q̇, q̇, q̈) = [R(q, q̇, q̈), diag(q̇)]`` from one call.
+and ``Y(q, q̇, q̇, q̈) = [R(q, q̇, q̈), diag(q̇)]`` from one call. The momentum form
+(:mod:`arm_clac.regressor.momentum`) takes two: ``Y_p = [R_0(q, 0, q̇) | 0]`` and
+``N = [R(q, 0, 0) − Y_CT(q, q̇) | diag(q̇)]``, with Y_CT the compiled Cᵀq̇ regressor.
 
 * ``standard``: Pinocchio's ``[m, m c, I_o]`` per body (``I_o``: rotational inertia about
   the joint frame origin; ``m c``: first moment), then the damping per joint. Structurally
@@ -27,6 +29,7 @@ from arm_clac.regressor.base import (
     joint_torque_regressor,
 )
 from arm_clac.regressor.identification import combination_name, identify_base
+from arm_clac.regressor.momentum import coriolis_transpose_into
 
 
 @kernel
@@ -67,12 +70,30 @@ def assemble_full(
     columns_into(out, consts[0], terms[0], terms[0], False, qd)
 
 
+@kernel
+def assemble_momentum(
+    consts: tuple[tuple[np.ndarray], tuple[np.ndarray, ...]],
+    terms: tuple[np.ndarray, np.ndarray],
+    q: np.ndarray,
+    qd: np.ndarray,
+    y_p: np.ndarray,
+    out_n: np.ndarray,
+) -> None:
+    """``Y_p = [R_0(q, 0, q̇)[:, c] | 0]``, ``N = [(R(q, 0, 0) − Y_CT)[:, c] | diag(q̇)]``."""
+    n = qd.shape[0]
+    ct = np.empty((n, 10 * n))
+    coriolis_transpose_into(consts[1], q, qd, ct)
+    columns_into(y_p, consts[0][0], terms[0], terms[0], False, np.zeros(n))
+    columns_into(out_n, consts[0][0], terms[1], ct, True, qd)
+
+
 class StandardRegressor(Regressor):
     """The ``standard`` parameterisation: 10 inertial parameters per body + damping."""
 
     name = "standard"
     assemble = assemble
     assemble_full = assemble_full
+    assemble_momentum = assemble_momentum
 
     def build(self) -> tuple[tuple[str, ...], np.ndarray, tuple[np.ndarray, ...]]:
         """All standard columns; ``standard_map`` is the identity."""
