@@ -90,6 +90,7 @@ class BenchResult:
     robot: str
     regressor: str
     n_params: int
+    regression: str
     duration: float
     repeat: int
     bare: Timing
@@ -102,6 +103,7 @@ class BenchResult:
         return {
             "robot": self.robot,
             "regressor": self.regressor,
+            "regression": self.regression,
             "n_params": self.n_params,
             "duration": self.duration,
             "repeat": self.repeat,
@@ -202,6 +204,7 @@ def run_bench(config: ArmExperimentConfig, repeat: int) -> BenchResult:
         robot=str(config.robot.model),
         regressor=config.robot.regressor,
         n_params=p,
+        regression=config.controller.regression,
         duration=duration,
         repeat=repeat,
         bare=bare,
@@ -255,6 +258,7 @@ def format_bench(result: BenchResult) -> str:
     w = max([10, *(len(name) for name in result.variants)])  # the variant names' column
     lines = [
         f"robot {result.robot}, regressor {result.regressor} (p = {result.n_params}), "
+        f"{result.regression} regression, "
         f"{result.duration:g} s simulated, median of {result.repeat}",
         f"bare loop (mj_step + 3 Pinocchio regressors + eigh {result.n_params}x"
         f"{result.n_params}): RTF {result.bare.median:.1f} "

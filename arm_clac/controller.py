@@ -21,6 +21,11 @@ is measured, the regression and the parameter update::
 ``θ̂' = −γ Yᵀ e_f``. The printed sign makes the loop diverge within a fraction of a
 second; ``tracking_sign = "printed"`` reproduces it.
 
+**Regression forms.** ``regression = "acceleration"`` is the paper's Φ_f above (fed the
+measured q̈); ``"momentum"`` needs no q̈: ``Φ_f = c (Y_p − LPF(Y_p)) + LPF(N)`` with
+``p = M q̇ = Y_p θ``, ``N θ = g + D q̇ − Cᵀq̇`` and ``c = (1 − e^{−a dt})/dt``
+(:mod:`arm_clac.regressor.momentum`; :func:`filter_momentum`).
+
 The controller's arithmetic is in the kernels below (state and parameters: one vector
 each, :func:`controller_views`); :mod:`arm_clac.period` composes them with the regressor's,
 the law's and the memory's into the three compiled calls of a period.
@@ -61,12 +66,16 @@ class ControllerConfig:
         a: Bandwidth a of the regression low-pass filters a/(s+a) [rad/s].
         tracking_sign: ``"stable"`` (−γ Yᵀ e_f, from the Lyapunov derivation) or
             ``"printed"`` (+γ Yᵀ e_f as printed in the paper's Table IV; diverges).
+        regression: ``"acceleration"`` (the paper's ``Φ_f = LPF(Y(q, q̇, q̇, q̈))``, from
+            the measured q̈) or ``"momentum"`` (q̈-free: ``ṗ − Cᵀq̇ + g + D q̇ = τ``
+            filtered, :mod:`arm_clac.regressor.momentum`).
     """
 
     k_q: float | tuple[float, ...] = 10.0
     k_f: float = 3.0
     a: float = 5.0
     tracking_sign: Literal["stable", "printed"] = "stable"
+    regression: Literal["acceleration", "momentum"] = "acceleration"
 
     def __post_init__(self) -> None:
         if isinstance(self.k_q, tuple | list):
@@ -80,6 +89,11 @@ class ControllerConfig:
         for name in ("k_f", "a"):
             check_positive(f"controller.{name}", getattr(self, name))
         check_choice("controller.tracking_sign", self.tracking_sign, ("printed", "stable"))
+        check_choice("controller.regression", self.regression, REGRESSIONS)
+
+
+REGRESSIONS = ("acceleration", "momentum")
+"""The regression forms (``controller.regression``)."""
 
 
 VECTORS = ("q", "qd", "q_r", "qd_r", "qdd_r", "e", "ed", "ef", "v", "vd", "w1", "w2", "tau")
@@ -91,8 +105,9 @@ def controller_views(state: np.ndarray, params: np.ndarray) -> tuple[np.ndarray,
     """Views of the controller's state (shared memory).
 
     In the order of :data:`VECTORS`, then ``Y`` (n, p), ``Y_fullᵀ`` (p, n; transposed, as it
-    is filtered into Φ_f), ``Φ_f`` (p, n), ``τ_f`` (n), applied τ (n), q̈ (n) and the largest
-    step growth ``dt‖Φ_f‖²`` (1).
+    is filtered into Φ_f; the momentum form's ``Nᵀ``), ``Φ_f`` (p, n), ``τ_f`` (n), applied
+    τ (n), q̈ (n), the largest step growth ``dt‖Φ_f‖²`` (1), then the momentum form's
+    ``Y_pᵀ``, ``LPF(Y_p)ᵀ``, ``LPF(N)ᵀ`` (p, n each) and its started flag (1).
 
     ``params = [n, p, k_f, dt, tracking gain ∓γ, filter decay e^{−a dt}, k_q (n)]``.
     """
@@ -103,11 +118,15 @@ def controller_views(state: np.ndarray, params: np.ndarray) -> tuple[np.ndarray,
     yfull_t = state[nv + n * p : nv + 2 * n * p].reshape((p, n))
     phif = state[nv + 2 * n * p : nv + 3 * n * p].reshape((p, n))
     rest = state[nv + 3 * n * p :]
+    mom = rest[3 * n + 1 :]
     return (
         vec[0:n], vec[n : 2 * n], vec[2 * n : 3 * n], vec[3 * n : 4 * n], vec[4 * n : 5 * n],
         vec[5 * n : 6 * n], vec[6 * n : 7 * n], vec[7 * n : 8 * n], vec[8 * n : 9 * n],
         vec[9 * n : 10 * n], vec[10 * n : 11 * n], vec[11 * n : 12 * n], vec[12 * n : 13 * n],
         y, yfull_t, phif, rest[:n], rest[n : 2 * n], rest[2 * n : 3 * n], rest[3 * n : 3 * n + 1],
+        mom[: n * p].reshape((p, n)), mom[n * p : 2 * n * p].reshape((p, n)),
+        mom[2 * n * p : 3 * n * p].reshape((p, n)), mom[3 * n * p : 3 * n * p + 1],
+        mom[3 * n * p + 1 : 4 * n * p + 1].reshape((p, n)),
     )  # fmt: skip
 
 
@@ -187,6 +206,54 @@ def filter_regression(
     return dt * matvec(phif, tauf)
 
 
+@inlined
+def filter_momentum(
+    phif: np.ndarray,
+    tauf: np.ndarray,
+    yp_t: np.ndarray,
+    n_t: np.ndarray,
+    sp_t: np.ndarray,
+    fn_t: np.ndarray,
+    started: np.ndarray,
+    n_prev: np.ndarray,
+    applied: np.ndarray,
+    growth: np.ndarray,
+    decay: float,
+    dt: float,
+) -> np.ndarray:
+    """The momentum form's ``Φ_f,k = c (Y_p,k − S_k) + F_N,k`` and ``dt Φ_f,k τ_f,k``.
+
+    ``c = (1 − e^{−a dt})/dt`` [1/s] (:mod:`arm_clac.regressor.momentum`). First
+    ``F_N ← LPF((N_{k−1} + N_k)/2)`` (trapezoid input of period k − 1; ``n_prev`` keeps
+    ``N_{k−1}``); then, after Φ_f,k, ``S ← LPF(Y_p,k)`` and ``τ_f ← LPF(τ_applied,k)``
+    (exact ZOH, :func:`lowpass`). The first call sets ``S_0 = Y_p,0`` (``started``) and
+    leaves ``F_N,0 = 0``, so that ``Φ_f,0 = 0 = τ_f,0``: the filter of ṗ starts at rest like
+    the filter of τ. Keeps ``growth[0]`` as :func:`filter_regression`.
+    """
+    for i in range(sp_t.shape[0]):
+        for j in range(sp_t.shape[1]):
+            if started[0] == 0.0:
+                sp_t[i, j] = yp_t[i, j]
+            else:
+                half = (n_prev[i, j] + n_t[i, j]) * 0.5
+                fn_t[i, j] = (fn_t[i, j] - half) * decay + half
+            n_prev[i, j] = n_t[i, j]
+    started[0] = 1.0
+    c = (1.0 - decay) / dt
+    step_growth = 0.0
+    for i in range(phif.shape[0]):
+        for j in range(phif.shape[1]):
+            phif[i, j] = (yp_t[i, j] - sp_t[i, j]) * c + fn_t[i, j]
+            step_growth += phif[i, j] * phif[i, j]
+    step_growth *= dt
+    if step_growth > growth[0]:
+        growth[0] = step_growth
+    dz = dt * matvec(phif, tauf)
+    lowpass(sp_t, yp_t, decay)
+    lowpass(tauf, applied, decay)
+    return dz
+
+
 class CompositeLearningController:
     """Certainty-equivalence torque plus composite parameter learning for one arm.
 
@@ -223,13 +290,14 @@ class CompositeLearningController:
         k_q = np.broadcast_to(np.asarray(config.k_q, dtype=float), (n,))
         decay = float(np.exp(-config.a * self.dt))
         self.params = np.array([n, p, config.k_f, self.dt, sign * law.gamma, decay, *k_q])
-        self.state = np.zeros(len(VECTORS) * n + 3 * n * p + 3 * n + 1)  # controller_views
+        self.state = np.zeros(len(VECTORS) * n + 7 * n * p + 3 * n + 2)  # controller_views
         views = controller_views(self.state, self.params)
         self.q, self.qd, self.q_r, self.qd_r, self.qdd_r = views[:5]
         self.e, self.ed, self.ef, self.v, self.vd, self.w1, self.w2 = views[5:12]
         self.tau, self.Y, self.phi_f, self.tau_f = views[12], views[13], views[15], views[16]
         self.Y_full = views[14].T  # (n, p) view of the transposed storage
         self.tau_applied, self.qdd, self._growth = views[17], views[18], views[19]
+        self.regression = config.regression
 
     @property
     def max_step_growth(self) -> float:

@@ -25,6 +25,7 @@ import numpy as np
 from arm_clac.controller import (
     CompositeLearningController,
     controller_views,
+    filter_momentum,
     filter_regression,
     torque,
     tracking,
@@ -125,6 +126,13 @@ def assemble(consts: Any, terms: Any, qd: np.ndarray, out: np.ndarray) -> None:
 
 def assemble_full(consts: Any, terms: Any, qd: np.ndarray, out: np.ndarray) -> None:
     """Slot: the regressor's ``assemble_full`` — ``out = Y(q, q̇, q̇, q̈)`` from its terms."""
+    raise NotImplementedError("a slot: bound by arm_clac.jit.compose")
+
+
+def assemble_momentum(
+    consts: Any, terms: Any, q: np.ndarray, qd: np.ndarray, y_p: np.ndarray, out_n: np.ndarray
+) -> None:
+    """Slot: the regressor's ``assemble_momentum`` — ``Y_p(q, q̇)`` and ``N(q, q̇)``."""
     raise NotImplementedError("a slot: bound by arm_clac.jit.compose")
 
 
@@ -231,6 +239,54 @@ def learn(
     return divergence_status(theta, lre_views(lre, lre_params)[2], qvel, bounds)
 
 
+def learn_momentum(
+    ctrl: np.ndarray,
+    ctrl_params: np.ndarray,
+    consts: Any,
+    terms: Any,
+    theta: np.ndarray,
+    law_params: np.ndarray,
+    lre: np.ndarray,
+    lre_params: np.ndarray,
+    qvel: np.ndarray,
+    qacc: np.ndarray,
+    qfrc: np.ndarray,
+    qvel_index: np.ndarray,
+    read: bool,
+    plant_warnings: np.ndarray,
+    bad_warnings: np.ndarray,
+    bounds: np.ndarray,
+) -> int:
+    """:func:`learn` in the momentum form: the same checks, law and memory; no q̈ used.
+
+    ``Y_p``, ``N`` at the sample of t_k (slot ``assemble_momentum``), the law's step, then
+    :func:`~arm_clac.controller.filter_momentum` gives ``(Φ_f,k, dt Φ_f,k τ_f,k)`` for the
+    memory's step. q̈ is still read from the plant, only for the plant check.
+    """
+    c = controller_views(ctrl, ctrl_params)
+    q, qd, ef, y, yn_t, phif, tauf, applied, qdd, growth = (
+        c[0], c[1], c[7], c[13], c[14], c[15], c[16], c[17], c[18], c[19]
+    )  # fmt: skip
+    yp_t, sp_t, fn_t, started, n_prev = c[20], c[21], c[22], c[23], c[24]
+    if read:
+        for i in range(qdd.shape[0]):
+            qdd[i], applied[i] = qacc[qvel_index[i]], qfrc[qvel_index[i]]
+    for code in bad_warnings:
+        if plant_warnings[code] != 0:
+            return PLANT_UNSTABLE
+    if not math.isfinite(dot(qdd, qdd)):
+        return PLANT_UNSTABLE
+    assemble_momentum(consts, terms, q, qd, yp_t.T, yn_t.T)
+    track = tracking(ctrl_params[4], ef, y)
+    law_step(theta, law_params, lre, lre_params, track)
+    dz = filter_momentum(
+        phif, tauf, yp_t, yn_t, sp_t, fn_t, started, n_prev, applied, growth, ctrl_params[5],
+        ctrl_params[3],
+    )  # fmt: skip
+    memory_step(lre, lre_params, phif, dz)
+    return divergence_status(theta, lre_views(lre, lre_params)[2], qvel, bounds)
+
+
 class Period:
     """The composed :func:`command` and :func:`learn` of one controller.
 
@@ -247,16 +303,22 @@ class Period:
         slots: dict[str, Callable[..., Any]] = {
             "assemble": type(reg).assemble,
             "assemble_full": type(reg).assemble_full,
+            "assemble_momentum": type(reg).assemble_momentum,
             "law_step": type(law).step_kernel or _missing,
             "memory_step": type(mem).step_kernel or _missing,
         }
-        why = python_overrides(reg, ("__call__", "full"), "assemble")
+        why = python_overrides(reg, ("__call__", "full", "momentum"), "assemble")
         if why:  # the regressor's own Python Y, from the controller's state
             c = controller
             slots["assemble"] = lambda _c, _t, _qd, out: np.copyto(out, reg(c.q, c.qd, c.v, c.vd))
             slots["assemble_full"] = lambda _c, _t, _qd, out: np.copyto(
                 out, reg.full(c.q, c.qd, c.qdd)
             )
+
+            def momentum_slot(_c: Any, _t: Any, q: Any, qd: Any, y_p: Any, out_n: Any) -> None:
+                y_p[...], out_n[...] = reg.momentum(q, qd)
+
+            slots["assemble_momentum"] = momentum_slot
         law_why = python_overrides(law, ("step",), "step_kernel")
         if law_why:
             slots["law_step"] = lambda th, par, lre, lre_par, track: law.step(track, mem)
@@ -271,12 +333,21 @@ class Period:
             self.reason = "compilation is off (NUMBA_DISABLE_JIT=1): the period runs as Python"
         self.loop = "compiled" if self.reason is None else "python"
         self.command = compose(command, assemble=slots["assemble"])
-        self.learn = compose(
-            learn,
-            assemble_full=slots["assemble_full"],
-            law_step=slots["law_step"],
-            memory_step=slots["memory_step"],
-        )
+        self.regression = controller.regression
+        if self.regression == "momentum":
+            self.learn = compose(
+                learn_momentum,
+                assemble_momentum=slots["assemble_momentum"],
+                law_step=slots["law_step"],
+                memory_step=slots["memory_step"],
+            )
+        else:
+            self.learn = compose(
+                learn,
+                assemble_full=slots["assemble_full"],
+                law_step=slots["law_step"],
+                memory_step=slots["memory_step"],
+            )
 
 
 def _missing(*args: Any) -> None:  # pragma: no cover - replaced by the Python adapters

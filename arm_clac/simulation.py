@@ -18,8 +18,9 @@ computes it first. The reference is evaluated :data:`REFERENCE_CHUNK` periods at
 Scenarios (:mod:`arm_clac.scenarios`, via ``scenario=``) hook into this loop and nowhere
 else: a plant switch replaces MuJoCo's model and data at the start of step ``k_s`` (state,
 controls and warm start copied; the true θ switches with it); sensor noise is added to
-the ``q, q̇`` the controller sees and to the measured ``q̈`` (the recorded ``q`` and ``e``
-stay the plant's, the measured ``q`` is recorded as ``q_measured``); a disturbance torque
+the ``q, q̇`` the controller sees and, in the acceleration form only, to the measured ``q̈`` (the
+momentum form uses no q̈; the recorded ``q`` and ``e`` stay the plant's, the measured
+``q`` is recorded as ``q_measured``); a disturbance torque
 ``d_k`` is held over the period as ``qfrc_applied`` (``ctrl`` stays the controller's τ;
 ``d_k`` is recorded as ``disturbance``).
 
@@ -197,9 +198,12 @@ def run_closed_loop(
     c, law, mem, reg = controller, controller.law, controller.memory, controller.regressor
     ctrl, ctrl_params, theta, law_params = c.state, c.params, law.theta_hat, law.params
     lre, lre_params, consts = mem.state, mem.params, reg.consts
+    momentum = period.regression == "momentum"
+    learn_consts = reg.momentum_consts if momentum else consts
     q, qd, qdd, applied, tau = c.q, c.qd, c.qdd, c.tau_applied, c.tau
     vd, w1, w2 = c.vd, c.w1, c.w2
-    command_terms, learn_terms = reg.command_terms, reg.learn_terms
+    command_terms = reg.command_terms
+    learn_terms = reg.momentum_terms if momentum else reg.learn_terms
     block = buf.block
     switch = scenario.plant_switch if scenario is not None else None
     noise = scenario.sensor_noise if scenario is not None else None
@@ -247,7 +251,7 @@ def run_closed_loop(
             block, 0, not read, squares, points, xanchor, anchors, tool, tool_row,
         )  # fmt: skip
         bind_learn = partial(
-            bind, learn, ctrl, ctrl_params, consts, learn_terms(q, qd, qdd, terms), theta,
+            bind, learn, ctrl, ctrl_params, learn_consts, learn_terms(q, qd, qdd, terms), theta,
             law_params, lre, lre_params, qvel, qacc, qfrc, vidx, True, warn, BAD_WARNINGS, squares,
         )  # fmt: skip
         if learn_first:
@@ -304,11 +308,11 @@ def run_closed_loop(
             if noise is not None:
                 qdd[:] = qacc[vidx]
                 applied[:] = qfrc[vidx]
-        if noise is not None:
+        if noise is not None and not momentum:
             noise.measure_acceleration(k, qdd)
         terms = learn_terms(q, qd, qdd if not read_learn else qacc[vidx], terms)
         status = learn(
-            ctrl, ctrl_params, consts, terms, theta, law_params, lre, lre_params, qvel, qacc,
+            ctrl, ctrl_params, learn_consts, terms, theta, law_params, lre, lre_params, qvel, qacc,
             qfrc, vidx, read_learn, warn, BAD_WARNINGS, squares,
         )  # fmt: skip
         if status:

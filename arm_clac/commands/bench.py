@@ -7,7 +7,7 @@ import json
 
 from arm_clac.cases.case_a import load_config, with_overrides
 from arm_clac.commands._experiment import name_list
-from arm_clac.commands.case_a import overrides
+from arm_clac.commands.case_a import add_regression_argument, overrides
 from arm_clac.paths import experiment
 
 
@@ -27,6 +27,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     )
     p.add_argument("--joints", default=None, help="comma-separated joints to control")
     p.add_argument("--regressor", default=None, help="paper, base or standard")
+    add_regression_argument(p)
     p.add_argument(
         "--duration",
         type=float,
@@ -49,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the benchmark and print its table (or JSON)."""
     from arm_clac.bench import format_bench, run_bench  # compiled kernels: load on use
 
-    changes = overrides(args)  # --duration, --variants, --regressor, --update
+    changes = overrides(args)  # --duration, --variants, --regressor, --regression, --update
     if args.joints is not None:
         changes["robot.joints"] = name_list("--joints", args.joints, "joint")
     if args.robot is None:

@@ -36,6 +36,7 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
         "or all (every registered memory, then every other law)",
     )
     p.add_argument("--regressor", help="parameterisation: paper, base or standard")
+    add_regression_argument(p)
     p.add_argument("--update", help="θ̂ update discretisation: explicit (default) or semi-implicit")
     p.add_argument(
         "--scenario",
@@ -44,6 +45,15 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
     )
     add_jobs_argument(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+
+
+def add_regression_argument(p: argparse.ArgumentParser) -> None:
+    """``--regression FORM``: the regression form (``controller.regression``)."""
+    p.add_argument(
+        "--regression",
+        help="regression form: acceleration (the paper's, from the measured q̈) or momentum "
+        "(q̈-free: filtered ṗ − Cᵀq̇ + g + Dq̇ = τ)",
+    )
 
 
 def add_jobs_argument(p: argparse.ArgumentParser) -> None:
@@ -81,6 +91,8 @@ def overrides(args: argparse.Namespace) -> dict[str, Any]:
         changes["variants"] = name_list("--variants", args.variants, "variant")
     if args.regressor is not None:
         changes["robot.regressor"] = args.regressor
+    if getattr(args, "regression", None) is not None:
+        changes["controller.regression"] = args.regression
     if getattr(args, "update", None) is not None:
         changes["adaptive_law.discretisation"] = args.update
     for name in scenario_names(args):

@@ -12,7 +12,7 @@ import importlib
 from pathlib import Path
 
 from arm_clac.commands import _experiment
-from arm_clac.commands.case_a import add_jobs_argument
+from arm_clac.commands.case_a import add_jobs_argument, add_regression_argument
 from arm_clac.config import load_toml
 from arm_clac.errors import ConfigError
 
@@ -35,6 +35,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     add_jobs_argument(p)
+    add_regression_argument(p)
     p.set_defaults(func=run)
 
 
@@ -43,6 +44,8 @@ def run(args: argparse.Namespace) -> int:
     data = load_toml(args.file)
     name = data.get("experiment", "")
     if name in ODE_EXPERIMENTS:
+        if args.regression is not None:
+            raise ConfigError(f"--regression applies to arm comparisons, not {name}")
         command = importlib.import_module(ODE_EXPERIMENTS[name]).COMMAND
         config = _experiment.in_file(args.file, command.from_mapping, data)
         return int(command.run_config(config, args))
@@ -52,7 +55,10 @@ def run(args: argparse.Namespace) -> int:
             f"{' nor '.join(sorted(ODE_EXPERIMENTS))} and the file has no [robot] table "
             "of an arm comparison"
         )
-    from arm_clac.cases.case_a import load_config
+    from arm_clac.cases.case_a import load_config, with_overrides
     from arm_clac.commands.case_a import execute
 
-    return execute(load_config(args.file), args, source=args.file)
+    config = load_config(args.file)
+    if args.regression is not None:
+        config = with_overrides(config, **{"controller.regression": args.regression})
+    return execute(config, args, source=args.file)

@@ -13,17 +13,26 @@ starts at ``p(0)``), so
 
     τ_f = LPF(τ) = [a Y_p − a LPF(Y_p) + LPF(N)] θ = Φ_fᵀ θ,       LPF = a/(s+a),
 
-with no q̈. In discrete time (:func:`arm_clac.filters.lowpass`, exact ZOH, decay
-``d = e^{−a dt}``) the filter of the difference quotient ``u_k = (p_{k+1} − p_k)/dt`` is,
-exactly, ``x_k = c (p_k − s_k)`` with ``s_{k+1} = d s_k + (1 − d) p_k`` and
-``c = (1 − d)/dt`` (→ a as dt → 0), provided ``s_0 = p_0``; so the loop keeps
+with no q̈. In discrete time (:func:`arm_clac.filters.lowpass`, exact ZOH of a held input, decay
+``d = e^{−a dt}``) both sides are filtered as sequences over the periods. With τ_k held
+over ``[t_k, t_{k+1}]``, integrating the identity over the period gives, by the trapezoid
+rule for the smooth term,
 
-    Φ_f,k = c (Y_p,k − S_k) + F_N,k,    S ← lowpass(S, Y_p,k),  F_N ← lowpass(F_N, N_k),
+    τ_k = (p_{k+1} − p_k)/dt + N̄_k θ + O(dt²),       N̄_k = (N_k + N_{k+1})/2.
 
-with ``S_0 = Y_p(q_0, q̇_0)``, ``F_N,0 = 0`` and ``τ_f,0 = 0`` (so ``Φ_f,0 = 0 = τ_f,0``:
-no initial transient of the filters themselves). Then ``τ_f,k − Φ_f,kᵀ θ`` is the filtered
-residual of ``τ_k = (p_{k+1} − p_k)/dt + N_k θ``, which vanishes for the continuous arm
-and is O(dt) for MuJoCo's time-stepping of it (measured in the README).
+The ZOH filter of the difference quotient is, exactly, ``x_k = c (p_k − s_k)`` with
+``s_{k+1} = d s_k + (1 − d) p_k`` (the same filter of p) and ``c = (1 − d)/dt`` (→ a as
+dt → 0), provided ``s_0 = p_0``. So the loop keeps, at the sample k,
+
+    Φ_f,k = c (Y_p,k − S_k) + F_N,k,     τ_f,k = LPF(τ)_k,
+
+where S filters ``Y_p,0 … Y_p,k−1`` (``S_0 = Y_p,0``), F_N filters
+``N̄_0 … N̄_{k−1}`` (``F_N,0 = 0``) and τ_f filters ``τ_0 … τ_{k−1}`` (``τ_f,0 = 0``):
+``Φ_f,0 = 0 = τ_f,0``, so the filters have no initial transient of their own, and
+``τ_f,k − Φ_f,kᵀ θ`` is the filtered O(dt²) trapezoid residual — plus, on a simulated
+plant, the plant integrator's own step error (O(dt) for MuJoCo's Euler-type integrators;
+measured in the README). The memory sees sample k one period later than in the
+acceleration form (which has q̈_k, hence sample k + 1, at the end of period k).
 
 **Regressors.** ``Y_p = R(q, 0, q̇) − R(q, 0, 0)`` (= ``R_0(q, 0, q̇)`` on a zero-gravity
 copy) and ``Y_g = R(q, 0, 0)`` are Pinocchio's ``computeJointTorqueRegressor``. Pinocchio
@@ -147,7 +156,7 @@ def to_local(rot: np.ndarray, pos: np.ndarray, m: np.ndarray, out: np.ndarray) -
 
 @kernel
 def coriolis_transpose_into(
-    kin: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    kin: tuple[np.ndarray, ...],
     q: np.ndarray,
     qd: np.ndarray,
     out: np.ndarray,

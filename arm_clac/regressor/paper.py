@@ -14,7 +14,8 @@ for the regression (``R(q, 0, 0)`` is the command's). The momentum form
 (:mod:`arm_clac.regressor.momentum`) maps its kinetic-energy terms as inertial ones, one
 call more (``R_0(q, 0, q̇)``)::
 
-    Y_p = [R_0(q, 0, q̇) | 0 | 0] @ stack_full,    N = [−Y_CT(q, q̇) | R(q, 0, 0) | diag(q̇)] @ stack_full
+    Y_p = [R_0(q, 0, q̇) | 0 | 0] @ stack_full
+    N = [−Y_CT(q, q̇) | R(q, 0, 0) | diag(q̇)] @ stack_full
 """
 
 from __future__ import annotations

@@ -91,6 +91,7 @@ def write_outputs(
             "robot": str(setup.robot.path),
             "joints": list(setup.robot.joint_names),
             "regressor": cfg.robot.regressor,
+            "regression": cfg.controller.regression,
             "param_names": list(setup.param_names),
             "sigma_max": cfg.estimator.settings("spectral").sigma_max,
             "locked_joints": dict(
