@@ -156,6 +156,7 @@ def run_closed_loop(
     events: dict[str, float] | None = None,
     scenario: ScenarioHooks | None = None,
     learn_first: bool = False,
+    live: Callable[[TraceBuffer, int], None] | None = None,
 ) -> ClosedLoopResult:
     """Simulate one closed-loop run of an arm and record it.
 
@@ -180,6 +181,9 @@ def run_closed_loop(
         learn_first: Compile (or load) ``learn`` before ``command``. Workers compiling in
             parallel for the first time alternate the order, so that each loads from the
             disk cache most of what the other has just compiled (same results).
+        live: Called as ``live(trace_buffer, n)`` about every 1 % of the run and at its end,
+            once the first ``n`` samples are recorded (e.g. a
+            :class:`~arm_clac.recorder.live.LiveStream`).
 
     Returns:
         The trace, the arm points, the divergence (if any) and the wall time.
@@ -320,10 +324,14 @@ def run_closed_loop(
             break
         if progress is not None and k % report_every == 0:
             progress(k / n_steps)
+        if live is not None and k % report_every == 0:
+            live(buf, k + 1)
     wall = time.perf_counter() - start
     if progress is not None:
         progress(1.0)
     n_samples = k + 1
+    if live is not None:
+        live(buf, n_samples)
     reached = (n_samples - 1) * sim.dt
     marks = {**(events or {}), **mem.events()}
     trace = buf.finish(n_samples, {k: v for k, v in marks.items() if v <= reached})

@@ -15,7 +15,7 @@ from arm_clac.cases.case_a import (
     with_overrides,
 )
 from arm_clac.commands._experiment import name_list
-from arm_clac.commands.live import add_live_arguments, check_live, stream_recording
+from arm_clac.commands.live import add_live_arguments, check_live, live_address, stream_recording
 from arm_clac.config import check_choice, check_int_range, load_toml
 from arm_clac.errors import ConfigError
 from arm_clac.outputs import default_run_dir
@@ -140,9 +140,11 @@ def execute(
     check_int_range("--jobs", jobs, 1, 64)
     check_live(args)
     out = args.out if args.out is not None else default_run_dir(config.experiment)
+    live = live_address(args)
     data, table = run_comparison(
-        config, out, overwrite=args.overwrite, progress=not args.quiet, jobs=jobs, source=source
-    )
+        config, out, overwrite=args.overwrite, progress=not args.quiet, jobs=jobs, source=source,
+        live=live,
+    )  # fmt: skip
     if not args.quiet:
         print(table)
     print(f"wrote {out}")

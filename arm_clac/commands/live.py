@@ -1,11 +1,13 @@
 """Viewing a run while or after it runs: ``--spawn``/``--connect`` and ``view --web``.
 
-``--spawn`` / ``--connect ADDR`` (``case-a``, ``compare``, ``run``) follow Rerun's SDK
-conventions (``rr.spawn``, ``rr.connect_grpc``), in their simplest honest form: the run
-is simulated and recorded as usual, then the finished recording (its data and layout) is
-streamed to the spawned or connected viewer — the viewer does not see the run step by
-step. ``--spawn`` needs a display; on a machine without one it is refused before the run,
-in one line (use ``arm-clac view --web`` there).
+``--spawn`` / ``--connect ADDR`` follow Rerun's SDK conventions (``rr.spawn``,
+``rr.connect_grpc``). For ``case-a``, ``compare`` and ``run``, every run streams its
+samples to the viewer while it runs, in batches of about 1 % of the run
+(:class:`arm_clac.recorder.live.LiveStream`, one recording for all runs); when the
+comparison is written, its finished recording (with the layout and the overview) follows
+as a second recording. Cases B and C stream only the finished recording. ``--spawn`` needs
+a display; on a machine without one it is refused before the run, in one line (use
+``arm-clac view --web`` there).
 
 ``arm-clac view --web`` serves Rerun's web viewer on 127.0.0.1 (``rerun --serve-web``)
 with the recording, prints the URL to open, and serves until interrupted.
@@ -34,14 +36,14 @@ def add_live_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--spawn",
         action="store_true",
-        help="after the run, stream its recording to a newly spawned Rerun viewer "
-        "(needs a display; else use `arm-clac view --web`)",
+        help="stream the runs to a newly spawned Rerun viewer while they run, then their "
+        "recording (needs a display; else use `arm-clac view --web`)",
     )
     g.add_argument(
         "--connect",
         metavar="ADDR",
-        help="after the run, stream its recording to the Rerun viewer at ADDR, e.g. "
-        "rerun+http://127.0.0.1:9876/proxy",
+        help="stream the runs to the Rerun viewer at ADDR while they run, then their "
+        "recording, e.g. rerun+http://127.0.0.1:9876/proxy",
     )
 
 
@@ -69,6 +71,28 @@ def check_live(args: argparse.Namespace) -> None:
             f"--connect must be a Rerun gRPC URL like rerun+http://127.0.0.1:9876/proxy, "
             f"got {addr!r}"
         )
+
+
+def live_address(args: argparse.Namespace) -> str | None:
+    """The viewer the runs stream to while they run: ``--connect``'s, or a spawned one's.
+
+    ``--spawn`` starts a Rerun viewer (listening on gRPC port 9876) and returns its URL.
+    """
+    if getattr(args, "connect", None):
+        return str(args.connect)
+    if not getattr(args, "spawn", False):
+        return None
+    import rerun as rr
+
+    try:
+        rr.spawn(port=SPAWN_PORT, connect=False)
+    except (RuntimeError, OSError) as exc:
+        raise ConfigError(f"--spawn: cannot start the Rerun viewer: {exc}") from None
+    return f"rerun+http://127.0.0.1:{SPAWN_PORT}/proxy"
+
+
+SPAWN_PORT = 9876
+"""Rerun's default gRPC port, where a spawned viewer listens."""
 
 
 def stream_recording(recording: Path, args: argparse.Namespace) -> None:

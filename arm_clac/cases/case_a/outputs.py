@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import uuid
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
@@ -16,6 +17,7 @@ from arm_clac.figures import Panel, plot_comparison, plot_run
 from arm_clac.metrics import RunMetrics, format_table, write_metrics
 from arm_clac.outputs import check_output_dir, staged_output
 from arm_clac.recorder import ArmGeometry, write_recording
+from arm_clac.recorder.live import LiveTarget
 from arm_clac.scenarios import ScenarioPlan
 from arm_clac.trace import Trace
 from arm_clac.workers import Failure, can_fork, run_tasks
@@ -205,6 +207,7 @@ def run_comparison(
     progress: bool = False,
     jobs: int = 1,
     source: str | Path | None = None,
+    live: str | None = None,
 ) -> tuple[dict[str, Any], str]:
     """Run every variant of ``config`` and write the outputs into the folder ``out``.
 
@@ -219,6 +222,8 @@ def run_comparison(
         jobs: Worker processes for the variants (:func:`run_variants`).
         source: The config file ``config`` was read from: named in the errors of
             :func:`prepare` (those that need the arm, e.g. a ``k_q`` of the wrong length).
+        live: A Rerun viewer's gRPC URL: every run streams its samples there while it runs
+            (:class:`~arm_clac.recorder.live.LiveStream`, one recording for all runs).
 
     Returns:
         The metrics object written to ``metrics.json`` and the summary table.
@@ -231,6 +236,10 @@ def run_comparison(
         raise ConfigError(f"{Path(source).name}: {exc}") from None
     check_output_dir(out, overwrite)
     with staged_output(out, overwrite) as stage:
-        results = run_variants(setup, jobs=jobs, progress=progress)
+        target = None
+        if live is not None:
+            runs = tuple(config.variants)
+            target = LiveTarget(live, f"arm_clac_{config.experiment}", str(uuid.uuid4()), runs)
+        results = run_variants(setup, jobs=jobs, progress=progress, live=target)
         data = write_outputs(stage, setup, results, jobs=jobs)
     return data, format_table({v: r.metrics for v, r in results.items()})

@@ -12,6 +12,7 @@ import numpy as np
 from arm_clac.cases.case_a.setup import ArmSetup
 from arm_clac.controller import CompositeLearningController
 from arm_clac.metrics import RunMetrics, summarize_run
+from arm_clac.recorder.live import LiveStream, LiveTarget
 from arm_clac.simulation import ClosedLoopResult, arm_signal_specs, run_closed_loop
 from arm_clac.variants import build_estimator
 from arm_clac.workers import Failure, can_fork, run_tasks
@@ -40,11 +41,13 @@ def run_variant(
     variant: str,
     progress: Callable[[float], None] | None = None,
     learn_first: bool = False,
+    live: LiveTarget | None = None,
 ) -> VariantResult:
     """Run one LRE variant on a fresh plant, controller, memory and law.
 
     ``learn_first``: the order in which the period's kernels are compiled (see
     :func:`~arm_clac.simulation.run_closed_loop`); it does not change the results.
+    ``live``: stream the run's samples to that viewer while it runs.
     """
     cfg = setup.config
     dt = cfg.simulation.dt
@@ -57,6 +60,7 @@ def run_variant(
         setup.regressor, setup.reference(), memory, law, cfg.controller, dt
     )
     robot = setup.robot
+    stream = LiveStream(live, variant) if live is not None else None
     result = run_closed_loop(
         robot.mj_model,
         robot.mj_qpos_index,
@@ -75,7 +79,10 @@ def run_variant(
         events={**cfg.reference.events, **(plan.events() if plan else {})},
         scenario=plan.hooks() if plan else None,
         learn_first=learn_first,
+        live=stream,
     )
+    if stream is not None:
+        stream.close()
     trace = result.trace
     div = result.divergence
     theta_final = trace["theta_true"][-1] if "theta_true" in trace.signals else setup.theta_true
@@ -136,7 +143,7 @@ def default_jobs(n_variants: int) -> int:
 
 
 def run_variants(
-    setup: ArmSetup, *, jobs: int = 1, progress: bool = False
+    setup: ArmSetup, *, jobs: int = 1, progress: bool = False, live: LiveTarget | None = None
 ) -> dict[str, VariantResult | FailedVariant]:
     """Run every variant of ``setup``, in ``jobs`` worker processes when ``jobs > 1``.
 
@@ -150,7 +157,7 @@ def run_variants(
     variants = setup.config.variants
     if jobs <= 1 or len(variants) <= 1 or not can_fork():
         done: dict[str, VariantResult | FailedVariant] = {
-            v: run_variant(setup, v, Progress(v, progress)) for v in variants
+            v: run_variant(setup, v, Progress(v, progress), live=live) for v in variants
         }
         return done
 
@@ -161,7 +168,9 @@ def run_variants(
 
     # The first tasks of the workers compile in opposite orders (see run_closed_loop).
     odd = {v: i % 2 == 1 for i, v in enumerate(variants)}
-    outcomes = run_tasks(lambda v: run_variant(setup, v, None, odd[v]), variants, jobs, report)
+    outcomes = run_tasks(
+        lambda v: run_variant(setup, v, None, odd[v], live), variants, jobs, report
+    )
     return {
         v: FailedVariant(v, RunMetrics.failed(o.reason)) if isinstance(o, Failure) else o
         for v, o in zip(variants, outcomes, strict=True)
