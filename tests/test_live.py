@@ -23,6 +23,7 @@ RERUN = Path(sys.executable).parent / "rerun"
 
 
 @pytest.mark.skipif(not RERUN.is_file(), reason="no rerun CLI beside the interpreter")
+@pytest.mark.filterwarnings("ignore:RRD file has no footer")  # a saved stream has none
 def test_connect_streams_every_sample_while_running_then_the_recording(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
