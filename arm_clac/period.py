@@ -116,6 +116,31 @@ def divergence_status(
     return OK
 
 
+@inlined
+def plant_ok(
+    qdd: np.ndarray,
+    applied: np.ndarray,
+    qacc: np.ndarray,
+    qfrc: np.ndarray,
+    qvel_index: np.ndarray,
+    read: bool,
+    plant_warnings: np.ndarray,
+    bad_warnings: np.ndarray,
+) -> bool:
+    """The plant check at t_{k+1}: no MuJoCo instability warning and a finite q̈.
+
+    With ``read``, q̈ and the applied torque are first read from the plant (``qacc``,
+    ``qfrc``; else the loop wrote them, e.g. a noisy q̈).
+    """
+    if read:
+        for i in range(qdd.shape[0]):
+            qdd[i], applied[i] = qacc[qvel_index[i]], qfrc[qvel_index[i]]
+    for code in bad_warnings:
+        if plant_warnings[code] != 0:
+            return False
+    return math.isfinite(dot(qdd, qdd))
+
+
 # -- the slots of the templates (bound by arm_clac.jit.compose) ---------------------------
 
 
@@ -223,13 +248,7 @@ def learn(
     qd, ef, y, yfull_t, phif, tauf, applied, qdd, growth = (
         c[1], c[7], c[13], c[14], c[15], c[16], c[17], c[18], c[19]
     )  # fmt: skip
-    if read:
-        for i in range(qdd.shape[0]):
-            qdd[i], applied[i] = qacc[qvel_index[i]], qfrc[qvel_index[i]]
-    for code in bad_warnings:
-        if plant_warnings[code] != 0:
-            return PLANT_UNSTABLE
-    if not math.isfinite(dot(qdd, qdd)):
+    if not plant_ok(qdd, applied, qacc, qfrc, qvel_index, read, plant_warnings, bad_warnings):
         return PLANT_UNSTABLE
     assemble_full(consts, terms, qd, yfull_t.T)
     track = tracking(ctrl_params[4], ef, y)
@@ -268,13 +287,7 @@ def learn_momentum(
         c[0], c[1], c[7], c[13], c[14], c[15], c[16], c[17], c[18], c[19]
     )  # fmt: skip
     yp_t, sp_t, fn_t, started, n_prev = c[20], c[21], c[22], c[23], c[24]
-    if read:
-        for i in range(qdd.shape[0]):
-            qdd[i], applied[i] = qacc[qvel_index[i]], qfrc[qvel_index[i]]
-    for code in bad_warnings:
-        if plant_warnings[code] != 0:
-            return PLANT_UNSTABLE
-    if not math.isfinite(dot(qdd, qdd)):
+    if not plant_ok(qdd, applied, qacc, qfrc, qvel_index, read, plant_warnings, bad_warnings):
         return PLANT_UNSTABLE
     assemble_momentum(consts, terms, q, qd, yp_t.T, yn_t.T)
     track = tracking(ctrl_params[4], ef, y)

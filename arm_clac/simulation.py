@@ -229,6 +229,7 @@ def run_closed_loop(
     }
     divergence: Divergence | None = None
     report_every = max(1, n_steps // 100)
+    reporting = progress is not None or live is not None  # one test per period
     read = noise is None  # else q, q̇ are read (and made noisy) here, before errors()
     read_learn = read and not forward_first  # else q̈ and the applied τ are read here
     reference = controller.reference.evaluate_many
@@ -322,10 +323,11 @@ def run_closed_loop(
         if status:
             divergence = Divergence(round((k + 1) * sim.dt, 12), messages[status])
             break
-        if progress is not None and k % report_every == 0:
-            progress(k / n_steps)
-        if live is not None and k % report_every == 0:
-            live(buf, k + 1)
+        if reporting and k % report_every == 0:
+            if progress is not None:
+                progress(k / n_steps)
+            if live is not None:
+                live(buf, k + 1)
     wall = time.perf_counter() - start
     if progress is not None:
         progress(1.0)

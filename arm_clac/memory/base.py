@@ -244,13 +244,28 @@ class Memory:
                 f"{what} never lowers the rank, got {rank_threshold!r}"
             )
 
+    @classmethod
+    def check_rate(cls, rate: float, dt: float) -> None:
+        """Refuse ``β dt ≥ 1`` for ``estimator.NAME.forgetting_rate``.
+
+        One Euler step of forgetting would remove all of a direction, or more (W would lose
+        positive semidefiniteness).
+        """
+        if rate * dt >= 1.0:
+            raise ConfigError(
+                f"estimator.{cls.name}.forgetting_rate·dt must be < 1, got "
+                f"{rate!r}·{dt!r} = {rate * dt!r}"
+            )
+
     def own_params(self) -> tuple[float, ...]:
         """The memory's own entries of the parameter vector (after ``p, dt, ε``)."""
         return ()
 
-    @classmethod
-    def extra_size(cls, p: int, m: int) -> int:
-        """Number of the memory's own state entries for ``p`` parameters, ``m`` outputs."""
+    def extra_size(self, p: int, m: int) -> int:
+        """Number of the memory's own state entries for ``p`` parameters, ``m`` outputs.
+
+        Called once, from ``__init__``, with ``self.config`` and ``self.dt`` already set.
+        """
         return 0
 
     def reset_extra(self, own: np.ndarray) -> None:

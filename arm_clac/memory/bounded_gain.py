@@ -106,12 +106,7 @@ class BoundedGainForgetting(Memory):
     @classmethod
     def check(cls, config: BoundedGainConfig, dt: float, rank_threshold: float) -> None:
         """Refuse ``β₀ dt ≥ 1`` (W could lose positive semidefiniteness) and ``ε ≥ 1/k₀``."""
-        beta = config.forgetting_rate
-        if beta * dt >= 1.0:
-            raise ConfigError(
-                f"estimator.bounded_gain.forgetting_rate·dt must be < 1, got "
-                f"{beta!r}·{dt!r} = {beta * dt!r}"
-            )
+        cls.check_rate(config.forgetting_rate, dt)
         floor = 1.0 / config.max_gain
         if rank_threshold >= floor:
             raise ConfigError(

@@ -47,7 +47,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from arm_clac.config import check_positive
-from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
 from arm_clac.memory.base import BASE_PARAMS, Memory, accumulate, lre_views, register_memory
 
@@ -175,12 +174,7 @@ class DirectionalForgetting(Memory):
     @classmethod
     def check(cls, config: DirectionalConfig, dt: float, rank_threshold: float) -> None:
         """Refuse ``β dt ≥ 1`` (a forgotten direction could lose all or more of itself)."""
-        beta = config.forgetting_rate
-        if beta * dt >= 1.0:
-            raise ConfigError(
-                f"estimator.directional.forgetting_rate·dt must be < 1, got "
-                f"{beta!r}·{dt!r} = {beta * dt!r}"
-            )
+        cls.check_rate(config.forgetting_rate, dt)
 
     def own_params(self) -> tuple[float, ...]:
         """``β dt``, δ."""

@@ -48,8 +48,8 @@ value maximizing data recording algorithm for concurrent learning", ACC 2011.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -243,19 +243,10 @@ class HistoryStack(Memory):
     Config = HistoryStackConfig
     step_kernel = step
 
-    def __init__(
-        self,
-        n_params: int,
-        dt: float,
-        config: Any = None,
-        rank_threshold: float = 0.01,
-        n_outputs: int = 1,
-    ) -> None:
-        settings = config if config is not None else self.Config()
-        self.capacity = 1
-        if isinstance(settings, HistoryStackConfig) and isinstance(n_params, int):
-            self.capacity = stack_capacity(settings, max(n_params, 1))
-        super().__init__(n_params, dt, config, rank_threshold, n_outputs)
+    @functools.cached_property
+    def capacity(self) -> int:
+        """N, the samples the stack can hold (refused below p when first read, in ``__init__``)."""
+        return stack_capacity(self.config, self.n_params)
 
     @classmethod
     def check(cls, config: HistoryStackConfig, dt: float, rank_threshold: float) -> None:
@@ -272,7 +263,7 @@ class HistoryStack(Memory):
             every,
         )
 
-    def extra_size(self, p: int, m: int) -> int:  # type: ignore[override]
+    def extra_size(self, p: int, m: int) -> int:
         """The stack ``N (p m + p)`` and ``count, last, replacements``."""
         return self.capacity * (p * m + p) + 3
 

@@ -166,7 +166,7 @@ class IntervalExcitation(Memory):
         """N = τ_d/dt."""
         return window_periods(self.config.window, self.dt, f"estimator.{self.name}.window")
 
-    def extra_size(self, p: int, m: int) -> int:  # type: ignore[override]
+    def extra_size(self, p: int, m: int) -> int:
         """Switch record (4), W_w (p²), Z_w (p) and the window's ring buffer."""
         return META + p * p + p + ring_size(p, m, self.periods)
 

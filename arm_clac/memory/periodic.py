@@ -99,8 +99,7 @@ class PeriodicAttenuation(Memory):
         """``η, Δt``."""
         return (self.config.eta, self.config.attenuation_period)
 
-    @classmethod
-    def extra_size(cls, p: int, m: int) -> int:
+    def extra_size(self, p: int, m: int) -> int:
         """The schedule: next instant, instants passed, attenuated this step."""
         return 3
 

@@ -194,7 +194,7 @@ class SlidingWindow(Memory):
         """N = τ_d/dt."""
         return window_periods(self.config.window, self.dt, f"estimator.{self.name}.window")
 
-    def extra_size(self, p: int, m: int) -> int:  # type: ignore[override]
+    def extra_size(self, p: int, m: int) -> int:
         """The ring buffer: its next slot, fill count, N samples Φ (p·m) and dz (p)."""
         return ring_size(p, m, self.periods)
 

@@ -173,8 +173,7 @@ class SpectralForgetting(Memory):
         """``σ_min, σ_max``."""
         return (self.config.sigma_min, self.config.sigma_max)
 
-    @classmethod
-    def extra_size(cls, p: int, m: int) -> int:
+    def extra_size(self, p: int, m: int) -> int:
         """β(λ_k) of the last step."""
         return p
 

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from arm_clac.config import check_positive
-from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
 from arm_clac.memory.base import BASE_PARAMS, Memory, accumulate, lre_views, register_memory
 
@@ -54,12 +53,7 @@ class UniformForgetting(Memory):
     @classmethod
     def check(cls, config: UniformConfig, dt: float, rank_threshold: float) -> None:
         """Refuse ``β dt ≥ 1`` (W would lose positive semidefiniteness)."""
-        beta = config.forgetting_rate
-        if beta * dt >= 1.0:
-            raise ConfigError(
-                f"estimator.uniform.forgetting_rate·dt must be < 1, got "
-                f"{beta!r}·{dt!r} = {beta * dt!r}"
-            )
+        cls.check_rate(config.forgetting_rate, dt)
 
     def own_params(self) -> tuple[float, ...]:
         """``1 − β dt``, the factor kept each period."""

@@ -29,7 +29,6 @@ from arm_clac.linalg import matmul_into
 from arm_clac.regressor.base import (
     IDENTIFICATION_STATES,
     Regressor,
-    gravity_copy,
     joint_torque_regressor,
 )
 from arm_clac.regressor.momentum import coriolis_transpose_into
@@ -112,7 +111,7 @@ class PaperRegressor(Regressor):
 
     def build(self) -> tuple[tuple[str, ...], np.ndarray, tuple[np.ndarray, ...]]:
         """The maps ``A_in``, ``A_grav``, ``T`` and the two stacks of the module docstring."""
-        self.model_0g, self.data_0g = gravity_copy(self.model, 0.0)
+        self.model_0g, self.data_0g = self.zero_gravity
         a_in, a_grav, smap = self._paper_maps()
         nv = self.robot.nv
         friction = np.hstack([np.zeros((nv, 5)), np.eye(nv)])
@@ -141,13 +140,9 @@ class PaperRegressor(Regressor):
         command_terms: tuple[np.ndarray, ...] | None,
     ) -> tuple[np.ndarray, ...]:
         """``(R_0(q, q̇, q̈), R(q, 0, 0))``, the second from ``command_terms`` when given."""
-        pq, z = self.configuration(q), self.zeros
-        gravity = (
-            command_terms[1]
-            if command_terms is not None
-            else joint_torque_regressor(self.model, self.data, pq, z, z)
-        )
-        return (joint_torque_regressor(self.model_0g, self.data_0g, pq, qd, qdd), gravity)
+        pq = self.configuration(q)
+        r0 = joint_torque_regressor(self.model_0g, self.data_0g, pq, qd, qdd)
+        return (r0, self._gravity(pq, command_terms))
 
     def momentum_terms(
         self,
@@ -157,13 +152,15 @@ class PaperRegressor(Regressor):
         command_terms: tuple[np.ndarray, ...] | None,
     ) -> tuple[np.ndarray, ...]:
         """``(R_0(q, 0, q̇), R(q, 0, 0))``, the second from ``command_terms`` when given."""
-        pq, z = self.configuration(q), self.zeros
-        gravity = (
-            command_terms[1]
-            if command_terms is not None
-            else joint_torque_regressor(self.model, self.data, pq, z, z)
-        )
-        return (joint_torque_regressor(self.model_0g, self.data_0g, pq, z, qd), gravity)
+        pq = self.configuration(q)
+        r0 = joint_torque_regressor(self.model_0g, self.data_0g, pq, self.zeros, qd)
+        return (r0, self._gravity(pq, command_terms))
+
+    def _gravity(self, pq: np.ndarray, command_terms: tuple[np.ndarray, ...] | None) -> np.ndarray:
+        """``R(q, 0, 0)``: the one of the same q's ``command_terms`` when given."""
+        if command_terms is not None:
+            return command_terms[1]
+        return joint_torque_regressor(self.model, self.data, pq, self.zeros, self.zeros)
 
     def _paper_maps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Maps of the paper parameterisation: ``A_in``, ``A_grav`` and ``T``.
