@@ -203,6 +203,20 @@ def test_momentum_form_learns_case_a() -> None:
     assert rms["momentum"] < 2 * rms["acceleration"]
 
 
+def test_with_the_noise_scenario_the_momentum_form_learns_theta_no_worse() -> None:
+    """Acceptance: the shipped noise scenario (100 s, q̈ by differencing the noisy q̇)."""
+    config = load_config(experiment("case_a_noise.toml"))
+    assert config.scenario.noise is not None
+    assert config.scenario.noise.acceleration == "differenced"
+    error = {}
+    for form in ("acceleration", "momentum"):
+        cfg = with_overrides(config, **QUIET, **{"controller.regression": form})
+        run = run_variant(prepare(cfg), "spectral")
+        assert run.metrics.status == "ok"
+        error[form] = run.metrics.excited_parameter_error_final
+    assert error["momentum"] <= error["acceleration"]
+
+
 def test_noise_on_the_acceleration_does_not_reach_the_momentum_form() -> None:
     short: dict[str, Any] = {"variants": ["spectral"], "simulation.duration": 1.0}
     traces = []

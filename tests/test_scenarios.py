@@ -294,7 +294,7 @@ def test_sensor_noise_does_not_depend_on_the_block_size() -> None:
     cfg = NoiseConfig(sigma_q=1.0, sigma_qd=2.0, sigma_qdd=3.0, seed=7)
     rows = []
     for block in (7, BLOCK_STEPS):
-        noise = SensorNoise(cfg, 2, block=block)
+        noise = SensorNoise(cfg, 2, 0.001, block=block)
         out = np.zeros((50, 6))
         for k in range(50):
             q, qd, qdd = np.zeros(2), np.zeros(2), np.zeros(2)
@@ -304,6 +304,26 @@ def test_sensor_noise_does_not_depend_on_the_block_size() -> None:
         rows.append(out)
     np.testing.assert_array_equal(rows[0], rows[1])
     assert rows[0][:, 2:4].std() > 1.5 * rows[0][:, :2].std()
+
+
+@pytest.mark.parametrize("block", [1, 7, BLOCK_STEPS])
+def test_differenced_acceleration_noise_is_the_difference_of_the_velocity_noise(
+    block: int,
+) -> None:
+    """q̈ noise = (n_{k+1} − n_k)/dt of the q̇ noise n, across block boundaries too."""
+    dt = 0.001
+    cfg = NoiseConfig(sigma_q=1.0, sigma_qd=2.0, acceleration="differenced", seed=7)
+    noise = SensorNoise(cfg, 2, dt, block=block)
+    qd_noise, qdd_noise = np.zeros((51, 2)), np.zeros((50, 2))
+    for k in range(51):
+        q, qd, qdd = np.zeros(2), np.zeros(2), np.zeros(2)
+        noise.measure(k, q, qd)
+        qd_noise[k] = qd
+        if k < 50:
+            noise.measure_acceleration(k, qdd)
+            qdd_noise[k] = qdd
+    np.testing.assert_allclose(qdd_noise, np.diff(qd_noise, axis=0) / dt, rtol=1e-12)
+    assert qdd_noise.std() > 1000.0  # ≈ √2·σ_q̇/dt = 2828 rad/s²
 
 
 # -- disturbance ----------------------------------------------------------------------------

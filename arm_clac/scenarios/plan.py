@@ -137,7 +137,7 @@ class ScenarioPlan:
                 self.theta_after,
                 cfg.payload.time,
             )
-        noise = SensorNoise(cfg.noise, self.n) if cfg.noise is not None else None
+        noise = SensorNoise(cfg.noise, self.n, self.dt) if cfg.noise is not None else None
         dist = None
         if cfg.disturbance is not None:
             dist = TorqueDisturbance(cfg.disturbance, self.n, self.dt)
