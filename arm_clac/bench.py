@@ -7,7 +7,8 @@ Three figures per arm, each a real-time factor ``RTF = simulated seconds / wall 
   the regression sample) and one LAPACK eigendecomposition of a p×p symmetric matrix,
   called the cheapest way available: from compiled code (:func:`compiled_eigh`, the routine
   ``numpy.linalg.eigh`` calls, without its ~5 µs of Python overhead). The same floor with
-  ``numpy.linalg.eigh`` is reported as ``bare_numpy_rtf``;
+  ``numpy.linalg.eigh`` is reported as ``bare_numpy_rtf``, and the wall time of each of
+  the three terms per step [µs] as ``bare_terms_us`` (which one bounds a large arm);
 * **closed loop** — :func:`arm_clac.cases.case_a.run_variant` for each variant, recording
   into the preallocated trace but writing nothing (the period that ran, ``compiled`` or
   ``python``, is reported; one untimed warm-up run per variant first loads the compiled
@@ -95,6 +96,7 @@ class BenchResult:
     repeat: int
     bare: Timing
     bare_numpy: Timing
+    bare_terms: dict[str, float] = field(default_factory=dict)
     variants: dict[str, VariantBench] = field(default_factory=dict)
     end_to_end: dict[str, Timing] = field(default_factory=dict)
 
@@ -111,6 +113,7 @@ class BenchResult:
             "bare_rtf_min": self.bare.minimum,
             "bare_rtf_max": self.bare.maximum,
             "bare_numpy_rtf": self.bare_numpy.median,
+            "bare_terms_us": dict(self.bare_terms),
             "runs": {
                 name: {
                     "rtf": v.loop.median,
@@ -135,14 +138,41 @@ def compiled_eigh(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.linalg.eigh(w)
 
 
-def bare_loop_rtf(
-    robot: RobotModel, n_params: int, duration: float, dt: float, *, numpy_eigh: bool = False
-) -> float:
-    """RTF of the floor: mj_step, three Pinocchio regressor calls, one p×p ``eigh`` per step.
+BARE_TERMS = ("mj_step", "regressors", "eigh")
+"""The terms of the floor, in the order of one step."""
+
+
+@dataclass(frozen=True)
+class BareLoop:
+    """One run of the floor: its RTF and the wall time of each of its terms per step.
+
+    Attributes:
+        rtf: Simulated seconds per wall second of the whole loop.
+        terms: Term → wall time per step [µs]: ``mj_step``, ``regressors`` (the three
+            Pinocchio calls), ``eigh`` (the p×p decomposition). Each term is timed around
+            its own calls, so the terms sum to slightly less than ``1e6 dt / rtf``.
+    """
+
+    rtf: float
+    terms: dict[str, float]
+
+
+def bare_loop(
+    robot: RobotModel,
+    n_params: int,
+    duration: float,
+    dt: float,
+    *,
+    numpy_eigh: bool = False,
+    timed: bool = False,
+) -> BareLoop:
+    """The floor: mj_step, three Pinocchio regressor calls, one p×p ``eigh`` per step.
 
     The arm is driven by a zero torque from a mid-range posture; the eigendecomposition is
     of a fixed symmetric positive definite p×p matrix, by :func:`compiled_eigh`
-    (or ``numpy.linalg.eigh`` with ``numpy_eigh``).
+    (or ``numpy.linalg.eigh`` with ``numpy_eigh``). With ``timed``, each term is timed
+    (four clock reads per step, so that run's own RTF is slightly lower; the floor's RTF
+    comes from untimed runs).
     """
     m = robot.mj_model  # only stepped, never modified
     d = mujoco.MjData(m)
@@ -157,17 +187,32 @@ def bare_loop_rtf(
     n_steps = max(1, round(duration / dt))
     eigh = np.linalg.eigh if numpy_eigh else compiled_eigh
     eigh(w)  # load the compiled kernel before timing
-    start = time.perf_counter()
+    clock = time.perf_counter
+    spent = [0.0, 0.0, 0.0]
+    t0 = t1 = t2 = 0.0
+    start = clock()
     for _ in range(n_steps):
+        if timed:
+            t0 = clock()
         mujoco.mj_step(m, d)
+        if timed:
+            t1 = clock()
         q = convert(d.qpos[q_index])
         qd = d.qvel[v_index]
         qdd = d.qacc[v_index]
         regressor(model, data, q, qd, qdd)
         regressor(model, data, q, qd, qdd)
         regressor(model, data, q, qd, qdd)
+        if timed:
+            t2 = clock()
         eigh(w)
-    return n_steps * dt / (time.perf_counter() - start)
+        if timed:
+            spent[0] += t1 - t0
+            spent[1] += t2 - t1
+            spent[2] += clock() - t2
+    rtf = n_steps * dt / (clock() - start)
+    terms = dict(zip(BARE_TERMS, (1e6 * x / n_steps for x in spent), strict=True)) if timed else {}
+    return BareLoop(rtf, terms)
 
 
 def end_to_end(repeat: int) -> dict[str, Timing]:
@@ -195,9 +240,11 @@ def run_bench(config: ArmExperimentConfig, repeat: int) -> BenchResult:
     setup = prepare(config)
     dt, duration = config.simulation.dt, config.simulation.duration
     p = len(setup.theta_true)
-    bare = Timing.of([bare_loop_rtf(setup.robot, p, duration, dt) for _ in range(repeat)])
+    bare = Timing.of([bare_loop(setup.robot, p, duration, dt).rtf for _ in range(repeat)])
+    timed = [bare_loop(setup.robot, p, duration, dt, timed=True) for _ in range(repeat)]
+    bare_terms = {t: statistics.median(f.terms[t] for f in timed) for t in BARE_TERMS}
     bare_numpy = Timing.of(
-        [bare_loop_rtf(setup.robot, p, duration, dt, numpy_eigh=True) for _ in range(repeat)]
+        [bare_loop(setup.robot, p, duration, dt, numpy_eigh=True).rtf for _ in range(repeat)]
     )
     warm_up = prepare(with_overrides(config, **{"simulation.duration": min(duration, 0.05)}))
     result = BenchResult(
@@ -209,6 +256,7 @@ def run_bench(config: ArmExperimentConfig, repeat: int) -> BenchResult:
         repeat=repeat,
         bare=bare,
         bare_numpy=bare_numpy,
+        bare_terms=bare_terms,
     )
     with tempfile.TemporaryDirectory(prefix="arm_clac_bench_") as tmp:
         folder = Path(tmp)
@@ -264,6 +312,13 @@ def format_bench(result: BenchResult) -> str:
         f"{result.n_params}): RTF {result.bare.median:.1f} "
         f"[{result.bare.minimum:.1f}, {result.bare.maximum:.1f}] "
         f"(with numpy.linalg.eigh: {result.bare_numpy.median:.1f})",
+        "floor per step: "
+        + ", ".join(f"{name} {us:.1f} µs" for name, us in result.bare_terms.items())
+        + (
+            f" (largest: {max(result.bare_terms, key=result.bare_terms.__getitem__)})"
+            if result.bare_terms
+            else ""
+        ),
         "",
         f"{'variant':<{w}} {'loop':<9} {'status':<9} {'RTF':>7} {'[min, max]':>15} "
         f"{'RTF rec.':>9} {'loop/bare':>9} {'rec. share':>10}",
