@@ -260,16 +260,50 @@ def _variant(tmp_path: Path, old: str, new: str) -> Path:
     return path
 
 
-def test_armature_is_refused(tmp_path: Path) -> None:
+def test_negative_armature_is_refused(tmp_path: Path) -> None:
+    """MuJoCo compiles a negative armature (with a warning); arm_clac refuses it."""
+    path = _variant(tmp_path, 'damping="1.6"', 'damping="1.6" armature="-0.01"')
+    with pytest.raises(ModelError) as exc:
+        load_robot(path)
+    assert _one_line(exc).endswith(
+        "joint 'elbow' has armature (rotor inertia) -0.01; it must be >= 0"
+    )
+
+
+def test_armature_is_modelled_in_both_engines(tmp_path: Path) -> None:
     path = _variant(tmp_path, 'damping="1.6"', 'damping="1.6" armature="0.01"')
-    with pytest.raises(ModelError, match="joint 'elbow' has armature"):
-        load_robot(path)
+    robot = load_robot(path)
+    np.testing.assert_array_equal(robot.armature, [0.0, 0.01])
+    np.testing.assert_array_equal(robot.pin_model.armature, [0.0, 0.01])
+    assert robot.max_torque_mismatch <= robot.tolerance * robot.torque_scale
+    q, qd, qdd = np.zeros(2), np.zeros(2), np.array([0.0, 1.0])
+    plain = load_robot(asset("two_link_arm.xml"))
+    delta = robot.inverse_dynamics_mujoco(q, qd, qdd) - plain.inverse_dynamics_mujoco(q, qd, qdd)
+    np.testing.assert_allclose(delta, [0.0, 0.01], atol=1e-12)
 
 
-def test_frictionloss_is_refused(tmp_path: Path) -> None:
+def test_armature_mismatch_is_named(tmp_path: Path) -> None:
+    robot = load_robot(_variant(tmp_path, 'damping="1.6"', 'damping="1.6" armature="0.01"'))
+    mj_model, pin_model = _pair(robot)
+    pin_model.armature = np.zeros(2)
+    with pytest.raises(ModelError) as exc:
+        RobotModel.from_models(mj_model, pin_model, path="arm.xml")
+    message = _one_line(exc)
+    assert "armature differs at joint 'elbow': MuJoCo 0.01 vs Pinocchio 0 kg·m²" in message
+
+
+def test_frictionloss_is_modelled_and_measured(tmp_path: Path) -> None:
     path = _variant(tmp_path, 'damping="0.8"', 'damping="0.8" frictionloss="0.2"')
-    with pytest.raises(ModelError, match="joint 'shoulder' has frictionloss"):
-        load_robot(path)
+    robot = load_robot(path)
+    np.testing.assert_array_equal(robot.frictionloss, [0.2, 0.0])
+    assert robot.friction is not None and robot.notes == ()
+    ignored = load_robot(path, friction="ignore")
+    np.testing.assert_array_equal(ignored.frictionloss, [0.0, 0.0])
+    assert ignored.friction is None
+    assert ignored.notes == (
+        "joint 'shoulder': dry friction 0.2 (frictionloss) dropped from the plant "
+        "(--friction ignore)",
+    )
 
 
 def test_floating_base_is_refused(tmp_path: Path) -> None:

@@ -3,15 +3,18 @@
 :meth:`RobotModel.from_models <arm_clac.robot.model.RobotModel.from_models>` pairs the two
 engines only if their joints match **by name** (1-DoF joints of a fixed-base serial arm),
 the plant has one unit-gear motor per joint, no force the regressor has no column for
-(armature, dry friction, springs, gravity compensation, fluid forces) is present, and the
-mass matrix is regular. Then the two engines are compared on random states inside the joint
-ranges:
+(springs, gravity compensation, fluid forces) is present, armature and dry friction are
+not negative, and the mass matrix is regular. Then the two engines are compared on random
+states inside the joint ranges:
 
     τ_Pinocchio = RNEA(q, q̇, q̈) + D q̇        vs.        τ_MuJoCo = mj_inverse(q, q̇, q̈)
 
-(contacts, joint limits and equality constraints disabled for the comparison), and a
-pair that differs by more than ``tolerance · torque_scale`` is refused with a message
-naming the likely cause (gravity, damping, masses, or the joint that differs most).
+(Pinocchio's RNEA adds the armature ``a_j q̈_j`` from ``model.armature``; contacts, joint
+limits, equality constraints and MuJoCo's dry friction — a constraint — disabled for the
+comparison), and a pair that differs by more than ``tolerance · torque_scale`` is refused
+with a message naming the likely cause (gravity, damping, armature, masses, or the joint
+that differs most). The dry friction is compared on its own
+(:mod:`arm_clac.robot.friction`).
 """
 
 from __future__ import annotations
@@ -84,9 +87,19 @@ def _joint_kind(pin_model: pin.Model, i: int, where: str) -> str:
         return "continuous"
     if short in _PRISMATIC:
         return "prismatic"
+    raise unsupported_joint(pin_model.names[i], short, where)
+
+
+def negative_value(name: str, what: str, value: float, where: str) -> ModelError:
+    """The one-line refusal of a negative armature or dry friction of joint ``name``."""
+    return ModelError(f"{where}: joint {name!r} has {what} {value:g}; it must be >= 0")
+
+
+def unsupported_joint(name: str, short: str, where: str) -> ModelError:
+    """The one-line refusal of joint ``name`` of Pinocchio type ``short``."""
     why = _UNSUPPORTED_JOINTS.get(short, "not a 1-DoF joint")
-    raise ModelError(
-        f"{where}: joint {pin_model.names[i]!r} is a {short}; supported: "
+    return ModelError(
+        f"{where}: joint {name!r} is a {short}; supported: "
         f"{', '.join(JOINT_TYPES)} joints of a fixed-base serial arm, and this is {why}"
     )
 
@@ -156,26 +169,28 @@ def _check_actuators(mj_model: mujoco.MjModel, names: tuple[str, ...], where: st
 
 def _refuse_unsupported(
     mj_model: mujoco.MjModel,
-    pin_model: pin.Model,
     names: tuple[str, ...],
     mj_dof: np.ndarray,
     where: str,
 ) -> None:
-    """Refuse the forces arm_clac's regressor has no column for."""
-    checks = (
+    """Refuse the forces arm_clac's regressor has no column for, and negative ones."""
+    negative = (
         ("armature (rotor inertia)", mj_model.dof_armature[mj_dof]),
-        ("armature (rotor inertia) in Pinocchio", np.asarray(pin_model.armature)),
         ("frictionloss (dry friction)", mj_model.dof_frictionloss[mj_dof]),
-        ("spring stiffness", mj_model.jnt_stiffness[[mj_model.dof_jntid[d] for d in mj_dof]]),
     )
-    for what, values in checks:
-        bad = np.flatnonzero(np.asarray(values) != 0)
+    for what, values in negative:
+        bad = np.flatnonzero(np.asarray(values) < 0)
         if bad.size:
             k = int(bad[0])
-            raise ModelError(
-                f"{where}: joint {names[k]!r} has {what} {values[k]:g}; arm_clac models only "
-                "rigid bodies and viscous damping — set it to 0"
-            )
+            raise negative_value(names[k], what, float(values[k]), where)
+    stiffness = mj_model.jnt_stiffness[[mj_model.dof_jntid[d] for d in mj_dof]]
+    bad = np.flatnonzero(stiffness != 0)
+    if bad.size:
+        k = int(bad[0])
+        raise ModelError(
+            f"{where}: joint {names[k]!r} has spring stiffness {stiffness[k]:g}; arm_clac models "
+            "rigid bodies, armature, viscous damping and dry friction only — set it to 0"
+        )
     if np.any(mj_model.body_gravcomp != 0):
         raise ModelError(f"{where}: gravity compensation (gravcomp) is not supported")
     if mj_model.opt.density != 0 or mj_model.opt.viscosity != 0:
@@ -260,6 +275,14 @@ def _explain_mismatch(
         causes.append(
             f"damping differs at joint {robot.joint_names[k]!r}: MuJoCo {d_mj[k]:g} vs "
             f"Pinocchio {robot.damping[k]:g} N·m·s"
+        )
+    a_pin = np.asarray(robot.pin_model.armature, dtype=float)
+    diff = np.flatnonzero(np.abs(robot.armature - a_pin) > 1e-12)
+    if diff.size:
+        k = int(diff[0])
+        causes.append(
+            f"armature differs at joint {robot.joint_names[k]!r}: MuJoCo {robot.armature[k]:g} "
+            f"vs Pinocchio {a_pin[k]:g} kg·m²"
         )
     m_mj = float(np.sum(robot.mj_model.body_mass))
     m_pin = float(sum(inertia.mass for inertia in robot.pin_model.inertias))

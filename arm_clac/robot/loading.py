@@ -29,7 +29,6 @@ What the plant is:
 from __future__ import annotations
 
 import dataclasses
-import math
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -39,13 +38,30 @@ import numpy as np
 import pinocchio as pin
 
 from arm_clac.errors import ModelError
+from arm_clac.robot.actuators import actuator_limits, apply_limits, tendon_joints
 from arm_clac.robot.crosscheck import (
     DEFAULT_CHECK_STATES,
     DEFAULT_TOLERANCE,
     _check_mass_matrix,
     _joint_kind,
+    negative_value,
+    unsupported_joint,
 )
+from arm_clac.robot.friction import DEFAULT_COULOMB_VELOCITY
+from arm_clac.robot.locking import lock_joints
+from arm_clac.robot.locking import locked_posture as posture_of
 from arm_clac.robot.model import RobotModel, _mj_gravity
+
+_MJ_MULTI_DOF = {
+    int(mujoco.mjtJoint.mjJNT_FREE): "JointModelFreeFlyer",
+    int(mujoco.mjtJoint.mjJNT_BALL): "JointModelSpherical",
+}
+"""MuJoCo's multi-DoF joints and the Pinocchio joint models they become (for messages)."""
+
+_ONE_DOF = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+
+FRICTION_CHOICES = ("model", "ignore")
+"""What :func:`load_robot` does with an MJCF's dry friction (``frictionloss``)."""
 
 
 def load_robot(
@@ -55,6 +71,8 @@ def load_robot(
     locked_posture: Mapping[str, float] | None = None,
     tolerance: float = DEFAULT_TOLERANCE,
     n_check: int = DEFAULT_CHECK_STATES,
+    friction: str = "model",
+    coulomb_velocity: float = DEFAULT_COULOMB_VELOCITY,
 ) -> RobotModel:
     """Load an MJCF or URDF arm into MuJoCo and Pinocchio and check that they agree.
 
@@ -83,6 +101,9 @@ def load_robot(
             outside it.
         tolerance: Relative agreement required: ``max|Δτ| ≤ tolerance · torque_scale``.
         n_check: Number of random states of the agreement check.
+        friction: ``"model"``: an MJCF's ``frictionloss`` stays in the plant (and the
+            regressor gets a Coulomb column); ``"ignore"``: it is dropped, with a note.
+        coulomb_velocity: Smoothing speed v_s [rad/s or m/s] of the Coulomb column.
 
     Returns:
         The checked robot model.
@@ -95,6 +116,8 @@ def load_robot(
     p = Path(path)
     if not p.is_file():
         raise ModelError(f"{p}: no such robot description file")
+    if friction not in FRICTION_CHOICES:
+        raise ModelError(f"friction must be one of {', '.join(FRICTION_CHOICES)}, got {friction!r}")
     kind, root = _file_kind(p)
     try:
         spec = mujoco.MjSpec.from_file(str(p))
@@ -102,20 +125,27 @@ def load_robot(
         raise ModelError(f"{p}: MuJoCo cannot parse the {kind}: {_one_line(exc)}") from None
     if not [j for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE]:
         raise ModelError(f"{p}: the model has no movable joint")
-    notes: list[str] = []
-    if kind == "URDF":
-        for geom in list(spec.geoms):
-            if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
-                spec.delete(geom)
-        for mesh in list(spec.meshes):
-            spec.delete(mesh)
+    if kind == "MJCF":  # before Pinocchio, whose messages on these are less clear
         for joint in spec.joints:
-            if joint.frictionloss != 0:
-                notes.append(
-                    f"joint {joint.name!r}: dry friction {joint.frictionloss:g} (URDF <dynamics "
-                    "friction>) dropped: the regressor has no Coulomb-friction column"
-                )
-                joint.frictionloss = 0.0
+            short = _MJ_MULTI_DOF.get(int(joint.type))
+            if short is not None:
+                raise unsupported_joint(joint.name, short, str(p))
+            for what, value in (
+                ("armature (rotor inertia)", joint.armature),
+                ("frictionloss (dry friction)", joint.frictionloss),
+            ):
+                if value < 0:
+                    raise negative_value(joint.name, what, value, str(p))
+    notes = _drop_meshes(spec, kind, p)
+    for joint in spec.joints:
+        if joint.frictionloss != 0 and (kind == "URDF" or friction == "ignore"):
+            source = "URDF <dynamics friction>" if kind == "URDF" else "frictionloss"
+            why = "--friction ignore" if kind == "MJCF" else "URDF friction is not modelled"
+            notes.append(
+                f"joint {joint.name!r}: dry friction {joint.frictionloss:g} ({source}) "
+                f"dropped from the plant ({why})"
+            )
+            joint.frictionloss = 0.0
     try:
         pin_model = (
             pin.buildModelFromUrdf(str(p)) if kind == "URDF" else pin.buildModelFromMJCF(str(p))
@@ -131,9 +161,18 @@ def load_robot(
     mimic = _urdf_mimic_joints(root) if kind == "URDF" else _mjcf_mimic_joints(spec)
     selected = _select_joints(joints, movable, mimic, p)
     locked = [name for name in movable if name not in selected]
-    posture = _locked_posture(pin_model, locked, locked_posture or {}, p)
+    try:
+        probe = _compile(spec, kind, p)  # the file as it is: actuators, tendons, keyframes
+    except ModelError:
+        _check_mass_matrix(pin_model, tuple(movable), str(p))  # the clearer message, if so
+        raise
+    home = _home_posture(probe)
+    limits, actuator_notes = actuator_limits(probe, selected, p)
+    notes += actuator_notes
+    notes += _drop_tendons(spec, probe, selected, p)
+    posture = posture_of(pin_model, locked, locked_posture or {}, home, p)
     if locked:
-        pin_model = _lock_joints(spec, pin_model, posture, p)
+        pin_model = lock_joints(spec, probe, pin_model, posture, p)
     names = [pin_model.names[i] for i in range(1, pin_model.njoints)]
     _refuse_equalities(spec, p)
     _check_mass_matrix(pin_model, tuple(names), str(p))  # before MuJoCo's terser refusal
@@ -142,6 +181,7 @@ def load_robot(
         spec.delete(actuator)
     for key in list(spec.keys):
         spec.delete(key)
+    apply_limits(spec, limits)
     spec_joints = {j.name for j in spec.joints}
     for name in names:
         if name not in spec_joints:
@@ -152,18 +192,96 @@ def load_robot(
         motor.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
     mj_model = _compile(spec, kind, p)
     pin_model.gravity = pin.Motion(np.concatenate([_mj_gravity(mj_model), np.zeros(3)]))
+    _copy_armature(mj_model, pin_model, names, p)
     robot = RobotModel.from_models(
-        mj_model, pin_model, path=p, tolerance=tolerance, n_check=n_check
+        mj_model,
+        pin_model,
+        path=p,
+        tolerance=tolerance,
+        n_check=n_check,
+        coulomb_velocity=coulomb_velocity,
     )
     return dataclasses.replace(
         robot,
         locked_joints=tuple(posture),
         locked_posture=tuple(float(v) for v in posture.values()),
         notes=tuple(notes),
+        home=None if not home else np.array([home.get(n, np.nan) for n in names]),
     )
 
 
 # -- helpers ---------------------------------------------------------------------------
+
+
+def _drop_meshes(spec: mujoco.MjSpec, kind: str, p: Path) -> list[str]:
+    """Delete mesh geoms and assets: all of a URDF's, an MJCF's whose file is missing."""
+    notes = []
+    base = Path(spec.modelfiledir or p.parent) / (spec.meshdir or "")
+    gone = set()
+    for mesh in list(spec.meshes):
+        if kind == "URDF" or not (mesh.file and (base / mesh.file).is_file()):
+            gone.add(mesh.name)
+            spec.delete(mesh)
+    dropped = 0
+    for geom in list(spec.geoms):
+        if geom.type == mujoco.mjtGeom.mjGEOM_MESH and (kind == "URDF" or geom.meshname in gone):
+            spec.delete(geom)
+            dropped += 1
+    if dropped and kind == "MJCF":
+        notes.append(
+            f"{dropped} mesh geom(s) dropped: their mesh files are missing (masses and "
+            "inertias come from <inertial>)"
+        )
+    return notes
+
+
+def _home_posture(probe: mujoco.MjModel) -> dict[str, float]:
+    """Joint positions of the keyframe named ``home`` (else the first one), by joint name."""
+    if probe.nkey == 0:
+        return {}
+    key = mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_KEY, "home")
+    qpos = probe.key_qpos[max(key, 0)]
+    out = {}
+    for j in range(probe.njnt):
+        if int(probe.jnt_type[j]) in _ONE_DOF:
+            name = mujoco.mj_id2name(probe, mujoco.mjtObj.mjOBJ_JOINT, j)
+            if name:
+                out[name] = float(qpos[probe.jnt_qposadr[j]])
+    return out
+
+
+def _drop_tendons(
+    spec: mujoco.MjSpec, probe: mujoco.MjModel, controlled: list[str], p: Path
+) -> list[str]:
+    """Delete tendons of locked joints only; refuse one on a controlled joint."""
+    ids = {mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_JOINT, n) for n in controlled}
+    notes = []
+    for t, tendon in enumerate(list(spec.tendons)):
+        label = tendon.name or f"#{t}"
+        touched = set(tendon_joints(probe, t)) & ids
+        if touched:
+            joint = mujoco.mj_id2name(probe, mujoco.mjtObj.mjOBJ_JOINT, min(touched))
+            raise ModelError(
+                f"{p}: tendon {label!r} acts on controlled joint {joint!r}; tendons are not "
+                "modelled: leave the joint out of joints"
+            )
+        spec.delete(tendon)
+        notes.append(f"tendon {label!r} of locked joints dropped")
+    return notes
+
+
+def _copy_armature(
+    mj_model: mujoco.MjModel, pin_model: pin.Model, names: list[str], p: Path
+) -> None:
+    """Pinocchio's ``model.armature`` ← MuJoCo's ``dof_armature``, joint by joint."""
+    armature = np.array(pin_model.armature, dtype=float)
+    for name in names:
+        jid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if jid >= 0:
+            armature[pin_model.idx_vs[pin_model.getJointId(name)]] = mj_model.dof_armature[
+                mj_model.jnt_dofadr[jid]
+            ]
+    pin_model.armature = armature
 
 
 def _file_kind(p: Path) -> tuple[str, ET.Element]:
@@ -237,106 +355,6 @@ def _select_joints(
             "cannot be controlled on its own; leave it out of joints (it is then locked)"
         )
     return [name for name in movable if name in joints]
-
-
-def _locked_posture(
-    pin_model: pin.Model, locked: list[str], given: Mapping[str, float], p: Path
-) -> dict[str, float]:
-    """Position of every locked joint: as given, else 0, else the middle of its range."""
-    unknown = sorted(set(given) - set(locked))
-    if unknown:
-        raise ModelError(
-            f"{p}: locked_posture names {unknown[0]!r}, which is not a locked joint; locked "
-            f"joints: {', '.join(locked) or '(none)'}"
-        )
-    out = {}
-    for name in locked:
-        i = pin_model.getJointId(name)
-        idx = pin_model.idx_qs[i]
-        low, high = pin_model.lowerPositionLimit[idx], pin_model.upperPositionLimit[idx]
-        bounded = pin_model.nqs[i] == 1 and np.isfinite(low) and np.isfinite(high) and low < high
-        if name in given:
-            value = float(given[name])
-            if not math.isfinite(value) or (bounded and not low <= value <= high):
-                raise ModelError(
-                    f"{p}: locked_posture of joint {name!r} is {value!r}, outside its range "
-                    f"[{low:g}, {high:g}]"
-                )
-        elif bounded and not low <= 0.0 <= high:
-            value = 0.5 * (low + high)
-        else:
-            value = 0.0
-        out[name] = value
-    return out
-
-
-def _lock_joints(
-    spec: mujoco.MjSpec, pin_model: pin.Model, posture: dict[str, float], p: Path
-) -> pin.Model:
-    """Remove the locked joints from both engines at their posture; return Pinocchio's."""
-    probe = _compile(spec, "model", p)  # resolved body frames, joint anchors and axes
-    q_ref = pin.neutral(pin_model)
-    for name, value in posture.items():
-        i = pin_model.getJointId(name)
-        idx = pin_model.idx_qs[i]
-        if pin_model.nqs[i] == 2:  # continuous: (cos, sin)
-            q_ref[idx], q_ref[idx + 1] = math.cos(value), math.sin(value)
-        else:
-            q_ref[idx] = value
-        _place_locked_body(spec, probe, name, value, p)
-    for eq in list(spec.equalities):
-        if eq.type == mujoco.mjtEq.mjEQ_JOINT and (eq.name1 in posture or eq.name2 in posture):
-            spec.delete(eq)  # a mimic coupling of a locked joint
-    ids = [pin_model.getJointId(name) for name in posture]
-    return pin.buildReducedModel(pin_model, ids, q_ref)
-
-
-def _place_locked_body(
-    spec: mujoco.MjSpec, probe: mujoco.MjModel, name: str, value: float, p: Path
-) -> None:
-    """Delete joint ``name`` from ``spec`` and move its body to where ``value`` put it.
-
-    A hinge at anchor ``c`` with axis ``a`` (body frame) turned by ``θ = value − ref``
-    moves the body frame by ``T(c) R(a, θ) T(−c)``; a slide by ``(value − ref) a``:
-    ``pos ← pos + R_b (c − R c)`` (hinge) or ``pos + R_b a d`` (slide), ``quat ← quat ⊗ q``.
-    """
-    joint = spec.joint(name)
-    body = joint.parent
-    jid = mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_JOINT, name)
-    bid = int(probe.jnt_bodyid[jid])
-    if int(probe.body_jntadr[bid]) != jid and value != 0.0:
-        raise ModelError(
-            f"{p}: cannot lock joint {name!r} at {value:g}: it is not the first joint of its "
-            "body; lock it at 0 or control it"
-        )
-    if body.frame is not None and value != 0.0:
-        raise ModelError(
-            f"{p}: cannot lock joint {name!r} at {value:g}: its body sits in a <frame>"
-        )
-    pos = np.array(probe.body_pos[bid], dtype=float)
-    quat = np.array(probe.body_quat[bid], dtype=float)
-    anchor = np.array(probe.jnt_pos[jid], dtype=float)
-    axis = np.array(probe.jnt_axis[jid], dtype=float)
-    shift = value - float(probe.qpos0[probe.jnt_qposadr[jid]])
-    rot_flat = np.zeros(9)
-    mujoco.mju_quat2Mat(rot_flat, quat)
-    rot_b = rot_flat.reshape(3, 3)
-    if probe.jnt_type[jid] == mujoco.mjtJoint.mjJNT_SLIDE:
-        pos = pos + rot_b @ (axis * shift)
-    else:
-        dq = np.zeros(4)
-        mujoco.mju_axisAngle2Quat(dq, axis, shift)
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, dq)
-        pos = pos + rot_b @ (anchor - rot.reshape(3, 3) @ anchor)
-        new = np.zeros(4)
-        mujoco.mju_mulQuat(new, quat, dq)
-        quat = new
-    if value != 0.0:
-        body.pos = pos
-        body.quat = quat
-        body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
-    spec.delete(joint)
 
 
 def _refuse_equalities(spec: mujoco.MjSpec, p: Path) -> None:

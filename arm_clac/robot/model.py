@@ -33,6 +33,12 @@ from arm_clac.robot.crosscheck import (
     _measure_agreement,
     _refuse_unsupported,
 )
+from arm_clac.robot.friction import (
+    DEFAULT_COULOMB_VELOCITY,
+    FrictionMismatch,
+    check_friction,
+    measure_friction,
+)
 
 UNLIMITED_REVOLUTE_RANGE = (-math.pi, math.pi)
 """Sampling range [rad] of a revolute joint without limits."""
@@ -58,9 +64,11 @@ class RobotModel:
         nv: Number of joints (degrees of freedom); size of ``q``, ``q̇``, ``τ``.
         gravity: Gravity (3,) [m/s²] in the world frame (zero if MuJoCo disables it).
         damping: Viscous friction D (nv,) [N·m·s/rad or N·s/m]: ``τ_friction = D q̇``.
-        armature: Rotor inertia (nv,) [kg·m²]; always zero (non-zero is refused).
-        effort_limits: Largest torque/force magnitude (nv,) the plant applies; ``inf``
-            where the file states none.
+        armature: Rotor inertia a (nv,) [kg·m² or kg]: ``τ_armature = a q̈`` (MuJoCo's
+            ``dof_armature``, Pinocchio's ``model.armature``).
+        effort_limits: Largest torque/force magnitude (nv,) the plant applies (MuJoCo
+            clamps the motor's torque to the joint's ``actuatorfrcrange``); ``inf`` where
+            the file states none.
         joint_ranges: Sampling ranges (nv, 2): the joint limits, or
             :data:`UNLIMITED_REVOLUTE_RANGE` / :data:`UNLIMITED_PRISMATIC_RANGE`.
         mj_qpos_index: ``mj_data.qpos[mj_qpos_index]`` is q (nv,).
@@ -75,6 +83,14 @@ class RobotModel:
         locked_posture: Position of each locked joint [rad or m], same order.
         notes: What the loader changed in the description to make it usable (e.g. a
             URDF's dry friction dropped), one sentence each.
+        frictionloss: Dry-friction torque f_c (nv,) [N·m or N] of the plant (MuJoCo's
+            ``frictionloss``, a soft constraint); the regressor's ``JOINT.coulomb``.
+        coulomb_velocity: Smoothing speed v_s [rad/s or m/s] of the Coulomb column
+            ``f_c tanh(q̇/v_s)`` (:mod:`arm_clac.robot.friction`).
+        friction: The measured mismatch of MuJoCo's friction against that column
+            (``None`` without dry friction).
+        home: The file's home keyframe (key ``home``, else the first) at the controlled
+            joints (nv,) [rad or m]; ``None`` when the file has no keyframe.
     """
 
     path: Path | None
@@ -100,6 +116,10 @@ class RobotModel:
     locked_joints: tuple[str, ...] = ()
     locked_posture: tuple[float, ...] = ()
     notes: tuple[str, ...] = ()
+    frictionloss: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    coulomb_velocity: float = DEFAULT_COULOMB_VELOCITY
+    friction: FrictionMismatch | None = None
+    home: np.ndarray | None = None
 
     @classmethod
     def from_models(
@@ -110,11 +130,15 @@ class RobotModel:
         path: str | Path | None = None,
         tolerance: float = DEFAULT_TOLERANCE,
         n_check: int = DEFAULT_CHECK_STATES,
+        coulomb_velocity: float = DEFAULT_COULOMB_VELOCITY,
     ) -> RobotModel:
         """Pair an already built MuJoCo and Pinocchio model and check that they agree.
 
         Nothing is copied between the two (unlike :func:`load_robot`, which copies
-        MuJoCo's gravity into Pinocchio), so a mismatched pair is refused.
+        MuJoCo's gravity and armature into Pinocchio), so a mismatched pair is refused.
+        Dry friction (MuJoCo's ``frictionloss``) is measured against the Coulomb column
+        (:func:`~arm_clac.robot.friction.measure_friction`) and must agree where MuJoCo's
+        is saturated (:func:`~arm_clac.robot.friction.check_friction`).
 
         Args:
             mj_model: Plant with one unit-gear joint motor per joint of ``pin_model``, in
@@ -123,6 +147,7 @@ class RobotModel:
             path: File the models came from, for messages.
             tolerance: Relative tolerance: refuse when max|Δτ| > tolerance · torque_scale.
             n_check: Number of random states (fixed seed :data:`CHECK_SEED`).
+            coulomb_velocity: Smoothing speed v_s [rad/s or m/s] of the Coulomb column.
 
         Returns:
             The checked robot model.
@@ -135,9 +160,13 @@ class RobotModel:
             raise ModelError(f"{where}: tolerance must be a finite number > 0, got {tolerance!r}")
         if n_check < 1:
             raise ModelError(f"{where}: n_check must be >= 1, got {n_check}")
+        if not (coulomb_velocity > 0 and math.isfinite(coulomb_velocity)):
+            raise ModelError(
+                f"{where}: coulomb_velocity must be a finite number > 0, got {coulomb_velocity!r}"
+            )
         names, types, pin_q, mj_qpos, mj_dof = _match_joints(mj_model, pin_model, where)
         _check_actuators(mj_model, names, where)
-        _refuse_unsupported(mj_model, pin_model, names, mj_dof, where)
+        _refuse_unsupported(mj_model, names, mj_dof, where)
         _check_mass_matrix(pin_model, names, where)
         mj_model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
 
@@ -165,7 +194,7 @@ class RobotModel:
             nv=nv,
             gravity=_readonly(_mj_gravity(mj_model)),
             damping=_readonly(np.array(pin_model.damping, dtype=float)),
-            armature=_readonly(np.zeros(nv)),
+            armature=_readonly(np.array(mj_model.dof_armature[mj_dof], dtype=float)),
             effort_limits=_readonly(effort),
             joint_ranges=_readonly(ranges),
             mj_qpos_index=_readonly(mj_qpos),
@@ -176,11 +205,19 @@ class RobotModel:
             max_torque_mismatch=math.nan,
             _continuous=_readonly(np.array([t == "continuous" for t in types])),
             velocity_limits=_readonly(_velocity_limits(pin_model, nv)),
+            frictionloss=_readonly(np.array(mj_model.dof_frictionloss[mj_dof], dtype=float)),
+            coulomb_velocity=float(coulomb_velocity),
         )
         mismatch, scale, worst = _measure_agreement(robot, n_check)
         if not mismatch <= tolerance * scale:
             raise ModelError(_explain_mismatch(robot, where, mismatch, scale, worst))
-        return dataclasses.replace(robot, torque_scale=scale, max_torque_mismatch=mismatch)
+        friction = None
+        if robot.frictionloss.any():
+            friction = measure_friction(robot, coulomb_velocity)
+            check_friction(friction, where)
+        return dataclasses.replace(
+            robot, torque_scale=scale, max_torque_mismatch=mismatch, friction=friction
+        )
 
     @property
     def has_continuous_joints(self) -> bool:
@@ -249,7 +286,7 @@ class RobotModel:
     def inverse_dynamics_pinocchio(
         self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
     ) -> np.ndarray:
-        """τ (nv,) from Pinocchio: ``rnea(q, q̇, q̈) + D q̇`` (rnea ignores damping)."""
+        """τ (nv,) from Pinocchio: ``rnea(q, q̇, q̈) + D q̇`` (rnea ignores damping, adds armature)."""
         data = self.pin_model.createData()
         tau = pin.rnea(self.pin_model, data, self.pin_configuration(q), qd, qdd)
         return tau + self.damping * qd
