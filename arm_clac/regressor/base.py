@@ -18,6 +18,11 @@ it needs — :meth:`Regressor.command_terms` (for ``Y(q, q̇, v, v̇)``) and
 that assemble Y from those terms, ``assemble(consts, terms, q̇, out)`` and
 ``assemble_full(consts, terms, q̇, out)``, with the constant arrays :attr:`consts`. One
 viscous-friction column per joint follows the inertial ones: ``Y = [Y_R, diag(q̇)]``.
+An arm with armature (rotor inertia a_j) gets one more column per joint, ``a_j v̇_j``
+(``a_j q̈_j`` in the regression), and one with dry friction a Coulomb column
+``f_c,j tanh(q̇_j/v_s)`` (:mod:`arm_clac.robot.friction`); both are linear in their
+parameter by definition, so they are written here rather than taken from Pinocchio, whose
+regressor includes neither. An arm without them has no such column.
 Every parameterisation has ``θ = standard_map @ θ_standard``.
 
 The q̈-free *momentum form* (:mod:`arm_clac.regressor.momentum`) needs ``Y_p`` (``p = M q̇
@@ -35,6 +40,7 @@ from typing import Any, ClassVar
 import numpy as np
 import pinocchio as pin
 
+from arm_clac.jit import kernel
 from arm_clac.regressor.momentum import coriolis_transpose_into, kinematics
 from arm_clac.robot import RobotModel
 
@@ -48,7 +54,50 @@ IDENTIFICATION_STATES = 200
 IDENTIFICATION_SEED = 1
 """Seed of those states."""
 
+ARMATURE = 0
+"""Kind of an extra column block: the armature ``a_j v̇_j`` (parameter ``JOINT.armature``)."""
+
+COULOMB = 1
+"""Kind of an extra column block: dry friction ``f_c,j tanh(q̇_j/v_s)`` (``JOINT.coulomb``)."""
+
 joint_torque_regressor = pin.computeJointTorqueRegressor  # hot path: skip the lookup
+
+
+@kernel
+def columns_into(
+    out: np.ndarray,
+    columns: np.ndarray,
+    r1: np.ndarray,
+    r2: np.ndarray,
+    subtract: bool,
+    qd: np.ndarray,
+    extra: tuple[np.ndarray, np.ndarray],
+    accel: np.ndarray,
+    velocity: np.ndarray,
+) -> None:
+    """``out = [(r1 − r2)[:, columns] | diag(q̇) | extra blocks]`` (no ``r2`` without ``subtract``).
+
+    ``extra = (kinds, v_s)``: one diagonal block per entry of ``kinds`` after the viscous one,
+    :data:`ARMATURE` ``diag(accel)`` (``a_j v̇_j``, ``a_j q̈_j`` or, in ``Y_p``, ``a_j q̇_j``)
+    or :data:`COULOMB` ``diag(tanh(velocity / v_s))`` (``f_c,j tanh(q̇_j/v_s)``).
+    """
+    n, p = out.shape
+    count = columns.shape[0]
+    a, b = r1.reshape((n, -1)), r2.reshape((n, -1))  # Pinocchio gives (10,) for one joint
+    kinds, v_s = extra
+    for i in range(n):
+        for j in range(count):
+            c = columns[j]
+            out[i, j] = a[i, c] - b[i, c] if subtract else a[i, c]
+        for j in range(count, p):
+            out[i, j] = 0.0
+        out[i, count + i] = qd[i]
+        for k in range(kinds.shape[0]):
+            col = count + (k + 1) * n + i
+            if kinds[k] == ARMATURE:
+                out[i, col] = accel[i]
+            else:
+                out[i, col] = np.tanh(velocity[i] / v_s[0])
 
 
 def gravity_copy(model: Any, factor: float) -> tuple[Any, Any]:
@@ -76,6 +125,9 @@ class Regressor:
         theta_true: The loaded model's parameters θ (p,) in this parameterisation.
         standard_map: (p, p_standard) matrix with ``θ = standard_map @ θ_standard``.
         consts: Constant arrays the assembling kernels read.
+        extra: ``(kinds, [v_s])``: the extra column blocks after the viscous one
+            (:data:`ARMATURE`, :data:`COULOMB`; empty without armature and dry friction)
+            and the Coulomb smoothing speed [rad/s or m/s].
     """
 
     name: ClassVar[str]
@@ -90,12 +142,27 @@ class Regressor:
         self.data = robot.pin_model.createData()
         self.n_inertial = 10 * (robot.pin_model.njoints - 1)
         self.zeros = np.zeros(robot.nv)
+        blocks = [("kv", robot.damping)]
+        kinds = []
+        if np.any(robot.armature != 0):
+            blocks.append(("armature", robot.armature))
+            kinds.append(ARMATURE)
+        if robot.frictionloss.size and np.any(robot.frictionloss != 0):
+            blocks.append(("coulomb", robot.frictionloss))
+            kinds.append(COULOMB)
+        self.extra: tuple[np.ndarray, np.ndarray] = (
+            np.array(kinds, dtype=np.int64),
+            np.array([robot.coulomb_velocity], dtype=float),
+        )
         self.standard_names = tuple(
             f"{joint}.{p}" for joint in robot.joint_names for p in INERTIAL_NAMES
-        ) + tuple(f"{joint}.kv" for joint in robot.joint_names)
+        ) + tuple(f"{joint}.{what}" for what, _ in blocks for joint in robot.joint_names)
         inertias = robot.pin_model.inertias
         self.theta_standard = np.concatenate(
-            [*(inertias[i].toDynamicParameters() for i in range(1, robot.nv + 1)), robot.damping]
+            [
+                *(inertias[i].toDynamicParameters() for i in range(1, robot.nv + 1)),
+                *(np.asarray(values, dtype=float) for _, values in blocks),
+            ]
         )
         names, smap, consts = self.build()
         smap.flags.writeable = False
@@ -239,10 +306,11 @@ class Regressor:
         """
         q, qd, qdd = self.robot.sample_states(n, seed=IDENTIFICATION_SEED)
         nv, ni = self.robot.nv, self.n_inertial
-        rows = np.zeros((n * nv, ni + nv))
+        rows = np.zeros((n * nv, len(self.standard_names)))
+        every = np.arange(ni, dtype=np.int64)
         for k in range(n):
-            block = rows[k * nv : (k + 1) * nv]
             pq = self.robot.pin_configuration(q[k])
-            block[:, :ni] = joint_torque_regressor(self.model, self.data, pq, qd[k], qdd[k])
-            block[:, ni:] = np.diag(qd[k])
+            r = joint_torque_regressor(self.model, self.data, pq, qd[k], qdd[k])
+            block = rows[k * nv : (k + 1) * nv]
+            columns_into(block, every, r, r, False, qd[k], self.extra, qdd[k], qd[k])
         return rows, np.stack([q, qd, qdd], axis=1)

@@ -173,6 +173,11 @@ class PaperRegressor(Regressor):
         """
         robot, model = self.robot, self.model
         where = robot.path or "robot"
+        if self.extra[0].size:
+            raise ConfigError(
+                f"regressor kind 'paper' has no armature or dry-friction parameter and "
+                f"{where} has them; use kind 'base'"
+            )
         if robot.nv != 2 or model.njoints != 3 or model.parents[2] != 1:
             raise ConfigError(
                 f"regressor kind 'paper' needs the planar two-link arm of the paper; "

@@ -11,8 +11,9 @@ and ``Y(q, q̇, q̇, q̈) = [R(q, q̇, q̈), diag(q̇)]`` from one call. The mom
 ``N = [R(q, 0, 0) − Y_CT(q, q̇) | diag(q̇)]``, with Y_CT the compiled Cᵀq̇ regressor.
 
 * ``standard``: Pinocchio's ``[m, m c, I_o]`` per body (``I_o``: rotational inertia about
-  the joint frame origin; ``m c``: first moment), then the damping per joint. Structurally
-  rank deficient.
+  the joint frame origin; ``m c``: first moment), then the damping per joint, then (when
+  the arm has them) the armature and the Coulomb friction per joint
+  (:attr:`~arm_clac.regressor.base.Regressor.extra`). Structurally rank deficient.
 * ``base``: the identifiable combinations (:mod:`arm_clac.regressor.identification`): a
   subset of the standard columns, with ``θ_base = standard_map @ θ_standard``.
 """
@@ -25,6 +26,7 @@ from arm_clac.jit import kernel
 from arm_clac.regressor.base import (
     IDENTIFICATION_STATES,
     Regressor,
+    columns_into,
     gravity_copy,
     joint_torque_regressor,
 )
@@ -33,58 +35,51 @@ from arm_clac.regressor.momentum import coriolis_transpose_into
 
 
 @kernel
-def columns_into(
-    out: np.ndarray,
-    columns: np.ndarray,
-    r1: np.ndarray,
-    r2: np.ndarray,
-    subtract: bool,
-    qd: np.ndarray,
-) -> None:
-    """``out = [(r1 − r2)[:, columns] | diag(q̇)]`` (``r1[:, columns]`` without ``subtract``)."""
-    n, p = out.shape
-    count = columns.shape[0]
-    a, b = r1.reshape((n, -1)), r2.reshape((n, -1))  # Pinocchio gives (10,) for one joint
-    for i in range(n):
-        for j in range(count):
-            c = columns[j]
-            out[i, j] = a[i, c] - b[i, c] if subtract else a[i, c]
-        for j in range(count, p):
-            out[i, j] = 0.0
-        out[i, count + i] = qd[i]
-
-
-@kernel
 def assemble(
-    consts: tuple[np.ndarray], terms: tuple[np.ndarray, np.ndarray], qd: np.ndarray, out: np.ndarray
+    consts: tuple[np.ndarray, np.ndarray, np.ndarray],
+    terms: tuple[np.ndarray, np.ndarray, np.ndarray],
+    qd: np.ndarray,
+    out: np.ndarray,
 ) -> None:
-    """``Y(q, q̇, v, v̇) = [(R_2g(q, w1, v̇) − R(q, w2, 0))[:, c] | diag(q̇)]``."""
-    columns_into(out, consts[0], terms[0], terms[1], True, qd)
+    """``Y(q, q̇, v, v̇) = [(R_2g(q, w1, v̇) − R(q, w2, 0))[:, c] | diag(q̇) | diag(v̇) | tanh]``."""
+    extra = (consts[1], consts[2])
+    columns_into(out, consts[0], terms[0], terms[1], True, qd, extra, terms[2], qd)
 
 
 @kernel
 def assemble_full(
-    consts: tuple[np.ndarray], terms: tuple[np.ndarray], qd: np.ndarray, out: np.ndarray
+    consts: tuple[np.ndarray, np.ndarray, np.ndarray],
+    terms: tuple[np.ndarray, np.ndarray],
+    qd: np.ndarray,
+    out: np.ndarray,
 ) -> None:
-    """``Y(q, q̇, q̇, q̈) = [R(q, q̇, q̈)[:, c] | diag(q̇)]``."""
-    columns_into(out, consts[0], terms[0], terms[0], False, qd)
+    """``Y(q, q̇, q̇, q̈) = [R(q, q̇, q̈)[:, c] | diag(q̇) | diag(q̈) | tanh]``."""
+    columns_into(
+        out, consts[0], terms[0], terms[0], False, qd, (consts[1], consts[2]), terms[1], qd
+    )
 
 
 @kernel
 def assemble_momentum(
-    consts: tuple[tuple[np.ndarray], tuple[np.ndarray, ...]],
+    consts: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, ...]],
     terms: tuple[np.ndarray, np.ndarray],
     q: np.ndarray,
     qd: np.ndarray,
     y_p: np.ndarray,
     out_n: np.ndarray,
 ) -> None:
-    """``Y_p = [R_0(q, 0, q̇)[:, c] | 0]``, ``N = [(R(q, 0, 0) − Y_CT)[:, c] | diag(q̇)]``."""
+    """``Y_p = [R_0(q, 0, q̇)[:, c] | 0 | diag(q̇) | 0]``, ``N = [(R − Y_CT)[:, c] | q̇ | 0 | t]``.
+
+    (``t = diag(tanh(q̇/v_s))``.) The armature adds ``a q̇`` to the momentum ``p`` (nothing
+    to ``Cᵀq̇`` or g, since it is constant); the Coulomb torque is part of N.
+    """
     n = qd.shape[0]
     ct = np.empty((n, 10 * n))
     coriolis_transpose_into(consts[1], q, qd, ct)
-    columns_into(y_p, consts[0][0], terms[0], terms[0], False, np.zeros(n))
-    columns_into(out_n, consts[0][0], terms[1], ct, True, qd)
+    zero = np.zeros(n)
+    extra = (consts[0][1], consts[0][2])
+    columns_into(y_p, consts[0][0], terms[0], terms[0], False, zero, extra, qd, zero)
+    columns_into(out_n, consts[0][0], terms[1], ct, True, qd, extra, zero, qd)
 
 
 class StandardRegressor(Regressor):
@@ -99,16 +94,17 @@ class StandardRegressor(Regressor):
         """All standard columns; ``standard_map`` is the identity."""
         self.model_2g, self.data_2g = gravity_copy(self.model, 2.0)
         names = self.standard_names
-        return names, np.eye(len(names)), (np.arange(self.n_inertial, dtype=np.int64),)
+        return names, np.eye(len(names)), (np.arange(self.n_inertial, dtype=np.int64), *self.extra)
 
     def command_terms(
         self, q: np.ndarray, vd: np.ndarray, w1: np.ndarray, w2: np.ndarray
     ) -> tuple[np.ndarray, ...]:
-        """``(R_2g(q, w1, v̇), R(q, w2, 0))``."""
+        """``(R_2g(q, w1, v̇), R(q, w2, 0), v̇)``."""
         pq = self.configuration(q)
         return (
             joint_torque_regressor(self.model_2g, self.data_2g, pq, w1, vd),
             joint_torque_regressor(self.model, self.data, pq, w2, self.zeros),
+            vd,
         )
 
     def learn_terms(
@@ -118,8 +114,9 @@ class StandardRegressor(Regressor):
         qdd: np.ndarray,
         command_terms: tuple[np.ndarray, ...] | None,
     ) -> tuple[np.ndarray, ...]:
-        """``(R(q, q̇, q̈),)``."""
-        return (joint_torque_regressor(self.model, self.data, self.configuration(q), qd, qdd),)
+        """``(R(q, q̇, q̈), q̈)``."""
+        pq = self.configuration(q)
+        return (joint_torque_regressor(self.model, self.data, pq, qd, qdd), qdd)
 
 
 class BaseRegressor(StandardRegressor):
@@ -136,4 +133,4 @@ class BaseRegressor(StandardRegressor):
             combination_name(self.standard_names, row, int(c))
             for row, c in zip(smap, cols, strict=True)
         )
-        return names, smap, (cols[cols < self.n_inertial].astype(np.int64),)
+        return names, smap, (cols[cols < self.n_inertial].astype(np.int64), *self.extra)
