@@ -72,6 +72,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         "--joints", help="comma-separated joints to control (default: every non-mimic joint)"
     )
     p.add_argument("--seed", type=int, help="seed of the sinusoid reference")
+    p.add_argument(
+        "--friction",
+        choices=("model", "ignore"),
+        help="an MJCF's frictionloss: model it (Coulomb column, default) or drop it from the plant",
+    )
     add_common_arguments(p)
     p.set_defaults(func=run)
 
@@ -83,6 +88,8 @@ def compare_overrides(args: argparse.Namespace) -> dict[str, Any]:
         changes["robot.model"] = str(args.model)
     if args.joints is not None:
         changes["robot.joints"] = name_list("--joints", args.joints, "joint")
+    if args.friction is not None:
+        changes["robot.friction"] = args.friction
     if args.seed is not None:
         check_int_range("--seed", args.seed, 0)
         changes["reference.seed"] = args.seed

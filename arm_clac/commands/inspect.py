@@ -1,9 +1,11 @@
 """``arm-clac inspect MODEL``: load an arm into both engines and report what arm_clac sees.
 
-Prints the joints (name, type, sampling range), the sizes nq/nv, the parameter counts
-(standard, base and, for the paper's two-link arm, paper), the measured agreement of
-Pinocchio and MuJoCo at load (max |Δτ| against the tolerance) and the regressor's cost
-per call (median of timed batches). ``--json`` prints the same as one JSON object.
+Prints the joints (name, type, sampling range, armature, damping, dry friction, effort
+limit), the sizes nq/nv, the parameter counts (standard, base and, for the paper's
+two-link arm, paper), the measured agreement of Pinocchio and MuJoCo at load (max |Δτ|
+against the tolerance), MuJoCo's dry friction against the Coulomb column by band of |q̇|,
+what the loader changed in the file (notes) and the regressor's cost per call (median of
+timed batches). ``--json`` prints the same as one JSON object.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from arm_clac.outputs import jsonable
 from arm_clac.paths import resolve_model_path
 from arm_clac.regressor import Regressor, make_regressor
 from arm_clac.robot import load_robot
+from arm_clac.robot.loading import FRICTION_CHOICES
 
 TIMING_BATCHES = 15
 """Timed batches per figure; the median batch is reported."""
@@ -41,6 +44,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument(
         "--joints", help="comma-separated joints to control (default: every non-mimic joint)"
+    )
+    p.add_argument(
+        "--friction",
+        choices=FRICTION_CHOICES,
+        default="model",
+        help="an MJCF's frictionloss: model it (Coulomb column) or drop it from the plant",
     )
     p.set_defaults(func=run)
 
@@ -69,19 +78,22 @@ def regressor_cost_us(regressor: Regressor, *, full: bool = False, seed: int = 0
     return float(np.median(batches) * 1e6)
 
 
-def inspect_model(model: str, joints: Sequence[str] | None = None) -> dict[str, Any]:
+def inspect_model(
+    model: str, joints: Sequence[str] | None = None, friction: str = "model"
+) -> dict[str, Any]:
     """Everything ``arm-clac inspect`` reports, as a JSON-ready mapping.
 
     Args:
         model: MJCF/URDF path or shipped asset name.
         joints: Joints to control (the rest locked, as in ``arm-clac compare --joints``);
             None: every non-mimic joint.
+        friction: ``model`` or ``ignore`` an MJCF's dry friction (:func:`load_robot`).
 
     Raises:
         ModelError: the model cannot be loaded or its engines disagree.
     """
     path = resolve_model_path(model)
-    robot = load_robot(path, joints=joints)
+    robot = load_robot(path, joints=joints, friction=friction)
     regressors = {kind: make_regressor(robot, kind) for kind in ("standard", "base")}
     try:
         regressors["paper"] = make_regressor(robot, "paper")
@@ -99,6 +111,12 @@ def inspect_model(model: str, joints: Sequence[str] | None = None) -> dict[str, 
         "nv": robot.nv,
         "gravity": robot.gravity.tolist(),
         "damping": robot.damping.tolist(),
+        "armature": robot.armature.tolist(),
+        "frictionloss": robot.frictionloss.tolist(),
+        "effort_limits": robot.effort_limits.tolist(),
+        "home": None if robot.home is None else robot.home.tolist(),
+        "friction_mismatch": None if robot.friction is None else robot.friction.as_dict(),
+        "model_notes": list(robot.notes),
         "n_params_standard": regressors["standard"].n_params,
         "n_params_base": regressors["base"].n_params,
         "n_params_paper": regressors["paper"].n_params if "paper" in regressors else None,
@@ -118,16 +136,29 @@ def inspect_model(model: str, joints: Sequence[str] | None = None) -> dict[str, 
 def run(args: argparse.Namespace) -> int:
     """Print the report of ``args.model`` (text, or JSON with ``--json``); return 0."""
     joints = None if args.joints is None else name_list("--joints", args.joints, "joint")
-    report = inspect_model(args.model, joints)
+    report = inspect_model(args.model, joints, args.friction)
     if args.json:
         print(json.dumps(jsonable(report), allow_nan=False))
         return 0
     print(f"model   {report['model']}")
     print(f"sizes   nq = {report['nq']}, nv = {report['nv']}")
-    print("joints")
-    rows = zip(report["joints"], report["joint_types"], report["joint_ranges"], strict=True)
-    for name, kind, (low, high) in rows:
-        print(f"  {name:<20} {kind:<10} [{low:+.4g}, {high:+.4g}]")
+    print(f"joints  {'':<18} {'type':<10} {'range':<18} armature  damping  friction  effort")
+    rows = zip(
+        report["joints"],
+        report["joint_types"],
+        report["joint_ranges"],
+        report["armature"],
+        report["damping"],
+        report["frictionloss"],
+        report["effort_limits"],
+        strict=True,
+    )
+    for name, kind, (low, high), arm, damp, fric, effort in rows:
+        span = f"[{low:+.4g}, {high:+.4g}]"
+        print(
+            f"  {name:<24} {kind:<10} {span:<18} {arm:8.4g} {damp:8.4g} {fric:9.4g}  "
+            f"{'none' if effort == float('inf') else f'±{effort:g}'}"
+        )
     paper = report["n_params_paper"]
     print(
         f"params  standard {report['n_params_standard']}, base {report['n_params_base']}"
@@ -140,8 +171,25 @@ def run(args: argparse.Namespace) -> int:
         f"(tolerance {report['tolerance']:g} × {report['torque_scale']:.3g} N·m "
         f"= {report['allowed_mismatch']:.3g} N·m)"
     )
+    _print_friction(report["friction_mismatch"])
+    for note in report["model_notes"]:
+        print(f"note    {note}")
     print("cost    µs per call (median)   Y(q,q̇,v,v̇)   Y(q,q̇,q̇,q̈)")
     for kind, us in report["regressor_us_by_kind"].items():
         full = report["regressor_full_us_by_kind"][kind]
         print(f"  {kind:<26} {us:10.2f}   {full:10.2f}")
     return 0
+
+
+def _print_friction(mismatch: dict[str, Any] | None) -> None:
+    """The friction table: max |Δτ| of MuJoCo's frictionloss vs ``f_c tanh(q̇/v_s)`` by |q̇|."""
+    if mismatch is None:
+        return
+    print(
+        f"friction MuJoCo frictionloss vs f_c·tanh(q̇/{mismatch['coulomb_velocity']:g}), "
+        f"{mismatch['states']} states: max |Δτ| by |q̇| band"
+    )
+    rows = zip(mismatch["bands"], mismatch["relative"], mismatch["absolute"], strict=True)
+    for (low, high), rel, absolute in rows:
+        band = f"[{low:g}, {'∞' if high is None else f'{high:g}'})"
+        print(f"  |q̇| in {band:<14} {rel:7.3f}·f_c   {absolute:.3g} N·m")

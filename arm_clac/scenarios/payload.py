@@ -177,7 +177,12 @@ def load_composed_robot(robot: RobotModel, payload: PayloadConfig) -> RobotModel
         composed = folder / f"{path.stem}_payload.xml"
         composed.write_text(xml)
         joints = robot.joint_names
-        loaded = load_robot(composed, joints=joints, tolerance=robot.tolerance)
+        loaded = load_robot(
+            composed,
+            joints=joints,
+            tolerance=robot.tolerance,
+            coulomb_velocity=robot.coulomb_velocity,
+        )
     if loaded.joint_names != robot.joint_names:
         raise ModelError(
             f"{path.name}: the composed model's joints {loaded.joint_names} differ from "

@@ -6,12 +6,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from arm_clac.config import from_mapping, load_toml, to_mapping
+from arm_clac.config import check_choice, check_positive, from_mapping, load_toml, to_mapping
 from arm_clac.controller import ControllerConfig
 from arm_clac.errors import ConfigError
 from arm_clac.laws import AdaptiveLawConfig
 from arm_clac.plant import SimulationConfig
 from arm_clac.reference import ReferenceConfig
+from arm_clac.robot.friction import DEFAULT_COULOMB_VELOCITY
 from arm_clac.scenarios import ScenarioConfig
 from arm_clac.simulation import DivergenceConfig
 from arm_clac.tuning import TuningConfig
@@ -29,16 +30,25 @@ class RobotConfig:
         regressor: ``paper`` (the paper's 7 parameters, two-link arm only), ``base``
             (identifiable combinations) or ``standard`` (10 per body + friction).
         joints: Joints to control; None: every non-mimic joint (the rest are locked).
-        locked_posture: Position [rad or m] of locked joints by name; others at 0 (or
-            mid-range when 0 is outside the range).
+        locked_posture: Position [rad or m] of locked joints by name; others at the
+            file's home keyframe, else 0 (or mid-range when 0 is outside the range).
+        friction: ``model``: an MJCF's dry friction (``frictionloss``) stays in the plant
+            and the regressor gets a Coulomb column; ``ignore``: it is dropped from the
+            plant (noted in ``model_notes``).
+        coulomb_velocity: Smoothing speed v_s [rad/s or m/s] of the Coulomb column
+            ``f_c tanh(q̇/v_s)``.
     """
 
     model: str = "two_link_arm.xml"
     regressor: RegressorKind = "paper"
     joints: tuple[str, ...] | None = None
     locked_posture: dict[str, float] | None = None
+    friction: Literal["model", "ignore"] = "model"
+    coulomb_velocity: float = DEFAULT_COULOMB_VELOCITY
 
     def __post_init__(self) -> None:
+        check_choice("robot.friction", self.friction, ("model", "ignore"))
+        check_positive("robot.coulomb_velocity", self.coulomb_velocity)
         if self.regressor not in ("paper", "base", "standard"):
             raise ConfigError(
                 f"unknown robot.regressor {self.regressor!r}; choose one of: base, paper, standard"

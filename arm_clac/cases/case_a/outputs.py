@@ -8,6 +8,8 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from arm_clac.cases.case_a.config import ArmExperimentConfig
 from arm_clac.cases.case_a.run import FailedVariant, VariantResult, run_variants
 from arm_clac.cases.case_a.setup import ArmSetup, prepare
@@ -18,6 +20,7 @@ from arm_clac.metrics import RunMetrics, format_table, write_metrics
 from arm_clac.outputs import check_output_dir, staged_output
 from arm_clac.recorder import ArmGeometry, write_recording
 from arm_clac.recorder.live import LiveTarget
+from arm_clac.robot import RobotModel
 from arm_clac.scenarios import ScenarioPlan
 from arm_clac.trace import Trace
 from arm_clac.workers import Failure, can_fork, run_tasks
@@ -100,6 +103,7 @@ def write_outputs(
                 zip(setup.robot.locked_joints, setup.robot.locked_posture, strict=True)
             ),
             "model_notes": list(setup.robot.notes),
+            **_plant_limits(setup.robot),
             "tuning": None if setup.tuning is None else setup.tuning.as_dict(),
             **({"scenario": setup.scenario.summary()} if setup.scenario else {}),
         },
@@ -243,3 +247,16 @@ def run_comparison(
         results = run_variants(setup, jobs=jobs, progress=progress, live=target)
         data = write_outputs(stage, setup, results, jobs=jobs)
     return data, format_table({v: r.metrics for v, r in results.items()})
+
+
+def _plant_limits(robot: RobotModel) -> dict[str, Any]:
+    """``effort_limits`` [N·m or N] (when the file states one) and ``friction_mismatch``.
+
+    Both are left out for an arm without effort limits or dry friction (the paper's).
+    """
+    out: dict[str, Any] = {}
+    if np.isfinite(robot.effort_limits).any():
+        out["effort_limits"] = [float(x) if np.isfinite(x) else None for x in robot.effort_limits]
+    if robot.friction is not None:
+        out["friction_mismatch"] = robot.friction.as_dict()
+    return out

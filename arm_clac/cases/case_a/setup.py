@@ -76,7 +76,13 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
         resolve_model_path(config.robot.model),
         joints=config.robot.joints,
         locked_posture=config.robot.locked_posture,
+        friction=config.robot.friction,
+        coulomb_velocity=config.robot.coulomb_velocity,
     )
+    if robot.home is not None and config.reference.kind == "sinusoids":
+        if config.reference.centre is None:  # the file's home keyframe is the centre
+            centre = tuple(float(x) for x in robot.home)
+            config = replace(config, reference=replace(config.reference, centre=centre))
     regressor = make_regressor(robot, config.robot.regressor)
     n, p = len(robot.joint_names), regressor.n_params
     reference = config.reference.build(n, joint_limits(robot))
