@@ -1,0 +1,106 @@
+<!--
+  Franka Emika Panda arm (7 DoF, no hand), written in the style of MuJoCo Menagerie's
+  franka_emika_panda model: a default class "panda" applied by childclass, position
+  servos (<general biastype="affine">) with actuator force ranges, unnormalised body
+  quaternions, fullinertia and a "home" keyframe.
+
+  Sources (published data):
+  * kinematics (Denavit-Hartenberg, modified), joint ranges and the joint torque limits
+    87 N m (joints 1-4) and 12 N m (joints 5-7): Franka Emika, "Robot and interface
+    specifications" (FCI documentation);
+  * link masses, centres of mass and inertia tensors: C. Gaz, M. Cognetti, A. Oliva,
+    P. Robuffo Giordano, A. De Luca, "Dynamic identification of the Franka Emika Panda
+    robot with retrieval of feasible parameters using penalty-based optimization",
+    IEEE RA-L 4(4), 2019 (the values Menagerie's model uses);
+  * armature 0.1 kg m^2, damping 1 N m s/rad and the servo gains: as Menagerie's model
+    states them (they are simulation values: Franka publishes no rotor inertia);
+  * frictionloss: illustrative round values of the size of the Coulomb terms Gaz et al.
+    identify (0.3 N m on joints 1-4, 0.1 N m on 5-7); Franka publishes none.
+  Geoms are capsules with no mass (every body has an <inertial>); no meshes.
+-->
+<mujoco model="panda_arm">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="0.001" integrator="implicitfast">
+    <flag contact="disable"/>
+  </option>
+
+  <default>
+    <default class="panda">
+      <joint armature="0.1" damping="1" frictionloss="0.3" axis="0 0 1" range="-2.8973 2.8973"/>
+      <general dyntype="none" biastype="affine" ctrlrange="-2.8973 2.8973" forcerange="-87 87"/>
+      <geom type="capsule" size="0.04" contype="0" conaffinity="0" density="0" rgba="0.9 0.9 0.9 1"/>
+      <default class="wrist">
+        <joint frictionloss="0.1"/>
+        <general forcerange="-12 12"/>
+      </default>
+    </default>
+  </default>
+
+  <worldbody>
+    <light name="top" pos="0 0 2" mode="trackcom"/>
+    <body name="link0" childclass="panda">
+      <inertial mass="0.629769" pos="-0.041018 -0.00014 0.049974"
+          fullinertia="0.00315 0.00388 0.004285 8.2904e-7 0.00015 8.2299e-6"/>
+      <geom fromto="0 0 0 0 0 0.333" size="0.06"/>
+      <body name="link1" pos="0 0 0.333">
+        <inertial mass="4.970684" pos="0.003875 0.002081 -0.04762"
+            fullinertia="0.70337 0.70661 0.0091170 -0.00013900 0.0067720 0.019169"/>
+        <joint name="joint1"/>
+        <body name="link2" quat="1 -1 0 0">
+          <inertial mass="0.646926" pos="-0.003141 -0.02872 0.003495"
+              fullinertia="0.0079620 2.8110e-2 2.5995e-2 -3.925e-3 1.0254e-2 7.04e-4"/>
+          <joint name="joint2" range="-1.7628 1.7628"/>
+          <geom fromto="0 0 0 0 -0.316 0"/>
+          <body name="link3" pos="0 -0.316 0" quat="1 1 0 0">
+            <joint name="joint3"/>
+            <inertial mass="3.228604" pos="2.7518e-2 3.9252e-2 -6.6502e-2"
+                fullinertia="3.7242e-2 3.6155e-2 1.083e-2 -4.761e-3 -1.1396e-2 -1.2805e-2"/>
+            <geom fromto="0 0 0 0.0825 0 0"/>
+            <body name="link4" pos="0.0825 0 0" quat="1 1 0 0">
+              <inertial mass="3.587895" pos="-5.317e-2 1.04419e-1 2.7454e-2"
+                  fullinertia="2.5853e-2 1.9552e-2 2.8323e-2 7.796e-3 -1.332e-3 8.641e-3"/>
+              <joint name="joint4" range="-3.0718 -0.0698"/>
+              <geom fromto="0 0 0 -0.0825 0.384 0"/>
+              <body name="link5" pos="-0.0825 0.384 0" quat="1 -1 0 0">
+                <inertial mass="1.225946" pos="-1.1953e-2 4.1065e-2 -3.8437e-2"
+                    fullinertia="3.5549e-2 2.9474e-2 8.627e-3 -2.117e-3 -4.037e-3 2.29e-4"/>
+                <joint name="joint5" class="wrist"/>
+                <body name="link6" quat="1 1 0 0">
+                  <inertial mass="1.666555" pos="6.0149e-2 -1.4117e-2 -1.0517e-2"
+                      fullinertia="1.964e-3 4.354e-3 5.433e-3 1.09e-4 -1.158e-3 3.41e-4"/>
+                  <joint name="joint6" class="wrist" range="-0.0175 3.7525"/>
+                  <geom fromto="0 0 0 0.088 0 0" size="0.03"/>
+                  <body name="link7" pos="0.088 0 0" quat="1 1 0 0">
+                    <inertial mass="7.35522e-01" pos="1.0517e-2 -4.252e-3 6.1597e-2"
+                        fullinertia="1.2516e-2 1.0027e-2 4.815e-3 -4.28e-4 -1.196e-3 -7.41e-4"/>
+                    <joint name="joint7" class="wrist"/>
+                    <geom fromto="0 0 0 0 0 0.107" size="0.03"/>
+                    <site name="attachment_site" pos="0 0 0.107"/>
+                  </body>
+                </body>
+              </body>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <general class="panda" name="actuator1" joint="joint1" gainprm="4500" biasprm="0 -4500 -450"/>
+    <general class="panda" name="actuator2" joint="joint2" gainprm="4500" biasprm="0 -4500 -450"
+        ctrlrange="-1.7628 1.7628"/>
+    <general class="panda" name="actuator3" joint="joint3" gainprm="3500" biasprm="0 -3500 -350"/>
+    <general class="panda" name="actuator4" joint="joint4" gainprm="3500" biasprm="0 -3500 -350"
+        ctrlrange="-3.0718 -0.0698"/>
+    <general class="wrist" name="actuator5" joint="joint5" gainprm="2000" biasprm="0 -2000 -200"/>
+    <general class="wrist" name="actuator6" joint="joint6" gainprm="2000" biasprm="0 -2000 -200"
+        ctrlrange="-0.0175 3.7525"/>
+    <general class="wrist" name="actuator7" joint="joint7" gainprm="2000" biasprm="0 -2000 -200"/>
+  </actuator>
+
+  <keyframe>
+    <key name="home" qpos="0 0 0 -1.57079 0 1.57079 -0.7853"
+        ctrl="0 0 0 -1.57079 0 1.57079 -0.7853"/>
+  </keyframe>
+</mujoco>
