@@ -150,6 +150,8 @@ def test_compare_runs_the_arm(model: str, tmp_path: Path) -> None:
     assert spectral["status"] == "ok" and spectral["steps"] == 500
     assert spectral["eigenvalue_max"] <= metrics["sigma_max"] + spectral["max_step_growth"]
     assert "saturated_samples" in spectral
+    home = "[0.5, -1.0]" if model == "servo_arm.xml" else "[0.0, 0.0, 0.0, -1.57079, 0.0,"
+    assert f"centre = {home}" in (out / "config.toml").read_text()  # the home keyframe
 
 
 # -- files as Menagerie ships them, and bad ones -------------------------------------------
@@ -190,6 +192,28 @@ FREE = SERVO.replace(
     '<joint name="shoulder"/>', '<freejoint name="float"/><joint name="shoulder"/>'
 )
 NEGATIVE = SERVO.replace('armature="0.012"', 'armature="-0.012"')
+
+
+def test_tendon_of_a_locked_joint_is_dropped(tmp_path: Path) -> None:
+    robot = load_robot(_file(tmp_path, TENDON), joints=["shoulder"])
+    assert robot.joint_names == ("shoulder",) and robot.locked_posture == (-1.0,)
+    assert "tendon 't' of locked joints dropped" in robot.notes
+
+
+LIMITS = SERVO.replace(
+    '<position class="servo" name="elbow" joint="elbow"/>',
+    '<motor name="elbow" joint="elbow" gear="2" ctrlrange="-3 3"/>',
+).replace('<joint name="shoulder"/>', '<joint name="shoulder" actuatorfrcrange="-2 2"/>')
+
+
+def test_effort_limits_from_motor_ranges_and_joint_ranges(tmp_path: Path) -> None:
+    """Elbow: a motor's ctrlrange × gear (±6); shoulder: ±4.1 forcerange ∩ ±2 joint range."""
+    robot = load_robot(_file(tmp_path, LIMITS))
+    np.testing.assert_array_equal(robot.effort_limits, [2.0, 6.0])
+    assert robot.notes[1] == (
+        "actuator 'elbow' (motor, gear 2) on joint 'elbow' replaced by a unit-gear torque "
+        "motor; effort limit [-6, 6] kept"
+    )
 
 
 @pytest.mark.parametrize(
