@@ -16,8 +16,10 @@ import pytest
 from tolerances import TORQUE_ATOL
 
 from arm_clac import cli
+from arm_clac.cases.case_a import prepare, run_variant, with_overrides
 from arm_clac.commands import inspect as inspect_command
-from arm_clac.errors import ConfigError
+from arm_clac.commands.compare import default_config
+from arm_clac.errors import ConfigError, ModelError
 from arm_clac.paths import asset
 from arm_clac.regressor import make_regressor
 from arm_clac.robot import RobotModel, load_robot
@@ -108,6 +110,31 @@ def test_friction_mismatch_is_measured(robot: RobotModel) -> None:
         if low >= FAST_SPEED:
             assert rel <= FAST_TOLERANCE
     assert max(friction.relative) > 1.0  # the mismatch is real, not hidden
+
+
+def test_a_column_far_from_the_saturated_friction_is_refused() -> None:
+    """v_s = 10 rad/s: tanh(1/10) ≈ 0.1, so at |q̇| ≥ 1 the column misses ~0.9 f_c."""
+    with pytest.raises(ModelError, match=r"frictionloss differs from f_c·tanh\(q̇/v_s\) by 0\.9"):
+        load_robot(asset("servo_arm.xml"), coulomb_velocity=10.0)
+
+
+@pytest.mark.parametrize(("form", "bound"), [("acceleration", 1e-11), ("momentum", 1e-6)])
+def test_lre_is_exact_with_armature_in_the_loop(form: str, bound: float) -> None:
+    """Friction ignored, armature kept: Z = Wθ to round-off (acceleration form) or to the
+    O(dt²) trapezoid of the momentum form (RK4; measured 6e-16 and 1.1e-7)."""
+    changes = {
+        "robot.friction": "ignore",
+        "variants": ["uniform"],
+        "simulation.duration": 1.0,
+        "simulation.integrator": "RK4",
+        "controller.regression": form,
+        "output.recording": False,
+        "output.figures": False,
+    }
+    cfg = with_overrides(default_config("servo_arm.xml"), **changes)
+    run = run_variant(prepare(cfg), cfg.variants[0])
+    assert run.metrics.status == "ok"
+    assert run.metrics.extra["lre_residual_final"] < bound
 
 
 def test_friction_ignore_drops_the_column() -> None:

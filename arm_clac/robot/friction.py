@@ -150,6 +150,6 @@ def check_friction(mismatch: FrictionMismatch, where: str) -> None:
         if lo >= FAST_SPEED and rel > FAST_TOLERANCE:
             raise ModelError(
                 f"{where}: MuJoCo's frictionloss differs from f_c·tanh(q̇/v_s) by {rel:.3g}·f_c "
-                f"at |q̇| ≥ {lo:g} (allowed {FAST_TOLERANCE:g}); raise robot.coulomb_velocity "
-                "no higher than 0.1, or check the joint's solreffriction"
+                f"at |q̇| ≥ {lo:g} (allowed {FAST_TOLERANCE:g}); use robot.coulomb_velocity "
+                "<= 0.1, or check the joint's solreffriction (MuJoCo's must be saturated there)"
             )
