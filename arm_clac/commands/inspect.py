@@ -159,6 +159,8 @@ def run(args: argparse.Namespace) -> int:
             f"  {name:<24} {kind:<10} {span:<18} {arm:8.4g} {damp:8.4g} {fric:9.4g}  "
             f"{'none' if effort == float('inf') else f'±{effort:g}'}"
         )
+    if report["home"] is not None:
+        print("home    " + ", ".join(f"{x:g}" for x in report["home"]) + " (keyframe)")
     paper = report["n_params_paper"]
     print(
         f"params  standard {report['n_params_standard']}, base {report['n_params_base']}"

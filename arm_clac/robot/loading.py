@@ -8,15 +8,21 @@ What the plant is:
 
 * one unit-gear ``motor`` actuator per controlled joint, in arm_clac's joint order
   (``ctrl[i]`` is the torque [N·m] or force [N] on joint ``i``); actuators the file
-  defines are replaced. Motors have no ctrl or force range, so torques are only clamped
-  where the file states an effort limit: the joint's ``actuatorfrcrange`` (MJCF) or
-  ``<limit effort>`` (URDF, mapped to it by MuJoCo), reported in ``effort_limits``;
+  defines are replaced (servos too, with a note). Motors have no ctrl or force range, so
+  torques are only clamped where the file states an effort limit: the replaced
+  actuators' (``forcerange``, a motor's ``ctrlrange × gear``: :mod:`arm_clac.robot.actuators`)
+  and the joint's ``actuatorfrcrange`` (MJCF) or ``<limit effort>`` (URDF, mapped to it
+  by MuJoCo), all written into the joint's ``actuatorfrcrange`` and reported in
+  ``effort_limits``; tendon, site and muscle actuators on controlled joints are refused;
 * contacts disabled (``mjDSBL_CONTACT``); joint limits the file states are kept;
-* viscous friction is joint damping; armature, MJCF dry friction (``frictionloss``),
-  springs, gravity compensation and fluid forces are refused, since the regressor has
-  no column for them. A URDF's ``<dynamics friction>`` (which MuJoCo would map to
-  ``frictionloss``, a soft constraint that no ``f·sign(q̇)`` column reproduces) is
-  dropped from the plant and reported in :attr:`RobotModel.notes`;
+* viscous friction is joint damping; armature is rotor inertia (copied into Pinocchio's
+  ``model.armature``); an MJCF's dry friction (``frictionloss``) is kept, for the
+  regressor's Coulomb column (:mod:`arm_clac.robot.friction`), unless
+  ``friction="ignore"``. Springs, gravity compensation, fluid forces and negative
+  armature or friction are refused. A URDF's ``<dynamics friction>`` is dropped from
+  the plant and reported in :attr:`RobotModel.notes`;
+* mesh geoms of a URDF, and those of an MJCF whose mesh file is missing, are dropped;
+  the MJCF's ``home`` keyframe (else its first) is the default locked posture;
 * the controlled joints are chosen by name; every other joint is *locked* at a posture
   (removed from both engines: the child body is re-placed at the locked angle in
   MuJoCo, ``buildReducedModel`` in Pinocchio). By default mimic joints (URDF
@@ -97,7 +103,8 @@ def load_robot(
             Pinocchio). ``None``: every movable joint that is not a mimic joint. The
             order is always the model's tree order.
         locked_posture: Position [rad or m] of locked joints, by name. A locked joint
-            not named here is locked at 0, or at the middle of its range when 0 is
+            not named here is locked at the home keyframe's position, else at 0, or at
+            the middle of its range when 0 is
             outside it.
         tolerance: Relative agreement required: ``max|Δτ| ≤ tolerance · torque_scale``.
         n_check: Number of random states of the agreement check.

@@ -181,6 +181,7 @@ def load_composed_robot(robot: RobotModel, payload: PayloadConfig) -> RobotModel
             composed,
             joints=joints,
             tolerance=robot.tolerance,
+            friction="model" if robot.frictionloss.any() else "ignore",
             coulomb_velocity=robot.coulomb_velocity,
         )
     if loaded.joint_names != robot.joint_names:
