@@ -4,7 +4,8 @@
   driven as MuJoCo users drive hobby servos: <position> actuators with a force range.
 
   * links: 0.15 m aluminium strips of 0.05 kg (slender rods), the second servo
-    (0.082 kg) at the end of link 1, a 0.05 kg tool block at the end of link 2;
+    (0.082 kg, a 28.5 x 46.5 mm box) at the end of link 1, a 0.05 kg tool block (a
+    point) at the end of link 2; centres of mass and inertias about them follow;
   * armature 0.012 kg m^2: reflected rotor inertia, an estimate (ROBOTIS publishes
     none) of the order Menagerie's Dynamixel arms use;
   * damping 0.1 N m s/rad and frictionloss 0.08 N m: estimates of a geared servo's
@@ -31,11 +32,11 @@
     <light pos="0 -1 1" dir="0 1 -1"/>
     <body name="link1" childclass="servo">
       <joint name="shoulder"/>
-      <inertial pos="0.1102 0 0" mass="0.132" diaginertia="2e-5 6.2e-4 6.2e-4"/>
+      <inertial pos="0.1216 0 0" mass="0.132" diaginertia="2e-5 2.9e-4 2.9e-4"/>
       <geom fromto="0 0 0 0.15 0 0" rgba="0.2 0.4 0.8 1"/>
       <body name="link2" pos="0.15 0 0">
         <joint name="elbow"/>
-        <inertial pos="0.1125 0 0" mass="0.1" diaginertia="1e-5 3.2e-4 3.2e-4"/>
+        <inertial pos="0.1125 0 0" mass="0.1" diaginertia="1e-5 2.35e-4 2.35e-4"/>
         <geom fromto="0 0 0 0.15 0 0" rgba="0.9 0.5 0.2 1"/>
         <site name="tool" pos="0.15 0 0" size="0.01"/>
       </body>
