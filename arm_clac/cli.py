@@ -28,6 +28,7 @@ COMMANDS: tuple[str, ...] = (
     "compare",
     "inspect",
     "run",
+    "sweep",
     "view",
 )
 """Subcommand modules under ``arm_clac.commands``, in the order ``--help`` lists them."""

@@ -293,14 +293,28 @@ def apply_overrides(data: dict[str, Any], assignments: Sequence[str]) -> dict[st
     out = copy.deepcopy(data)
     for item in assignments:
         key, sep, value = item.partition("=")
-        parts = key.strip().split(".")
-        if not sep or not all(parts):
+        if not sep or not all(key.strip().split(".")):
             raise ConfigError(f"--set expects KEY=VALUE with a dotted KEY, got {item!r}")
-        table = out
-        for part in parts[:-1]:
-            nxt = table.setdefault(part, {})
-            if not isinstance(nxt, dict):
-                raise ConfigError(f"--set {key}: {part!r} is not a table")
-            table = nxt
-        table[parts[-1]] = _parse_toml_value(value.strip())
+        set_dotted(out, key.strip(), _parse_toml_value(value.strip()), "--set")
     return out
+
+
+def set_dotted(data: dict[str, Any], key: str, value: Any, where: str) -> None:
+    """Set the dotted ``key`` (``"simulation.duration"``) of the nested mapping ``data``.
+
+    Missing tables on the way are created. ``where`` names the source in errors
+    (``"--set"``, ``"sweep.toml: [grid]"``).
+
+    Raises:
+        ConfigError: an empty part of ``key``, or a part that is not a table.
+    """
+    parts = key.split(".")
+    if not all(parts):
+        raise ConfigError(f"{where} {key!r}: not a dotted key (empty part)")
+    table = data
+    for part in parts[:-1]:
+        nxt = table.setdefault(part, {})
+        if not isinstance(nxt, dict):
+            raise ConfigError(f"{where} {key}: {part!r} is not a table")
+        table = nxt
+    table[parts[-1]] = value

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from arm_clac.config import from_mapping, load_toml, to_mapping
+from arm_clac.config import from_mapping, load_toml, set_dotted, to_mapping
 from arm_clac.controller import ControllerConfig
 from arm_clac.errors import ConfigError
 from arm_clac.laws import AdaptiveLawConfig
@@ -141,11 +141,7 @@ def with_overrides(config: ArmExperimentConfig, **changes: Any) -> ArmExperiment
     """
     data = to_mapping(config)
     for dotted, value in changes.items():
-        node = data
-        *parents, leaf = dotted.split(".")
-        for key in parents:
-            node = node.setdefault(key, {})
-        node[leaf] = value
+        set_dotted(data, dotted, value, "override")
     return from_mapping(ArmExperimentConfig, _drop_none(data))
 
 

@@ -1,0 +1,190 @@
+"""The runs of a sweep: one validated config per grid point, variant (and tuning trial).
+
+A run's config is the base with ``[set]``, the point's grid and zip values (and a tuning
+candidate and seed) applied as dotted overrides and ``variants`` set to its one variant;
+it is validated by :func:`~arm_clac.cases.case_a.with_overrides` like any ``--set``.
+Unless the sweep sets ``output.recording`` or ``output.figures`` itself, a run writes
+neither. A run is identified by the SHA-256 of its resolved config's TOML text (the
+``run`` column, the folder ``runs/<run>``): the same file gives the same runs whatever
+the backend, and ``--resume`` skips those already written.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import partial
+from typing import Any
+
+from arm_clac.cases.case_a import ArmExperimentConfig, with_overrides
+from arm_clac.config import dump_toml, to_mapping
+from arm_clac.errors import ConfigError
+from arm_clac.sweep.spec import SweepSpec, check_auto_tuning
+
+OUTPUT_KEYS = ("output.recording", "output.figures")
+"""Outputs a sweep's runs write only when the sweep file sets them."""
+
+Point = dict[str, Any]
+"""Dotted key → value of one grid (and zip) point."""
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    """One run of the sweep.
+
+    Attributes:
+        key: Hash of the resolved config (16 hex digits).
+        variant: Its variant.
+        values: Swept key → value (the row's columns; tuning keys included).
+        config_text: The resolved config as TOML (what a worker runs; ``config.toml``).
+        phase: ``"sweep"``, or ``"tune"`` / ``"test"`` in a tuning study.
+        trial: The tuning candidate's index (-1 outside tuning).
+        group: Index of the grid point.
+    """
+
+    key: str
+    variant: str
+    values: dict[str, Any]
+    config_text: str
+    phase: str = "sweep"
+    trial: int = -1
+    group: int = 0
+
+
+@dataclass
+class Plan:
+    """The points of a sweep and the runs made from them.
+
+    Attributes:
+        spec: The sweep file.
+        points: Every grid × zip point (``[{}]`` for none).
+        seeded: Per point, whether ``tune.seed_key`` can be set (not with, e.g.,
+            ``reference.seed`` on the paper's reference: such a point runs once per setting).
+    """
+
+    spec: SweepSpec
+    points: list[Point] = field(default_factory=list)
+    seeded: list[bool] = field(default_factory=list)
+
+    def config(self, point: Mapping[str, Any], variant: str) -> ArmExperimentConfig:
+        """The validated config of ``variant`` at ``point`` (dotted overrides)."""
+        spec = self.spec
+        changes: dict[str, Any] = {**spec.fixed, **point, "variants": [variant]}
+        for key in OUTPUT_KEYS:
+            changes.setdefault(key, False)
+        auto = changes.get("tuning.auto", spec.base.tuning.auto)
+        check_auto_tuning(auto is True, tuple(k for k in changes if k != "variants"))
+        return with_overrides(spec.base, **changes)
+
+    def run(
+        self, point: Mapping[str, Any], variant: str, group: int, phase: str = "sweep",
+        trial: int = -1,
+    ) -> PlannedRun:  # fmt: skip
+        """The :class:`PlannedRun` of ``variant`` at ``point``."""
+        text = dump_toml(to_mapping(self.config(point, variant)))
+        key = hashlib.sha256(text.encode()).hexdigest()[:16]
+        return PlannedRun(key, variant, dict(point), text, phase, trial, group)
+
+    def sweep_runs(self) -> list[PlannedRun]:
+        """Every point × variant (a sweep without ``[tune]``)."""
+        return [
+            self.run(point, v, g) for g, point in enumerate(self.points) for v in self.spec.variants
+        ]
+
+    def seeds(self, group: int, seeds: tuple[int, ...]) -> list[Point]:
+        """``{seed_key: s}`` per seed, or ``[{}]`` at a point that takes no seed."""
+        tune = self.spec.tune
+        if tune is None or not self.seeded[group]:
+            return [{}]
+        return [{tune.seed_key: s} for s in seeds]
+
+    def candidates(self) -> dict[str, list[Point]]:
+        """Each variant's tuning candidates, valid at every point (see :mod:`.tune`)."""
+        tune = self.spec.tune
+        assert tune is not None
+
+        def accept(variant: str, candidate: Point) -> str | None:
+            for g, point in enumerate(self.points):
+                try:
+                    self.config(
+                        {**point, **candidate, **self.seeds(g, tune.tune_seeds)[0]}, variant
+                    )
+                except ConfigError as exc:
+                    return str(exc)
+            return None
+
+        try:
+            return {v: tune.candidates(v, partial(accept, v)) for v in self.spec.variants}
+        except ConfigError as exc:
+            raise ConfigError(f"{self.spec.name}: {exc}") from None
+
+    def tune_runs(self, candidates: Mapping[str, list[Point]]) -> list[PlannedRun]:
+        """Every point × variant × candidate × tune seed."""
+        tune = self.spec.tune
+        assert tune is not None
+        return [
+            self.run({**point, **candidate, **seed}, v, g, "tune", i)
+            for g, point in enumerate(self.points)
+            for v in self.spec.variants
+            for i, candidate in enumerate(candidates[v])
+            for seed in self.seeds(g, tune.tune_seeds)
+        ]
+
+    def test_runs(
+        self, candidates: Mapping[str, list[Point]], winners: Mapping[tuple[int, str], int]
+    ) -> list[PlannedRun]:
+        """Each point × variant at its winning candidate × test seed."""
+        tune = self.spec.tune
+        assert tune is not None
+        return [
+            self.run({**point, **candidates[v][winners[g, v]], **seed}, v, g, "test", winners[g, v])
+            for g, point in enumerate(self.points)
+            for v in self.spec.variants
+            for seed in self.seeds(g, tune.test_seeds)
+        ]
+
+
+def grid_points(spec: SweepSpec) -> list[Point]:
+    """The cartesian product of ``[grid]`` times the pairs of ``[zip]`` (grid-major)."""
+    grid = [
+        dict(zip(spec.grid, combo, strict=True)) for combo in itertools.product(*spec.grid.values())
+    ]
+    n_zip = len(next(iter(spec.zipped.values()))) if spec.zipped else 0
+    zipped = [{k: v[i] for k, v in spec.zipped.items()} for i in range(n_zip)] or [{}]
+    return [{**g, **z} for g in grid for z in zipped]
+
+
+def make_plan(spec: SweepSpec) -> Plan:
+    """The plan of ``spec``, with every point's config validated for every variant.
+
+    Raises:
+        ConfigError: a key or value the config refuses, prefixed by the sweep file's name.
+    """
+    plan = Plan(spec, grid_points(spec))
+    try:
+        for point in plan.points:
+            for variant in spec.variants:
+                plan.config(point, variant)
+            plan.seeded.append(_seedable(plan, point))
+    except ConfigError as exc:
+        raise ConfigError(f"{spec.name}: {exc}") from None
+    if spec.tune is not None and not any(plan.seeded):
+        tune = spec.tune
+        raise ConfigError(
+            f"{spec.name}: tune.seed_key {tune.seed_key!r} cannot be set at any point"
+        )
+    return plan
+
+
+def _seedable(plan: Plan, point: Point) -> bool:
+    """Whether ``tune.seed_key`` can be written at ``point`` (True without ``[tune]``)."""
+    tune = plan.spec.tune
+    if tune is None:
+        return True
+    try:
+        plan.config({**point, tune.seed_key: tune.tune_seeds[0]}, plan.spec.variants[0])
+    except ConfigError:
+        return False
+    return True

@@ -1,0 +1,175 @@
+"""A sweep from its validated plan to its tables: execute, collect rows, write outputs.
+
+:func:`prepare_sweep` does everything that can refuse the sweep file (the plan, every
+run's config, the tuning candidates) and touches nothing. :func:`run_sweep` then runs
+what is not done yet on a backend, phase by phase (a tuning study: the tune runs, the
+winners, then their test runs), and :func:`write_tables` writes the results.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from arm_clac.errors import ConfigError
+from arm_clac.metrics import RunMetrics
+from arm_clac.sweep.backends import Backend
+from arm_clac.sweep.figures import write_figures
+from arm_clac.sweep.plan import Plan, PlannedRun, Point, make_plan
+from arm_clac.sweep.progress import SweepProgress
+from arm_clac.sweep.spec import SweepSpec
+from arm_clac.sweep.store import SweepStore
+from arm_clac.sweep.summary import candidate_scores, summarize, tuning_rows, winners
+from arm_clac.sweep.table import Row, make_row, write_csv, write_parquet
+from arm_clac.sweep.task import RunOutcome
+
+RUN_EXTRAS = ("max_step_growth", "saturated_samples", "lre_residual_final", "steps")
+"""Numeric per-run keys of an arm comparison besides :class:`RunMetrics`' fields."""
+
+
+@dataclass
+class Prepared:
+    """A validated sweep, ready to run.
+
+    Attributes:
+        spec: The sweep file.
+        plan: Its points.
+        first: The runs of the first phase (all runs, or the tune runs).
+        candidates: Each variant's tuning candidates (empty without ``[tune]``).
+        total: How many runs the sweep makes (rows of the table).
+    """
+
+    spec: SweepSpec
+    plan: Plan
+    first: list[PlannedRun]
+    candidates: dict[str, list[Point]]
+    total: int
+
+    @property
+    def swept(self) -> list[str]:
+        """The swept columns (with the tuning seed key)."""
+        tune = self.spec.tune
+        return [*self.spec.swept_keys, *([tune.seed_key] if tune else [])]
+
+
+def check_metric(name: str) -> None:
+    """Refuse a ``tune.metric`` that no run reports."""
+    numeric = [
+        f.name for f in dataclasses.fields(RunMetrics) if f.type in ("float", "int", "float | None")
+    ]
+    allowed = [*numeric, *RUN_EXTRAS]
+    if name not in allowed and not name.startswith("scenario."):
+        raise ConfigError(
+            f"unknown tune.metric {name!r}; choose one of: {', '.join(sorted(allowed))}, "
+            "or a scenario.* column"
+        )
+
+
+def prepare_sweep(spec: SweepSpec) -> Prepared:
+    """Validate every run of ``spec`` (nothing is run or written)."""
+    plan = make_plan(spec)
+    if spec.tune is None:
+        runs = plan.sweep_runs()
+        return Prepared(spec, plan, runs, {}, len(runs))
+    try:
+        check_metric(spec.tune.metric)
+    except ConfigError as exc:
+        raise ConfigError(f"{spec.name}: {exc}") from None
+    candidates = plan.candidates()
+    first = plan.tune_runs(candidates)
+    tests = sum(len(plan.seeds(g, spec.tune.test_seeds)) for g in range(len(plan.points))) * len(
+        spec.variants
+    )
+    return Prepared(spec, plan, first, candidates, len(first) + tests)
+
+
+class Executor:
+    """Runs planned runs on a backend, skipping those the store already holds."""
+
+    def __init__(self, store: SweepStore, backend: Backend, progress: SweepProgress) -> None:
+        self.store = store
+        self.backend = backend
+        self.progress = progress
+        self.failed: dict[str, dict[str, Any]] = {}
+        self.ran = 0
+
+    def execute(self, runs: Sequence[PlannedRun]) -> None:
+        """Run every distinct config of ``runs`` not done yet (a repeated config runs once)."""
+        unique = list({r.key: r for r in runs}.values())
+        todo = [r for r in unique if not self.store.done(r.key)]
+        self.progress.skip(len(runs) - len(todo))
+
+        def on_done(run: PlannedRun, outcome: RunOutcome) -> None:
+            self.store.save(run.key, outcome)
+            if not outcome.ok:
+                self.failed[run.key] = outcome.metrics
+            self.ran += 1
+            self.progress.advance()
+
+        self.backend.run(todo, on_done)
+
+    def metrics(self, key: str) -> dict[str, Any]:
+        """The metrics of a run made (or kept) by this sweep."""
+        return self.failed[key] if key in self.failed else self.store.metrics(key)
+
+
+def run_sweep(prepared: Prepared, executor: Executor) -> list[Row]:
+    """Execute the sweep phase by phase; the rows of every run, in plan order."""
+    spec, plan = prepared.spec, prepared.plan
+    tuning = spec.tune is not None
+    swept = prepared.swept
+
+    def rows_of(runs: Sequence[PlannedRun]) -> list[Row]:
+        return [make_row(r, swept, executor.metrics(r.key), tuning) for r in runs]
+
+    executor.execute(prepared.first)
+    rows = rows_of(prepared.first)
+    if spec.tune is None:
+        return rows
+    for row, run in zip(rows, prepared.first, strict=True):
+        row["_group"] = run.group
+    chosen = winners(candidate_scores(rows, spec.tune.metric))
+    tests = plan.test_runs(prepared.candidates, chosen)
+    executor.execute(tests)
+    test_rows = rows_of(tests)
+    for row, run in zip(test_rows, tests, strict=True):
+        row["_group"] = run.group
+    return rows + test_rows
+
+
+def write_tables(prepared: Prepared, store: SweepStore, rows: list[Row]) -> list[Row]:
+    """Write results (csv, parquet), summary, tuning table and figures; return the summary."""
+    spec = prepared.spec
+    tune = spec.tune
+    swept = prepared.swept
+    public = [{k: v for k, v in r.items() if k != "_group"} for r in rows]
+    store.write_with("results.csv", lambda p: write_csv(p, public))
+    store.write_with("results.parquet", lambda p: write_parquet(p, public))
+    summary = summarize(public, swept, tune is not None)
+    store.write_with("summary.csv", lambda p: write_csv(p, summary))
+    if tune is not None:
+        tune_rows = [r for r in rows if r.get("phase") == "tune"]
+        table = tuning_rows(tune_rows, swept, tune.metric, candidate_scores(tune_rows, tune.metric))
+        store.write_with("tuning.csv", lambda p: write_csv(p, table))
+    tuned = tune.keys if tune is not None else ()
+    write_figures(store.out / "figures", public, swept, tuned, tune is not None)
+    return summary
+
+
+def format_summary(summary: Sequence[Row], keys: Sequence[str]) -> str:
+    """A plain-text view of the summary: one line per group."""
+    head = (
+        f"{'variant':<22} {'runs':>4} {'ok':>3} {'div':>3} {'fail':>4} {'rms e':>10} "
+        f"{'‖θ̃‖':>10}  setting"
+    )
+    lines = [head, "-" * len(head)]
+    for s in summary:
+        setting = ", ".join(f"{k}={s[k]}" for k in keys if s.get(k) is not None)
+        lines.append(
+            f"{s['variant']:<22} {s['runs']:>4} {s['ok']:>3} {s['diverged']:>3} {s['failed']:>4} "
+            f"{s.get('rms_tracking_error.median', float('nan')):>10.4g} "
+            f"{s.get('parameter_error_final.median', float('nan')):>10.4g}  {setting}"
+        )
+    return "\n".join(lines)
