@@ -20,7 +20,7 @@ from typing import Any
 
 from arm_clac.errors import ConfigError
 from arm_clac.sweep.plan import PlannedRun
-from arm_clac.sweep.task import RunOutcome, execute_run, failed
+from arm_clac.sweep.task import RunOutcome, execute_run, failed, warm_up
 from arm_clac.workers import Failure, run_tasks
 
 BACKENDS = ("local", "ray")
@@ -63,6 +63,8 @@ class LocalBackend(Backend):
         def done(run: PlannedRun, outcome: RunOutcome | Failure) -> None:
             on_done(run, failed(outcome.reason) if isinstance(outcome, Failure) else outcome)
 
+        if self.jobs > 1 and len(runs) > 1:
+            warm_up([r.config_text for r in runs])
         run_tasks(lambda r: execute_run(r.config_text), runs, self.jobs, done)
 
 

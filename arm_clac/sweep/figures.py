@@ -30,9 +30,23 @@ MARKERS = "osD^v<>ph*"
 """Scatter markers, one per setting (cycled)."""
 
 
+LABEL_VALUE = 14
+"""Characters of a value shown in a setting's label (longer ones are cut)."""
+
+
 def setting_label(row: Row, keys: Sequence[str]) -> str:
-    """``last.part=value, ...`` of a row's setting (``all`` when nothing is swept)."""
-    return ", ".join(f"{k.rsplit('.', 1)[-1]}={row.get(k)}" for k in keys) or "all"
+    """``last.part=value, ...`` of a row's setting (``all`` when nothing is swept).
+
+    Arrays show as ``[…]`` and long values are cut: labels name a setting, the tables
+    hold the values.
+    """
+    parts = []
+    for key in keys:
+        value = row.get(key)
+        text = "[…]" if isinstance(value, list) or str(value).startswith("[") else str(value)
+        text = text if len(text) <= LABEL_VALUE else text[: LABEL_VALUE - 1] + "…"
+        parts.append(f"{key.rsplit('.', 1)[-1]}={text}")
+    return ", ".join(parts) or "all"
 
 
 def write_figures(
@@ -49,7 +63,10 @@ def write_figures(
     colors = run_colors_float(variants)
     written = []
     for metric in BOX_METRICS:
-        fig = Figure(figsize=(max(6.0, 0.6 * len(variants) * len(settings)), 4.5))
+        fig = Figure(
+            figsize=(min(40.0, max(6.0, 0.35 * len(variants) * len(settings))), 6.0),
+            layout="constrained",
+        )
         FigureCanvasAgg(fig)
         ax = fig.add_subplot()
         position, ticks, labels = 0, [], []
@@ -72,11 +89,10 @@ def write_figures(
         ax.set_xticks(ticks, labels, rotation=90 if len(ticks) > 6 else 0, fontsize=7)
         ax.set_ylabel(metric)
         ax.set_title(f"{metric} per variant and setting (runs with status ok)")
-        fig.tight_layout()
         path = folder / f"box_{metric}.png"
         fig.savefig(path, dpi=110)
         written.append(path)
-    fig = Figure(figsize=(7.0, 5.0))
+    fig = Figure(figsize=(11.0, 6.0), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     for v in variants:
@@ -95,8 +111,8 @@ def write_figures(
     ax.set_yscale("log")
     ax.set_xlabel("RMS tracking error [rad]")
     ax.set_ylabel("final parameter error ‖θ̃‖")
-    ax.legend(fontsize=6, ncol=2)
-    fig.tight_layout()
+    ax.legend(fontsize=6, ncol=1 + len(variants) * len(settings) // 30, loc="upper left",
+              bbox_to_anchor=(1.01, 1.0))  # fmt: skip
     path = folder / "scatter.png"
     fig.savefig(path, dpi=110)
     written.append(path)

@@ -60,8 +60,9 @@ class Plan:
     Attributes:
         spec: The sweep file.
         points: Every grid × zip point (``[{}]`` for none).
-        seeded: Per point, whether ``tune.seed_key`` can be set (not with, e.g.,
-            ``reference.seed`` on the paper's reference: such a point runs once per setting).
+        seeded: Per point, whether ``tune.seed_key`` takes every seed (not, e.g.,
+            ``reference.seed`` on the paper's reference: such a point runs once per setting,
+            its tune and test runs alike).
     """
 
     spec: SweepSpec
@@ -179,12 +180,16 @@ def make_plan(spec: SweepSpec) -> Plan:
 
 
 def _seedable(plan: Plan, point: Point) -> bool:
-    """Whether ``tune.seed_key`` can be written at ``point`` (True without ``[tune]``)."""
+    """Whether ``tune.seed_key`` takes every tune and test seed at ``point``.
+
+    True without ``[tune]``.
+    """
     tune = plan.spec.tune
     if tune is None:
         return True
     try:
-        plan.config({**point, tune.seed_key: tune.tune_seeds[0]}, plan.spec.variants[0])
+        for seed in (*tune.tune_seeds, *tune.test_seeds):
+            plan.config({**point, tune.seed_key: seed}, plan.spec.variants[0])
     except ConfigError:
         return False
     return True

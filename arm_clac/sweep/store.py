@@ -115,7 +115,8 @@ def resolved_sweep(spec: SweepSpec) -> str:
 def _dimension_table(dim: Any) -> dict[str, Any]:
     if dim.values:
         return {"values": list(dim.values)}
-    return {"low": dim.low, "high": dim.high, "log": dim.log, "integer": dim.integer}
+    return {"low": dim.low, "high": dim.high, "log": dim.log, "integer": dim.integer,
+            "step": dim.step}  # fmt: skip
 
 
 def _quoted(data: dict[str, Any]) -> dict[str, Any]:

@@ -62,3 +62,31 @@ def execute_run(config_text: str) -> RunOutcome:
         return failed(f"{type(exc).__name__}: {exc}")
     (variant,) = config.variants
     return RunOutcome(data["runs"][variant], files)
+
+
+WARM_UP_DURATION = 0.01
+"""Simulated seconds of a warm-up run [s]."""
+
+
+def warm_up(config_texts: list[str]) -> None:
+    """Load the compiled kernels of these runs into this process before it forks workers.
+
+    One run of :data:`WARM_UP_DURATION` per distinct variant, arm and parameterisation,
+    results discarded (runs are pure functions of their configs, so this changes no
+    result); each forked worker then starts with the kernels in memory instead of loading
+    them from Numba's disk cache (about 0.4 s per run).
+    """
+    seen = set()
+    for text in config_texts:
+        data = tomllib.loads(text)
+        robot = data.get("robot", {})
+        kind = (tuple(data.get("variants", ())), robot.get("model"), robot.get("regressor"))
+        if kind in seen:
+            continue
+        seen.add(kind)
+        data.setdefault("simulation", {})["duration"] = WARM_UP_DURATION
+        data.pop("scenario", None)
+        data["tuning"] = {**data.get("tuning", {}), "auto": False}
+        from arm_clac.config import dump_toml
+
+        execute_run(dump_toml(data))

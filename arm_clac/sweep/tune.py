@@ -16,7 +16,9 @@
     "estimator.spectral.sigma_max" = { low = 0.1, high = 100.0, log = true }
 
 A dimension is ``{low, high}`` (uniform), ``{low, high, log = true}`` (log-uniform),
-either with ``integer = true``, or ``{values = [...]}`` (a choice). The search is a seeded
+either with ``integer = true`` or ``step = S`` (rounded to a multiple of S, e.g. a window
+of whole periods: ``step = 0.001``), or ``{values = [...]}`` (a choice). Drawn floats are
+kept to 6 significant digits. The search is a seeded
 random search (:func:`candidates`): per variant, ``trials`` draws from its space with a
 generator seeded by ``seed`` and the variant's name, so the candidates do not depend on
 the backend, the number of workers or the other variants. A draw the config refuses
@@ -48,13 +50,14 @@ MAX_REDRAWS = 100
 
 @dataclass(frozen=True)
 class Dimension:
-    """One tuned key: a range (``low``, ``high``, ``log``, ``integer``) or ``values``."""
+    """One tuned key: a range (``low``, ``high``, ``log``, ``integer``, ``step``) or ``values``."""
 
     low: float = 0.0
     high: float = 0.0
     log: bool = False
     integer: bool = False
     values: tuple[Any, ...] = ()
+    step: float = 0.0
 
     def draw(self, rng: np.random.Generator) -> Any:
         """One value: uniform (or log-uniform) in [low, high], or one of ``values``."""
@@ -64,7 +67,11 @@ class Dimension:
             x = math.exp(rng.uniform(math.log(self.low), math.log(self.high)))
         else:
             x = float(rng.uniform(self.low, self.high))
-        return round(x) if self.integer else float(f"{x:.6g}")
+        if self.integer:
+            return round(x)
+        if self.step:
+            x = round(x / self.step) * self.step
+        return float(f"{x:.6g}")
 
 
 @dataclass(frozen=True)
@@ -202,7 +209,7 @@ def _dimension(name: str, dim: Any) -> Dimension:
         raise ConfigError(
             f"{name} must be {{low, high[, log, integer]}} or {{values}}, got {dim!r}"
         )
-    allowed = {"low", "high", "log", "integer", "values"}
+    allowed = {"low", "high", "log", "integer", "step", "values"}
     unknown = sorted(set(dim) - allowed)
     if unknown:
         raise ConfigError(
@@ -226,4 +233,7 @@ def _dimension(name: str, dim: Any) -> Dimension:
             raise ConfigError(f"{name}.{flag} must be true or false, got {v!r}")
     if log and low <= 0:
         raise ConfigError(f"{name}: a log range needs low > 0, got {low}")
-    return Dimension(float(low), float(high), log, integer)
+    step = dim.get("step", 0.0)
+    if isinstance(step, bool) or not isinstance(step, int | float) or step < 0:
+        raise ConfigError(f"{name}.step must be a number >= 0, got {step!r}")
+    return Dimension(float(low), float(high), log, integer, step=float(step))
