@@ -201,6 +201,10 @@ def test_resume_runs_only_the_missing_rows(
         ('variants = ["unifrm"]\n', "unknown variant 'unifrm'"),
         ('[zip]\n"simulation.duration" = [1.0]\n"simulation.dt" = [0.001, 0.002]\n', "one length"),
         ("[tune]\ntrials = 2\ntune_seeds = [0]\ntest_seeds = [0]\n", "must be held out"),
+        (  # refused once the arm is loaded, still before anything runs
+            '[zip]\n"robot.model" = ["three_link_arm.urdf"]\n"robot.regressor" = ["base"]\n',
+            "at robot.model = 'three_link_arm.urdf', robot.regressor = 'base': reference.kind",
+        ),
     ],
 )
 def test_bad_sweep_file_is_one_line_and_writes_nothing(

@@ -171,12 +171,44 @@ def make_plan(spec: SweepSpec) -> Plan:
             plan.seeded.append(_seedable(plan, point))
     except ConfigError as exc:
         raise ConfigError(f"{spec.name}: {exc}") from None
+    check_arms(plan)
     if spec.tune is not None and not any(plan.seeded):
         tune = spec.tune
         raise ConfigError(
             f"{spec.name}: tune.seed_key {tune.seed_key!r} cannot be set at any point"
         )
     return plan
+
+
+ARM_SECTIONS = ("robot", "reference", "initial", "scenario", "controller", "tuning")
+"""Sections whose settings are checked against the arm (:func:`check_arms`)."""
+
+
+def check_arms(plan: Plan) -> None:
+    """Load the arm of each distinct point and check the settings that need it.
+
+    :func:`~arm_clac.cases.case_a.prepare` (sizes of vectors, a scenario's body, a
+    reference that fits the joints, ...) runs once per distinct set of values of the keys
+    in :data:`ARM_SECTIONS`, for the first variant; nothing is run.
+
+    Raises:
+        ArmClacError: the first refusal, naming the sweep file and the point.
+    """
+    from arm_clac.cases.case_a import prepare
+    from arm_clac.errors import ArmClacError
+
+    seen: set[str] = set()
+    for point in plan.points:
+        arm = {k: v for k, v in point.items() if k.split(".", 1)[0] in ARM_SECTIONS}
+        ident = repr(sorted(arm.items()))
+        if ident in seen:
+            continue
+        seen.add(ident)
+        try:
+            prepare(plan.config(point, plan.spec.variants[0]))
+        except ArmClacError as exc:
+            where = ", ".join(f"{k} = {v!r}" for k, v in arm.items())
+            raise type(exc)(f"{plan.spec.name}: {f'at {where}: ' if where else ''}{exc}") from None
 
 
 def _seedable(plan: Plan, point: Point) -> bool:
