@@ -17,7 +17,7 @@ from pathlib import Path
 
 from arm_clac.commands.case_a import FAILED_RUNS
 from arm_clac.config import check_int_range
-from arm_clac.outputs import default_run_dir
+from arm_clac.outputs import check_output_dir, default_run_dir
 from arm_clac.sweep.backends import BACKENDS, check_backend, start_backend
 from arm_clac.sweep.progress import SweepProgress
 from arm_clac.sweep.runner import Executor, format_summary, prepare_sweep, run_sweep, write_tables
@@ -63,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
     prepared = prepare_sweep(spec)
     stem = args.file.stem.replace(".", "_")
     out = args.out if args.out is not None else default_run_dir(f"sweep_{stem}")
+    check_output_dir(out, args.overwrite or args.resume)
     store = SweepStore(out)
     backend = start_backend(args.backend, jobs, args.address)
     try:
@@ -71,13 +72,14 @@ def run(args: argparse.Namespace) -> int:
         executor = Executor(store, backend, progress)
         try:
             rows = run_sweep(prepared, executor)
-        except (KeyboardInterrupt, Interrupted):
+        except (KeyboardInterrupt, Interrupted) as exc:
+            name = "SIGINT" if isinstance(exc, KeyboardInterrupt) else str(exc)
             print(
-                f"arm-clac sweep: stopped; {executor.ran} runs finished here are kept in {out}; "
-                "rerun with --resume to run the others",
+                f"arm-clac sweep: stopped by {name}; the {executor.ran} runs finished are kept "
+                f"in {out}: rerun with --resume to run the others",
                 file=sys.stderr,
             )
-            raise
+            return 130 if isinstance(exc, KeyboardInterrupt) else 128 + exc.signum
     finally:
         backend.close()
     summary = write_tables(prepared, store, rows)

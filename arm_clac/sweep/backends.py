@@ -75,13 +75,18 @@ class RayBackend(Backend):
         import ray
 
         self.ray: Any = ray
-        if address is None:
-            ray.init(
-                num_cpus=jobs, include_dashboard=False, log_to_driver=False,
-                configure_logging=False,
-            )  # fmt: skip
-        else:
-            ray.init(address=address, log_to_driver=False, configure_logging=False)
+        try:
+            if address is None:
+                ray.init(
+                    num_cpus=jobs, include_dashboard=False, log_to_driver=False,
+                    configure_logging=False,
+                )  # fmt: skip
+            else:
+                ray.init(address=address, log_to_driver=False, configure_logging=False)
+        except Exception as exc:  # a wrong address, a cluster that refuses: one line
+            where = f"--address {address}" if address else "a local Ray"
+            message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise ConfigError(f"--backend ray: cannot start or reach {where}: {message}") from None
         self.task = ray.remote(num_cpus=1, max_retries=0)(execute_run)
 
     def run(self, runs: Sequence[PlannedRun], on_done: OnDone) -> None:
