@@ -88,7 +88,7 @@ def write_figures(
         ax.set_yscale("log")
         ax.set_xticks(ticks, labels, rotation=90 if len(ticks) > 6 else 0, fontsize=7)
         ax.set_ylabel(metric)
-        ax.set_title(f"{metric} per variant and setting (runs with status ok)")
+        ax.set_title(f"{metric} (runs with status ok)", fontsize=10)
         path = folder / f"box_{metric}.png"
         fig.savefig(path, dpi=110)
         written.append(path)
