@@ -232,10 +232,17 @@ def test_ray_missing_is_an_install_hint(
     assert not (tmp_path / "o").exists()
 
 
-def test_tuning_picks_on_tune_seeds_and_tests_on_others(tmp_path: Path) -> None:
-    path = _write(tmp_path, "tune.toml", TUNE)
-    out = tmp_path / "tune"
+@pytest.fixture(scope="module")
+def tuned(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    tmp = tmp_path_factory.mktemp("tune")
+    path = _write(tmp, "tune.toml", TUNE)
+    out = tmp / "local"
     assert main(["sweep", str(path), "--out", str(out), "--quiet"]) == 0
+    return path, out
+
+
+def test_tuning_picks_on_tune_seeds_and_tests_on_others(tuned: tuple[Path, Path]) -> None:
+    _, out = tuned
     rows = _rows(out)
     tune = [r for r in rows if r["phase"] == "tune"]
     test = [r for r in rows if r["phase"] == "test"]
@@ -255,6 +262,21 @@ def test_tuning_picks_on_tune_seeds_and_tests_on_others(tmp_path: Path) -> None:
                 assert all(r[k] == best[k] for k in keys)
     summary = list(csv.DictReader((out / "summary.csv").open()))
     assert [(s["variant"], s["runs"]) for s in summary] == [("uniform", "2"), ("spectral", "2")]
+
+
+def test_ray_tuning_gives_the_same_tables(tuned: tuple[Path, Path], tmp_path: Path) -> None:
+    path, out = tuned
+    ray_out = tmp_path / "ray"
+    flags = ["--backend", "ray", "--jobs", "2", "--quiet"]
+    assert main(["sweep", str(path), "--out", str(ray_out), *flags]) == 0
+    assert _untimed(_rows(ray_out)) == _untimed(_rows(out))
+    summaries = [list(csv.DictReader((f / "summary.csv").open())) for f in (out, ray_out)]
+    a, b = (
+        [{k: v for k, v in r.items() if k.split(".")[0] not in TIMING} for r in s]
+        for s in summaries
+    )
+    assert a == b
+    assert (ray_out / "tuning.csv").read_text() == (out / "tuning.csv").read_text()
 
 
 @pytest.mark.parametrize("name", ["study_case_a.toml", "study_payload.toml"])
