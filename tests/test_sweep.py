@@ -142,12 +142,17 @@ def test_row_equals_the_run_made_alone(grid: tuple[Path, Path], tmp_path: Path) 
         assert row[key] == ("" if value is None else str(value)), key
 
 
-def test_ray_backend_gives_the_same_table(grid: tuple[Path, Path], tmp_path: Path) -> None:
-    path, out = grid
-    ray_out = tmp_path / "ray"
+def _same_on_ray(path: Path, out: Path, ray_out: Path) -> None:
+    """Sweep ``path`` on a local Ray of two CPUs; its table equals the local one in ``out``."""
     flags = ["--backend", "ray", "--jobs", "2", "--quiet"]
     assert main(["sweep", str(path), "--out", str(ray_out), *flags]) == 0
     assert _untimed(_rows(ray_out)) == _untimed(_rows(out))
+
+
+def test_ray_backend_gives_the_same_table(grid: tuple[Path, Path], tmp_path: Path) -> None:
+    path, out = grid
+    ray_out = tmp_path / "ray"
+    _same_on_ray(path, out, ray_out)
     for r in _rows(out):
         local, remote = (folder / "runs" / r["run"] for folder in (out, ray_out))
         assert (local / "config.toml").read_text() == (remote / "config.toml").read_text()
@@ -267,9 +272,7 @@ def test_tuning_picks_on_tune_seeds_and_tests_on_others(tuned: tuple[Path, Path]
 def test_ray_tuning_gives_the_same_tables(tuned: tuple[Path, Path], tmp_path: Path) -> None:
     path, out = tuned
     ray_out = tmp_path / "ray"
-    flags = ["--backend", "ray", "--jobs", "2", "--quiet"]
-    assert main(["sweep", str(path), "--out", str(ray_out), *flags]) == 0
-    assert _untimed(_rows(ray_out)) == _untimed(_rows(out))
+    _same_on_ray(path, out, ray_out)
     summaries = [list(csv.DictReader((f / "summary.csv").open())) for f in (out, ray_out)]
     a, b = (
         [{k: v for k, v in r.items() if k.split(".")[0] not in TIMING} for r in s]
