@@ -72,9 +72,10 @@ def warm_up(config_texts: list[str]) -> None:
     """Load the compiled kernels of these runs into this process before it forks workers.
 
     One run of :data:`WARM_UP_DURATION` per distinct variant, arm and parameterisation,
-    results discarded (runs are pure functions of their configs, so this changes no
-    result); each forked worker then starts with the kernels in memory instead of loading
-    them from Numba's disk cache (about 0.4 s per run).
+    without scenario, derived gains, recording or figures, its result discarded (runs are
+    pure functions of their configs, so this changes no result); each forked worker then
+    starts with the kernels in memory instead of loading them from Numba's disk cache
+    (about 0.4 s per run).
     """
     seen = set()
     for text in config_texts:
@@ -87,6 +88,8 @@ def warm_up(config_texts: list[str]) -> None:
         data.setdefault("simulation", {})["duration"] = WARM_UP_DURATION
         data.pop("scenario", None)
         data["tuning"] = {**data.get("tuning", {}), "auto": False}
+        # No recording: Rerun's threads must not start in a process that forks workers.
+        data["output"] = {**data.get("output", {}), "recording": False, "figures": False}
         from arm_clac.config import dump_toml
 
         execute_run(dump_toml(data))
