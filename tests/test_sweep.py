@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import signal
 from pathlib import Path
 
 import pytest
@@ -192,6 +194,31 @@ def test_resume_runs_only_the_missing_rows(
     everything = {r["run"] for r in _rows(full)}
     assert sorted(ran) == sorted(everything - set(kept))
     assert {k: (out / "runs" / k / "metrics.json").stat().st_mtime_ns for k in kept} == stamps
+    assert _untimed(_rows(out)) == _untimed(_rows(full))
+
+
+def test_a_killed_run_is_a_failed_row_and_the_sweep_goes_on(
+    grid: tuple[Path, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path, full = grid
+    out = tmp_path / "killed"
+    execute = backends.execute_run
+
+    def killed_once(text: str) -> object:
+        if 'discretisation = "semi-implicit"' in text and "forgetting_rate = 1.0" in text:
+            if '"uniform"' in text:
+                os.kill(os.getpid(), signal.SIGKILL)
+        return execute(text)
+
+    monkeypatch.setattr(backends, "execute_run", killed_once)
+    assert main(["sweep", str(path), "--out", str(out), "--jobs", "2", "--quiet"]) == 3
+    rows = _rows(out)
+    assert [r["status"] for r in rows].count("failed") == 1 and len(rows) == 8
+    (bad,) = (r for r in rows if r["status"] == "failed")
+    assert bad["variant"] == "uniform" and "SIGKILL" in bad["divergence_reason"]
+    assert not (out / "runs" / bad["run"]).exists()
+    monkeypatch.setattr(backends, "execute_run", execute)
+    assert main(["sweep", str(path), "--out", str(out), "--resume", "--quiet"]) == 0
     assert _untimed(_rows(out)) == _untimed(_rows(full))
 
 
