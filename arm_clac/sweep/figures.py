@@ -1,11 +1,12 @@
 """A sweep's figures: box plots per variant and setting, tracking vs parameter error.
 
 - ``figures/box_<metric>.png`` for the RMS tracking error and the final parameter error:
-  one box per variant and setting (a setting: the values of the swept keys that are
-  neither seeds nor tuned), over the runs with status ``ok`` (in a tuning study the test
-  runs only); log scale.
+  one panel per setting (at most :data:`MAX_PANELS`; a setting: the values of the swept
+  keys that are neither seeds nor tuned), one box per variant over its runs with status
+  ``ok`` (in a tuning study the test runs only); log scale.
 - ``figures/scatter.png``: every such run at (RMS tracking error, final ‖θ̃‖), one
-  colour per variant (fixed per variant, :mod:`arm_clac.colors`), one marker per setting.
+  colour per variant (fixed per variant, :mod:`arm_clac.colors`), one marker per setting
+  (markers repeat after ten settings).
 
 Drawn with the Agg canvas directly, as :mod:`arm_clac.figures` does (no display needed).
 """
@@ -33,6 +34,9 @@ MARKERS = "osD^v<>ph*"
 LABEL_VALUE = 14
 """Characters of a value shown in a setting's label (longer ones are cut)."""
 
+LABEL_LENGTH = 100
+"""Characters of a setting's label (longer ones are cut)."""
+
 
 def setting_label(row: Row, keys: Sequence[str]) -> str:
     """``last.part=value, ...`` of a row's setting (``all`` when nothing is swept).
@@ -46,7 +50,12 @@ def setting_label(row: Row, keys: Sequence[str]) -> str:
         text = "[…]" if isinstance(value, list) or str(value).startswith("[") else str(value)
         text = text if len(text) <= LABEL_VALUE else text[: LABEL_VALUE - 1] + "…"
         parts.append(f"{key.rsplit('.', 1)[-1]}={text}")
-    return ", ".join(parts) or "all"
+    label = ", ".join(parts) or "all"
+    return label if len(label) <= LABEL_LENGTH else label[: LABEL_LENGTH - 1] + "…"
+
+
+MAX_PANELS = 24
+"""Most settings drawn as box-plot panels (the tables hold them all)."""
 
 
 def write_figures(
@@ -61,58 +70,66 @@ def write_figures(
     variants = list(dict.fromkeys(r["variant"] for r in rows))
     settings = list(dict.fromkeys(setting_label(r, keys) for r in ok))
     colors = run_colors_float(variants)
+    by_setting = {s: [r for r in ok if setting_label(r, keys) == s] for s in settings}
     written = []
+    panels = settings[:MAX_PANELS]
     for metric in BOX_METRICS:
         fig = Figure(
-            figsize=(min(40.0, max(6.0, 0.35 * len(variants) * len(settings))), 6.0),
-            layout="constrained",
+            figsize=(max(6.0, 0.7 * len(variants)), 1.0 + 2.2 * len(panels)), layout="constrained"
         )
         FigureCanvasAgg(fig)
-        ax = fig.add_subplot()
-        position, ticks, labels = 0, [], []
-        for setting in settings:
-            for v in variants:
-                values = [
-                    number(r.get(metric)) for r in ok
-                    if r["variant"] == v and setting_label(r, keys) == setting
-                ]  # fmt: skip
+        axes = fig.subplots(len(panels), 1, squeeze=False, sharex=True)[:, 0]
+        for ax, setting in zip(axes, panels, strict=True):
+            for position, v in enumerate(variants):
+                values = [number(r.get(metric)) for r in by_setting[setting] if r["variant"] == v]
                 values = [x for x in values if math.isfinite(x) and x > 0]
                 if values:
                     box = ax.boxplot(values, positions=[position], widths=0.7, patch_artist=True)
                     for patch in box["boxes"]:
                         patch.set_facecolor(colors[v])
-                    ticks.append(position)
-                    labels.append(v if len(settings) == 1 else f"{v}\n{setting}")
-                position += 1
-            position += 1
-        ax.set_yscale("log")
-        ax.set_xticks(ticks, labels, rotation=90 if len(ticks) > 6 else 0, fontsize=7)
-        ax.set_ylabel(metric)
-        ax.set_title(f"{metric} (runs with status ok)", fontsize=10)
+            ax.set_yscale("log")
+            ax.set_title(setting, fontsize=7)
+        axes[-1].set_xticks(range(len(variants)), variants, rotation=45, ha="right", fontsize=7)
+        more = (
+            f"; first {MAX_PANELS} of {len(settings)} settings"
+            if len(settings) > MAX_PANELS
+            else ""
+        )
+        fig.suptitle(f"{metric} per variant (runs with status ok{more})", fontsize=9)
         path = folder / f"box_{metric}.png"
         fig.savefig(path, dpi=110)
         written.append(path)
-    fig = Figure(figsize=(11.0, 6.0), layout="constrained")
+    fig = Figure(figsize=(13.0, 6.0), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     for v in variants:
         for i, setting in enumerate(settings):
             pts = [
                 (number(r.get("rms_tracking_error")), number(r.get("parameter_error_final")))
-                for r in ok if r["variant"] == v and setting_label(r, keys) == setting
+                for r in by_setting[setting] if r["variant"] == v
             ]  # fmt: skip
             pts = [(x, y) for x, y in pts if x > 0 and y > 0]
             if pts:
                 xs, ys = zip(*pts, strict=True)
-                label = v if len(settings) == 1 else f"{v}, {setting}"
-                ax.scatter(xs, ys, color=colors[v], marker=MARKERS[i % len(MARKERS)], label=label,
-                           alpha=0.8, s=22)  # fmt: skip
+                ax.scatter(xs, ys, color=colors[v], marker=MARKERS[i % len(MARKERS)], alpha=0.8,
+                           s=22)  # fmt: skip
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("RMS tracking error [rad]")
     ax.set_ylabel("final parameter error ‖θ̃‖")
-    ax.legend(fontsize=6, ncol=1 + len(variants) * len(settings) // 30, loc="upper left",
-              bbox_to_anchor=(1.01, 1.0))  # fmt: skip
+    from matplotlib.lines import Line2D
+
+    by_variant = [
+        Line2D([], [], color=colors[v], marker="o", linestyle="", label=v) for v in variants
+    ]
+    by_marker = [
+        Line2D([], [], color="grey", marker=MARKERS[i % len(MARKERS)], linestyle="", label=s)
+        for i, s in enumerate(settings[: len(MARKERS)])
+    ]
+    first = ax.legend(handles=by_variant, fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.add_artist(first)
+    if len(settings) > 1:
+        ax.legend(handles=by_marker, fontsize=5, loc="lower left", bbox_to_anchor=(1.01, 0.0))
     path = folder / "scatter.png"
     fig.savefig(path, dpi=110)
     written.append(path)
