@@ -25,7 +25,13 @@ ROBOTS = (
     next((p for p in Path(pin.__file__).parents if p.name == "cmeel.prefix"), Path("/nonexistent"))
     / "share/example-robot-data/robots"
 )
-SHIPPED = ("two_link_arm.xml", "two_link_arm.urdf", "three_link_arm.urdf")
+SHIPPED = (
+    "two_link_arm.xml",
+    "two_link_arm.urdf",
+    "three_link_arm.urdf",
+    "panda_arm.xml",
+    "servo_arm.xml",
+)
 PUBLIC = {
     "ur5": ROBOTS / "ur_description/urdf/ur5_robot.urdf",
     "panda": ROBOTS / "panda_description/urdf/panda.urdf",  # 7 revolute + 1 prismatic
