@@ -23,7 +23,7 @@ from arm_clac.errors import ConfigError, ModelError
 from arm_clac.paths import asset
 from arm_clac.regressor import make_regressor
 from arm_clac.robot import RobotModel, load_robot
-from arm_clac.robot.friction import FAST_SPEED, FAST_TOLERANCE, coulomb
+from arm_clac.robot.friction import FAST_SPEED, FAST_TOLERANCE
 
 ARMS = ("panda_arm.xml", "servo_arm.xml")
 
@@ -40,7 +40,7 @@ def _oracle(robot: RobotModel, q: np.ndarray, qd: np.ndarray, v: np.ndarray, vd:
     mass = np.triu(upper) + np.triu(upper, 1).T
     coriolis = pin.computeCoriolisMatrix(model, data, q, qd).copy()
     gravity = pin.computeGeneralizedGravity(model, data, q)
-    friction = robot.frictionloss * coulomb(qd, robot.coulomb_velocity)
+    friction = robot.frictionloss * np.tanh(qd / robot.coulomb_velocity)  # the oracle
     return mass @ vd + coriolis @ v + robot.damping * qd + gravity + friction, mass, gravity
 
 
@@ -91,7 +91,7 @@ def test_regressors_reproduce_the_plant_model(robot: RobotModel, kind: str) -> N
         np.testing.assert_allclose(y_p @ reg.theta_true, mass @ qd[k], atol=TORQUE_ATOL)
         model, data = robot.pin_model, robot.pin_model.createData()
         ct = pin.computeCoriolisMatrix(model, data, q[k], qd[k]).T @ qd[k]
-        friction = robot.frictionloss * coulomb(qd[k], robot.coulomb_velocity)
+        friction = robot.frictionloss * np.tanh(qd[k] / robot.coulomb_velocity)
         np.testing.assert_allclose(
             n @ reg.theta_true, gravity + robot.damping * qd[k] + friction - ct, atol=TORQUE_ATOL
         )

@@ -43,6 +43,7 @@ import pinocchio as pin
 from arm_clac.jit import kernel
 from arm_clac.regressor.momentum import coriolis_transpose_into, kinematics
 from arm_clac.robot import RobotModel
+from arm_clac.robot.friction import coulomb
 
 INERTIAL_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 """Pinocchio's 10 inertial parameters of a body, in its order (first moments ``m c``,
@@ -97,7 +98,7 @@ def columns_into(
             if kinds[k] == ARMATURE:
                 out[i, col] = accel[i]
             else:
-                out[i, col] = np.tanh(velocity[i] / v_s[0])
+                out[i, col] = coulomb(velocity[i], v_s[0])
 
 
 def gravity_copy(model: Any, factor: float) -> tuple[Any, Any]:

@@ -26,12 +26,14 @@ from __future__ import annotations
 import copy
 import dataclasses
 import itertools
+import math
 from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from arm_clac.errors import ModelError
+from arm_clac.jit import kernel
 
 if TYPE_CHECKING:
     from arm_clac.robot.model import RobotModel
@@ -60,9 +62,14 @@ MAX_TORQUE_FACTOR = 3.0
 on top of the rigid-body torque of a random acceleration."""
 
 
-def coulomb(qd: np.ndarray, velocity: float) -> np.ndarray:
-    """The Coulomb column's values ``tanh(q̇ / v_s)`` (nv,) (dimensionless)."""
-    return np.tanh(np.asarray(qd, dtype=float) / velocity)
+@kernel
+def coulomb(qd: float, velocity: float) -> float:
+    """The Coulomb column's value ``tanh(q̇_j / v_s)`` of one joint (dimensionless).
+
+    The regressor's column (:func:`arm_clac.regressor.base.columns_into`) and
+    :func:`measure_friction` both evaluate it here.
+    """
+    return math.tanh(qd / velocity)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -128,7 +135,8 @@ def measure_friction(
         data.ctrl[:] = tau
         mujoco.mj_forward(model, data)
         friction = -data.qfrc_constraint[robot.mj_dof_index]
-        err[k] = np.abs(friction - f * coulomb(qd[k], velocity))
+        column = np.array([coulomb(x, velocity) for x in qd[k]])
+        err[k] = np.abs(friction - f * column)
     bands = tuple(itertools.pairwise(SPEED_BANDS))
     rel, absolute = [], []
     scale = np.where(live, f, 1.0)

@@ -77,6 +77,8 @@ def warm_up(config_texts: list[str]) -> None:
     starts with the kernels in memory instead of loading them from Numba's disk cache
     (about 0.4 s per run).
     """
+    from arm_clac.config import dump_toml
+
     seen = set()
     for text in config_texts:
         data = tomllib.loads(text)
@@ -90,6 +92,4 @@ def warm_up(config_texts: list[str]) -> None:
         data["tuning"] = {**data.get("tuning", {}), "auto": False}
         # No recording: Rerun's threads must not start in a process that forks workers.
         data["output"] = {**data.get("output", {}), "recording": False, "figures": False}
-        from arm_clac.config import dump_toml
-
         execute_run(dump_toml(data))
