@@ -9,7 +9,7 @@ Three figures per arm, each a real-time factor ``RTF = simulated seconds / wall 
   ``numpy.linalg.eigh`` calls, without its ~5 µs of Python overhead). The same floor with
   ``numpy.linalg.eigh`` is reported as ``bare_numpy_rtf``, and the wall time of each of
   the three terms per step [µs] as ``bare_terms_us`` (which one bounds a large arm);
-* **closed loop** — :func:`arm_clac.cases.case_a.run_variant` for each variant, recording
+* **closed loop** — :func:`arm_clac.comparison.run_variant` for each variant, recording
   into the preallocated trace but writing nothing (the period that ran, ``compiled`` or
   ``python``, is reported; one untimed warm-up run per variant first loads the compiled
   kernels);
@@ -41,7 +41,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from arm_clac.cases.case_a import ArmExperimentConfig, prepare, run_variant, with_overrides
+from arm_clac.comparison import ArmExperimentConfig, prepare, run_variant, with_overrides
 from arm_clac.config import check_int_range, check_positive
 from arm_clac.jit import kernel
 from arm_clac.metrics import write_metrics

@@ -281,7 +281,7 @@ def test_bad_config_files_are_refused(
 
 def test_memory_tables_reach_their_memory(tmp_path: Path) -> None:
     """``[estimator.NAME]`` settings are used by that memory only; ``MEMORY+LAW`` names work."""
-    from arm_clac.cases.case_a import load_config, prepare, run_variant, with_overrides
+    from arm_clac.comparison import load_config, prepare, run_variant, with_overrides
     from arm_clac.paths import experiment
 
     base = with_overrides(
@@ -430,7 +430,7 @@ def test_run_refuses_unreadable_or_unknown_configs(
 
 def test_clamped_torques_feed_the_regression_what_was_applied(tmp_path: Path) -> None:
     """With an effort limit that clamps τ, the LRE must still satisfy Z = W θ."""
-    from arm_clac.cases.case_a import load_config, prepare, run_variant, with_overrides
+    from arm_clac.comparison import load_config, prepare, run_variant, with_overrides
     from arm_clac.paths import asset, experiment
 
     text = asset("two_link_arm.xml").read_text()

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from tolerances import N_STATES, SEED, TORQUE_ATOL
 
-from arm_clac.cases.case_a import prepare
 from arm_clac.cli import main
 from arm_clac.commands.compare import default_config
+from arm_clac.comparison import prepare
 from arm_clac.metrics import WALL_CLOCK_FIELDS
 from arm_clac.paths import asset, experiment
 from arm_clac.recorder import has_blueprint, read_recording

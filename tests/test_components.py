@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from arm_clac.cases.case_a import load_config, prepare, run_variant, with_overrides
+from arm_clac.comparison import load_config, prepare, run_variant, with_overrides
 from arm_clac.controller import CompositeLearningController
 from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
@@ -163,7 +163,7 @@ def test_a_python_override_is_honoured_on_the_python_path() -> None:
 def test_numba_disabled_runs_the_same_code_as_python(tmp_path) -> None:
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1", "ARM_CLAC_CACHE_DIR": str(tmp_path / "c")}
     code = (
-        "from arm_clac.cases.case_a import load_config, prepare, run_variant, with_overrides;"
+        "from arm_clac.comparison import load_config, prepare, run_variant, with_overrides;"
         "from arm_clac.paths import experiment;"
         "c = with_overrides(load_config(experiment('case_a.toml')),"
         " **{'simulation.duration': 0.02});"

@@ -295,7 +295,7 @@ def test_a_law_refuses_a_memory_it_cannot_use(tmp_path, capsys) -> None:
 
 
 def test_drem_runs_compiled_in_case_a() -> None:
-    from arm_clac.cases.case_a import load_config, prepare, run_variant, with_overrides
+    from arm_clac.comparison import load_config, prepare, run_variant, with_overrides
     from arm_clac.paths import experiment
 
     config = with_overrides(

@@ -12,8 +12,8 @@ import pytest
 from test_regressor import CONTINUOUS_URDF
 from tolerances import TORQUE_ATOL
 
-from arm_clac.cases.case_a import load_config, prepare, run_variant, with_overrides
 from arm_clac.cli import main
+from arm_clac.comparison import load_config, prepare, run_variant, with_overrides
 from arm_clac.controller import ControllerConfig
 from arm_clac.errors import ConfigError
 from arm_clac.paths import asset, experiment

@@ -16,9 +16,9 @@ import pytest
 from tolerances import TORQUE_ATOL
 
 from arm_clac import cli
-from arm_clac.cases.case_a import prepare, run_variant, with_overrides
 from arm_clac.commands import inspect as inspect_command
 from arm_clac.commands.compare import default_config
+from arm_clac.comparison import prepare, run_variant, with_overrides
 from arm_clac.errors import ConfigError, ModelError
 from arm_clac.paths import asset
 from arm_clac.regressor import make_regressor

@@ -19,7 +19,8 @@ import pinocchio as pin
 import pytest
 from tolerances import PARAM_ATOL
 
-from arm_clac.cases.case_a import (
+from arm_clac.cli import main
+from arm_clac.comparison import (
     ArmExperimentConfig,
     load_config,
     prepare,
@@ -27,7 +28,6 @@ from arm_clac.cases.case_a import (
     run_variant,
     with_overrides,
 )
-from arm_clac.cli import main
 from arm_clac.config import from_mapping
 from arm_clac.errors import ConfigError
 from arm_clac.laws import AdaptiveLawConfig, CompositeAdaptiveLaw

@@ -142,7 +142,7 @@ def test_a_full_disk_is_one_line_and_nothing_is_written(
     def full(*args: object, **kwargs: object) -> None:
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr("arm_clac.cases.case_a.outputs.write_recording", full)
+    monkeypatch.setattr("arm_clac.comparison.outputs.write_recording", full)
     out = _earlier_output(tmp_path)
     status = cli.main(["case-a", "--duration", "0.05", "--out", str(out), "--overwrite", "--quiet"])
     stderr = capsys.readouterr().err

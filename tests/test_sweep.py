@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from arm_clac.cases.case_a import load_config, with_overrides
 from arm_clac.cli import main
+from arm_clac.comparison import load_config, with_overrides
 from arm_clac.config import dump_toml, to_mapping
 from arm_clac.metrics import WALL_CLOCK_FIELDS
 from arm_clac.paths import experiment

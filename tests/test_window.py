@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from tolerances import ROUNDOFF_RTOL
 
-from arm_clac.cases.case_a import load_config, prepare, run_variant, with_overrides
+from arm_clac.comparison import load_config, prepare, run_variant, with_overrides
 from arm_clac.errors import ConfigError
 from arm_clac.memory import (
     MEMORIES,

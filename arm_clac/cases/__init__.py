@@ -1,4 +1,4 @@
-"""The paper's experiments: Case A (arm comparison, any arm), Case B and Case C (ODEs)."""
+"""The paper's experiments: Case A (a preset of the comparison), Case B and Case C (ODEs)."""
 
 from __future__ import annotations
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 
-from arm_clac.cases.case_a import load_config, with_overrides
+from arm_clac.commands._comparison import add_regression_argument, overrides
 from arm_clac.commands._experiment import name_list
-from arm_clac.commands.case_a import add_regression_argument, overrides
+from arm_clac.comparison import load_config, with_overrides
 from arm_clac.paths import experiment
 
 

@@ -1,6 +1,6 @@
 """``arm-clac compare MODEL``: the forgetting-variant comparison of Case A on any arm.
 
-Runs the same pipeline as ``arm-clac case-a`` (:func:`~arm_clac.cases.case_a.run_comparison`)
+Runs the same pipeline as ``arm-clac case-a`` (:func:`~arm_clac.comparison.run_comparison`)
 on a user's URDF or MJCF arm, with settings that fit any arm (:func:`default_config`):
 the ``base`` parameterisation, a seeded sum-of-sinusoids reference per joint inside the
 joint ranges (:func:`~arm_clac.reference.sinusoid_excitation`), and gains and σ_min/σ_max
@@ -19,14 +19,14 @@ import re
 from pathlib import Path
 from typing import Any
 
-from arm_clac.cases.case_a import (
+from arm_clac.commands._comparison import add_common_arguments, execute, overrides
+from arm_clac.commands._experiment import name_list
+from arm_clac.comparison import (
     ArmExperimentConfig,
     RobotConfig,
     load_config,
     with_overrides,
 )
-from arm_clac.commands._experiment import name_list
-from arm_clac.commands.case_a import add_common_arguments, execute, overrides
 from arm_clac.config import check_int_range
 from arm_clac.errors import ConfigError
 from arm_clac.plant import SimulationConfig

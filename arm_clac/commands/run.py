@@ -2,7 +2,7 @@
 
 The file's top-level ``experiment`` key selects the runner: ``case_b`` and ``case_c`` are
 the paper's ODE examples; any other name is a forgetting-variant comparison on an arm
-(:class:`~arm_clac.cases.case_a.ArmExperimentConfig`, e.g. ``experiments/case_a.toml``).
+(:class:`~arm_clac.comparison.ArmExperimentConfig`, e.g. ``experiments/case_a.toml``).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import importlib
 from pathlib import Path
 
 from arm_clac.commands import _experiment
-from arm_clac.commands.case_a import add_jobs_argument, add_regression_argument
+from arm_clac.commands._comparison import add_jobs_argument, add_regression_argument
 from arm_clac.commands.live import add_live_arguments
 from arm_clac.config import load_toml
 from arm_clac.errors import ConfigError
@@ -57,8 +57,8 @@ def run(args: argparse.Namespace) -> int:
             f"{' nor '.join(sorted(ODE_EXPERIMENTS))} and the file has no [robot] table "
             "of an arm comparison"
         )
-    from arm_clac.cases.case_a import load_config, with_overrides
-    from arm_clac.commands.case_a import execute
+    from arm_clac.commands._comparison import execute
+    from arm_clac.comparison import load_config, with_overrides
 
     config = load_config(args.file)
     if args.regression is not None:

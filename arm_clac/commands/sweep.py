@@ -15,7 +15,7 @@ import os
 import sys
 from pathlib import Path
 
-from arm_clac.commands.case_a import FAILED_RUNS
+from arm_clac.commands._comparison import FAILED_RUNS
 from arm_clac.config import check_int_range
 from arm_clac.outputs import check_output_dir, default_run_dir
 from arm_clac.sweep.backends import BACKENDS, check_backend, start_backend

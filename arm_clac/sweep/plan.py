@@ -2,7 +2,7 @@
 
 A run's config is the base with ``[set]``, the point's grid and zip values (and a tuning
 candidate and seed) applied as dotted overrides and ``variants`` set to its one variant;
-it is validated by :func:`~arm_clac.cases.case_a.with_overrides` like any ``--set``.
+it is validated by :func:`~arm_clac.comparison.with_overrides` like any ``--set``.
 Unless the sweep sets ``output.recording`` or ``output.figures`` itself, a run writes
 neither. A run is identified by the SHA-256 of its resolved config's TOML text (the
 ``run`` column, the folder ``runs/<run>``): the same file gives the same runs whatever
@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
 
-from arm_clac.cases.case_a import ArmExperimentConfig, with_overrides
+from arm_clac.comparison import ArmExperimentConfig, with_overrides
 from arm_clac.config import dump_toml, to_mapping
 from arm_clac.errors import ConfigError
 from arm_clac.sweep.spec import SweepSpec, check_auto_tuning
@@ -187,14 +187,14 @@ ARM_SECTIONS = ("robot", "reference", "initial", "scenario", "controller", "tuni
 def check_arms(plan: Plan) -> None:
     """Load the arm of each distinct point and check the settings that need it.
 
-    :func:`~arm_clac.cases.case_a.prepare` (sizes of vectors, a scenario's body, a
+    :func:`~arm_clac.comparison.prepare` (sizes of vectors, a scenario's body, a
     reference that fits the joints, ...) runs once per distinct set of values of the keys
     in :data:`ARM_SECTIONS`, for the first variant; nothing is run.
 
     Raises:
         ArmClacError: the first refusal, naming the sweep file and the point.
     """
-    from arm_clac.cases.case_a import prepare
+    from arm_clac.comparison import prepare
     from arm_clac.errors import ArmClacError
 
     seen: set[str] = set()

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from arm_clac.cases.case_a import ArmExperimentConfig, load_config
+from arm_clac.comparison import ArmExperimentConfig, load_config
 from arm_clac.config import from_mapping, load_toml
 from arm_clac.errors import ConfigError
 from arm_clac.paths import experiment

@@ -3,7 +3,7 @@
 :func:`execute_run` is what both backends call, in a forked child or a Ray worker. It
 takes only the resolved config's TOML text (plain, picklable; the worker loads the arm
 from the paths in it) and makes the run through the same path as ``arm-clac run``
-(:func:`~arm_clac.cases.case_a.run_comparison`) into a temporary folder, returning that
+(:func:`~arm_clac.comparison.run_comparison`) into a temporary folder, returning that
 folder's files as bytes: the driver writes them into ``runs/<key>``, so a Ray worker on
 another machine needs no shared disk. A run that raises becomes a ``"failed"`` outcome
 with the reason, so the sweep goes on.
@@ -45,7 +45,7 @@ def failed(reason: str) -> RunOutcome:
 
 def execute_run(config_text: str) -> RunOutcome:
     """Run one resolved single-variant config; return its metrics and files."""
-    from arm_clac.cases.case_a import ArmExperimentConfig, run_comparison
+    from arm_clac.comparison import ArmExperimentConfig, run_comparison
     from arm_clac.config import from_mapping
 
     try:

@@ -6,7 +6,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from arm_clac.cases.case_a.config import ArmExperimentConfig
+from arm_clac.comparison.config import ArmExperimentConfig
 from arm_clac.errors import ConfigError
 from arm_clac.memory import SpectralConfig
 from arm_clac.paths import resolve_model_path

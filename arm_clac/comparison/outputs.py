@@ -10,9 +10,9 @@ from typing import Any
 
 import numpy as np
 
-from arm_clac.cases.case_a.config import ArmExperimentConfig
-from arm_clac.cases.case_a.run import FailedVariant, VariantResult, run_variants
-from arm_clac.cases.case_a.setup import ArmSetup, prepare
+from arm_clac.comparison.config import ArmExperimentConfig
+from arm_clac.comparison.run import FailedVariant, VariantResult, run_variants
+from arm_clac.comparison.setup import ArmSetup, prepare
 from arm_clac.config import dump_toml, to_mapping
 from arm_clac.errors import ConfigError, OutputError
 from arm_clac.figures import Panel, plot_comparison, plot_run

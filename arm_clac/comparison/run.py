@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from arm_clac.cases.case_a.setup import ArmSetup
+from arm_clac.comparison.setup import ArmSetup
 from arm_clac.controller import CompositeLearningController
 from arm_clac.metrics import RunMetrics, summarize_run
 from arm_clac.recorder.live import LiveStream, LiveTarget
