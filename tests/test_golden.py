@@ -7,22 +7,24 @@ one-implementation restructuring, checked against the goldens of 084e87e, by::
         --regressor KIND [--update semi-implicit]
 
 for KIND = paper, base, standard (explicit) and base (semi-implicit), run with an empty
-Numba cache (``NUMBA_CACHE_DIR`` and ``ARM_CLAC_CACHE_DIR`` set to new folders). From each
-``metrics.json`` the wall-clock fields (:data:`~arm_clac.metrics.WALL_CLOCK_FIELDS`), the
-version string and the machine-specific model path were dropped, and a diverged run keeps
-only its status, divergence time and reason, and steps (its blow-up values are round-off
-amplified by the blow-up, not results). Before the files were written, every kept figure of
-a finished run was checked to agree with 084e87e's golden within :data:`RTOL` (relative, as
-:func:`_agree` measures it) and every diverged run to have 084e87e's status and divergence
-time. One run fails that check: ``standard``/``uniform`` diverges at 0.386 s (‖θ̂‖ beyond
-1e6, 385 steps) where 084e87e diverged at 0.389 s (‖τ‖ beyond 1e8): a 1e-15 rad/s change of
-q̇(0) moves 084e87e's own divergence time of that run anywhere in 0.383–0.399 s, so it is set
-by round-off, which the restructured kernels order differently. Its record is the new run's.
+Numba cache. From each ``metrics.json`` the wall-clock fields
+(:data:`~arm_clac.metrics.WALL_CLOCK_FIELDS`), the version string and the machine-specific
+model path were dropped. Before the files were written, every kept figure of a finished
+run was checked to agree with 084e87e's golden within :data:`RTOL` (relative, as
+:func:`_agree` measures it).
 
-A fresh run must reproduce every figure by the same rule: finished runs within :data:`RTOL`
-relative, diverged runs with the same status and divergence time (and reason and steps);
-keys added to ``metrics.json`` since are ignored. A change of results must regenerate the
-files deliberately.
+A diverged run's record is not its blow-up, which is round-off amplified by the instability
+(which bound trips, and when, depends on the CPU, the BLAS kernels and the order of sums):
+it holds its status, its divergence time (compared within
+:data:`~golden.DIVERGENCE_RTOL`) and ``early``, the metrics of the same run stopped at half
+its divergence time, compared like a finished run's (:mod:`golden` says how each tolerance
+was measured, and regenerates the ``early`` records).
+
+A fresh run must reproduce every figure by the same rule: finished runs (and ``early``
+records) within :data:`RTOL` relative; keys added to ``metrics.json`` since are ignored. A
+change of results must regenerate the files deliberately.
+:func:`test_goldens_hold_with_perturbed_round_off` reruns the most sensitive file with
+q̇(0) moved by round-off-sized amounts: the rule must not depend on the last bits.
 """
 
 from __future__ import annotations
@@ -30,34 +32,38 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import pytest
+from golden import (
+    CONFIGS,
+    DATA,
+    DIVERGED_KEYS,
+    DIVERGENCE_RTOL,
+    DURATION,
+    VARIANTS,
+    early_time,
+    run_record,
+)
 
 from arm_clac.cli import main
 from arm_clac.metrics import WALL_CLOCK_FIELDS
 
-DATA = Path(__file__).parent / "data"
-VARIANTS = ("none", "uniform", "spectral", "periodic")
 RTOL = 1e-9
-"""Relative agreement of a finished run's figures."""
+"""Relative agreement of a finished run's figures: the order of operations of the kernels
+(and another CPU's BLAS and MuJoCo) changes the last bits, amplified over 5000 steps of a
+stable loop to ~1e-13 (measured, :mod:`golden`); 1e-9 leaves four orders of margin and still
+catches any change of the arithmetic."""
 ROUNDOFF_ATOL = 1e-10
-"""Absolute agreement of figures that are round-off by nature (:data:`ROUNDOFF`)."""
+"""Absolute agreement of figures that are round-off by nature (:data:`ROUNDOFF`): ‖Z − Wθ‖ is
+1e-14…1e-12 on these runs, ~1e-14 × ‖W‖ ‖θ‖ × steps; 1e-10 is far above that and far below
+any model error (≥ 1e-3)."""
 ROUNDOFF = frozenset({"lre_residual_final"})
 """``‖Z − W θ‖`` of the final LRE: round-off itself, compared absolutely."""
 THETA_ERRORS = frozenset(
     {"parameter_error_final", "excited_parameter_error_final", "unexcited_parameter_error_final"}
 )
 """Norms of θ − θ̂: their round-off is that of θ̂, relative to ‖θ‖ (not to the small norm)."""
-DIVERGED_KEYS = ("status", "divergence_time", "divergence_reason", "steps")
-"""What a diverged run's golden record holds."""
-CONFIGS = {
-    ("paper", "explicit"): "golden_case_a_paper_5s.json",
-    ("base", "explicit"): "golden_case_a_base_5s.json",
-    ("standard", "explicit"): "golden_case_a_standard_5s.json",
-    ("base", "semi-implicit"): "golden_case_a_base_semi-implicit_5s.json",
-}
 
 
 def _scale(run: dict[str, Any], key: str, value: float | list[float]) -> float:
@@ -103,6 +109,29 @@ def _agree(key: str, golden: Any, fresh: Any, run: dict[str, Any]) -> float | No
     return None if rel <= RTOL else rel
 
 
+def _off(golden: dict[str, Any], fresh: dict[str, Any]) -> dict[str, Any]:
+    """Every figure of ``golden`` that ``fresh`` misses by more than the rule allows."""
+    return {
+        key: (value, fresh.get(key), diff)
+        for key, value in golden.items()
+        if key != "time" and (diff := _agree(key, value, fresh.get(key), golden)) is not None
+    }
+
+
+def _diverged_off(
+    golden: dict[str, Any], fresh: dict[str, Any], early: Callable[[float], dict[str, Any]]
+) -> dict[str, Any]:
+    """What of a diverged run's record ``fresh`` misses: status, time, the early record."""
+    if fresh["status"] != "diverged":
+        return {"status": (golden["status"], fresh["status"])}
+    t, t_fresh = golden["divergence_time"], fresh["divergence_time"]
+    if abs(t_fresh - t) > DIVERGENCE_RTOL * t:
+        return {"divergence_time": (t, t_fresh)}
+    assert golden["early"]["time"] == early_time(t)
+    off = _off(golden["early"], early(golden["early"]["time"]))
+    return {f"early.{key}": value for key, value in off.items()}
+
+
 @pytest.fixture(scope="module")
 def fresh_runs(
     tmp_path_factory: pytest.TempPathFactory,
@@ -113,7 +142,7 @@ def fresh_runs(
     def get(regressor: str, update: str) -> dict[str, Any]:
         if (regressor, update) not in done:
             out = tmp_path_factory.mktemp(f"golden_{regressor}_{update}") / "run"
-            flags = ["--regressor", regressor, "--update", update, "--duration", "5"]
+            flags = ["--regressor", regressor, "--update", update, "--duration", str(DURATION)]
             flags += ["--variants", ",".join(VARIANTS)]
             assert main(["case-a", "--out", str(out), "--quiet", *flags]) == 0
             done[regressor, update] = json.loads((out / "metrics.json").read_text())
@@ -130,13 +159,17 @@ def _golden(regressor: str, update: str) -> dict[str, Any]:
 def test_golden_files_hold_what_the_rule_compares(regressor: str, update: str) -> None:
     golden = _golden(regressor, update)
     assert "arm_clac_version" not in golden and "robot" not in golden
-    assert golden["duration"] == 5.0 and golden["regressor"] == regressor
+    assert golden["duration"] == DURATION and golden["regressor"] == regressor
     assert tuple(golden["runs"]) == VARIANTS
     for name, run in golden["runs"].items():
         assert not set(run) & set(WALL_CLOCK_FIELDS), name
         assert run["status"] in ("ok", "diverged"), name
         if run["status"] == "diverged":
             assert tuple(run) == DIVERGED_KEYS, name
+            early = run["early"]
+            assert early["time"] == early_time(run["divergence_time"]), name
+            assert early["status"] == "ok" and not set(early) & set(WALL_CLOCK_FIELDS), name
+            assert early["steps"] == round(early["time"] / golden["dt"]), name
         else:
             assert run["divergence_time"] is None and run["steps"] == 5000, name
 
@@ -173,14 +206,31 @@ def test_run_equals_the_golden_run(
     golden = _golden(regressor, update)["runs"][variant]
     fresh = fresh_runs(regressor, update)["runs"][variant]
     if golden["status"] == "diverged":
-        assert {k: fresh[k] for k in DIVERGED_KEYS} == golden
-        return
-    off = {
-        key: diff
-        for key, value in golden.items()
-        if (diff := _agree(key, value, fresh[key], golden)) is not None
-    }
-    assert not off, {k: (golden[k], fresh[k], off[k]) for k in off}
+        off = _diverged_off(golden, fresh, lambda t: run_record(regressor, update, variant, t))
+    else:
+        off = _off(golden, fresh)
+    assert not off, off
+
+
+@pytest.mark.parametrize("qd0", [1e-15, -1e-14, 1e-13], ids=lambda d: f"qd0={d:g}")
+def test_goldens_hold_with_perturbed_round_off(qd0: float) -> None:
+    """The most sensitive file (``standard``, explicit: three runs diverge, one of them at a
+    time set by round-off) still passes with q̇(0) moved by round-off-sized amounts [rad/s].
+
+    These perturbations move ``uniform``'s divergence between 0.385 and 0.436 s; a rule that
+    compared blow-up values (the files before this rule) fails at least one of them.
+    """
+    regressor, update = "standard", "explicit"
+    golden = _golden(regressor, update)["runs"]
+    for variant, run in golden.items():
+        fresh = run_record(regressor, update, variant, DURATION, qd0=(qd0, 0.0))
+        if run["status"] == "diverged":
+            off = _diverged_off(
+                run, fresh, lambda t, v=variant: run_record(regressor, update, v, t, (qd0, 0.0))
+            )
+        else:
+            off = _off(run, fresh)
+        assert not off, (variant, off)
 
 
 def test_the_rule_tells_round_off_from_a_change() -> None:
