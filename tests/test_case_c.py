@@ -45,7 +45,7 @@ from arm_clac.cases.dsc import (
     reference_derivatives,
     surface_control,
 )
-from arm_clac.cases.rbf import block_regressor, ideal_weights, rbf_features, unknown_function
+from arm_clac.cases.rbf import block_regressor, rbf_features, unknown_function
 from arm_clac.cli import main
 from arm_clac.config import load_toml
 from arm_clac.errors import ConfigError
@@ -217,7 +217,7 @@ def test_rbf_regressor_matches_the_formulas() -> None:
 
 def test_ideal_weights_fit_psi_on_omega() -> None:
     cfg = CaseCConfig()
-    ideal = ideal_weights(cfg)
+    ideal = cfg.ideal_weights()
     s = np.linspace(-3.0, 3.0, 7)
     feats = rbf_features(s[:, None].repeat(3, axis=1), np.array(cfg.rbf_centres), cfg.rbf_width)
     for j in range(3):

@@ -26,12 +26,10 @@ directions; the primary estimation metric is therefore ``psi_estimation_rms``: t
 from __future__ import annotations
 
 import functools
-from typing import TYPE_CHECKING, Literal, NamedTuple
+from collections.abc import Sequence
+from typing import Literal, NamedTuple
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from arm_clac.cases.case_c.config import CaseCConfig
 
 N_STATES = 3
 """n, the order of the plant."""
@@ -126,20 +124,33 @@ class IdealWeights(NamedTuple):
     fit_max: np.ndarray
 
 
-def ideal_weights(config: CaseCConfig) -> IdealWeights:
+def ideal_weights(
+    centres: Sequence[float],
+    width: float,
+    rbf_input: RbfInput,
+    interval: tuple[float, float],
+    grid_points: int,
+) -> IdealWeights:
     """θ* = least-squares RBF weights of ψ_j on a uniform grid over Ω (see the module).
 
-    For ``own_state`` the grid is ``ideal_weight_grid`` points on Ω; for ``leading_states``
-    it is their j-fold product (φ_j depends on x̄_j, ψ_j on its last entry).
+    For ``own_state`` the grid is ``grid_points`` points on Ω; for ``leading_states`` it is
+    their j-fold product (φ_j depends on x̄_j, ψ_j on its last entry).
+
+    Args:
+        centres: Centres μ_l of the Gaussians of every subsystem.
+        width: Width η of every Gaussian.
+        rbf_input: Argument of φ_j (see the module docstring).
+        interval: Ω = [lo, hi] per state.
+        grid_points: Grid points per axis.
     """
-    lo, hi = config.ideal_weight_interval
-    axis = np.linspace(lo, hi, config.ideal_weight_grid)
-    centres = np.asarray(config.rbf_centres, dtype=float)
+    lo, hi = interval
+    axis = np.linspace(lo, hi, grid_points)
+    mu = np.asarray(centres, dtype=float)
     theta, rms, worst = [], [], []
     for j in range(N_STATES):
-        dims = 1 if config.rbf_input == "own_state" else j + 1
+        dims = 1 if rbf_input == "own_state" else j + 1
         grid = np.stack(np.meshgrid(*([axis] * dims), indexing="ij"), axis=-1).reshape(-1, dims)
-        gauss = rbf_features(grid, centres, config.rbf_width)  # (G, dims, p_j)
+        gauss = rbf_features(grid, mu, width)  # (G, dims, p_j)
         basis = np.prod(gauss, axis=1)
         target = unknown_function(j, grid[:, -1])
         th, *_ = np.linalg.lstsq(basis, target, rcond=None)

@@ -17,6 +17,7 @@ import numpy as np
 import rerun as rr
 
 from arm_clac.errors import ConfigError
+from arm_clac.recorder.timelines import period_ns, time_indexes
 
 
 @dataclass(frozen=True)
@@ -115,8 +116,6 @@ def log_arm(
     offset: np.ndarray,
 ) -> None:
     """One run's arm: its offset and style (static), then its poses at ``pose_rate``."""
-    from arm_clac.recorder.writer import time_indexes
-
     points = np.asarray(arm.points[run], dtype=np.float64)
     steps = arm.steps.get(run) if arm.steps is not None else None
     step = np.asarray(trace_step if steps is None else steps, dtype=np.int64)
@@ -143,7 +142,7 @@ def log_arm(
     if np.any(keep):
         rec.send_columns(
             path,
-            indexes=time_indexes(step[keep], round(dt * 1e9)),
+            indexes=time_indexes(step[keep], period_ns(dt, run)),
             columns=rr.LineStrips3D.columns(strips=points[keep]),
             strict=True,
         )

@@ -19,7 +19,8 @@ import rerun as rr
 from arm_clac.colors import run_colors
 from arm_clac.errors import ConfigError
 from arm_clac.recorder.blueprint import entity_name
-from arm_clac.recorder.writer import _dt_ns, _log_series, time_indexes
+from arm_clac.recorder.timelines import period_ns, time_indexes
+from arm_clac.recorder.writer import _log_series
 from arm_clac.trace import TraceBuffer
 
 
@@ -60,7 +61,7 @@ class LiveStream:
         if stop <= self.sent:
             return
         step = buf.step[self.sent : stop]
-        dt_ns = _dt_ns(buf.dt, self.run)
+        dt_ns = period_ns(buf.dt, self.run)
         for name, spec in buf.specs.items():
             path = f"/{self.entity}/{name}"
             values = buf.arrays[name][self.sent : stop]

@@ -16,12 +16,10 @@ Layout of a recording written by :func:`write_recording`::
 ``{run}`` is :func:`~arm_clac.recorder.blueprint.entity_name` of the run name (``"B.I"`` →
 ``"B_I"``); ``run_info`` keeps the original name, which :func:`read_recording` returns.
 
-Two timelines index every sample: ``step`` (sequence, the integer control step, exact)
-and ``time`` (duration, ``step · round(dt·1e9)`` nanoseconds computed in integers, so
-exact whenever ``dt`` is a whole number of nanoseconds; a float ``duration=`` column
-would truncate and put some stamps 1 ns early). All data are sent with
-``send_columns``, one call per entity over the whole array: logging costs ≈ 1.5 µs per
-sample instead of ≈ 40 µs per entity and step for ``rr.log``.
+Two timelines index every sample (:mod:`~arm_clac.recorder.timelines`): ``step``
+(sequence, the integer control step, exact) and ``time`` (duration, exact nanoseconds).
+All data are sent with ``send_columns``, one call per entity over the whole array:
+logging costs ≈ 1.5 µs per sample instead of ≈ 40 µs per entity and step for ``rr.log``.
 
 The default blueprint (:func:`~arm_clac.recorder.blueprint.build_blueprint`) is stored
 in the file. Colours are fixed per variant (:mod:`arm_clac.colors`).
@@ -50,6 +48,7 @@ from arm_clac.recorder.overview import (
     robust_range,
     shared_events,
 )
+from arm_clac.recorder.timelines import period_ns, time_indexes
 from arm_clac.trace import SignalSpec, Trace
 
 __all__ = ["RUN_COLORS", "ArmGeometry", "write_recording"]
@@ -93,20 +92,6 @@ def _shade(color: tuple[int, int, int], k: int, n: int) -> tuple[int, int, int]:
     c = np.asarray(color, dtype=float)
     c = c + f * (255.0 - c) if f > 0 else c * (1.0 + f)
     return (round(c[0]), round(c[1]), round(c[2]))
-
-
-def time_indexes(step: np.ndarray, dt_ns: int) -> list[rr.TimeColumn]:
-    step = np.asarray(step, dtype=np.int64)
-    return [
-        rr.TimeColumn("step", sequence=step),
-        rr.TimeColumn("time", duration=(step * np.int64(dt_ns)).astype("timedelta64[ns]")),
-    ]
-
-
-def _dt_ns(dt: float, run: str) -> int:
-    if not (np.isfinite(dt) and dt > 0):
-        raise ConfigError(f"run {run!r}: dt must be a finite number > 0, got {dt!r}")
-    return round(dt * 1e9)
 
 
 def _log_series(
@@ -272,7 +257,7 @@ def write_recording(
                 log_marks(rec, plot.name, marks, layout.ranges[plot.name])
         for i, (run, trace) in enumerate(runs.items()):
             ent, color = ents[run], colors[run]
-            dt_ns = _dt_ns(trace.dt, run)
+            dt_ns = period_ns(trace.dt, run)
             rec.log(
                 f"/{ent}/run_info",
                 rr.AnyValues(run_name=run, index=i, dt=trace.dt),

@@ -19,17 +19,15 @@ that differs most). The dry friction is compared on its own
 
 from __future__ import annotations
 
+import copy
 import math
-from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 import pinocchio as pin
 
 from arm_clac.errors import ModelError
-
-if TYPE_CHECKING:
-    from arm_clac.robot.model import RobotModel
+from arm_clac.robot.pair import EnginePair
 
 DEFAULT_TOLERANCE = 1e-9
 """Relative agreement required at load: ``max|Δτ| ≤ tolerance · torque_scale``."""
@@ -238,14 +236,43 @@ def _check_mass_matrix(pin_model: pin.Model, names: tuple[str, ...], where: str)
         )
 
 
-def _measure_agreement(robot: RobotModel, n: int) -> tuple[float, float, np.ndarray]:
+def constraint_free(mj_model: mujoco.MjModel) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """A shallow copy of ``mj_model`` with every constraint disabled, and data for it."""
+    model = copy.copy(mj_model)
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    return model, mujoco.MjData(model)
+
+
+def mj_inverse(
+    robot: EnginePair,
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+) -> np.ndarray:
+    """τ (nv,) [N·m or N] from ``mj_inverse`` of ``(model, data)`` (:func:`constraint_free`).
+
+    Every other degree of freedom of the file at ``qpos0``, at rest.
+    """
+    data.qpos[:] = model.qpos0
+    data.qvel[:] = 0.0
+    data.qacc[:] = 0.0
+    data.qpos[robot.mj_qpos_index] = q
+    data.qvel[robot.mj_dof_index] = qd
+    data.qacc[robot.mj_dof_index] = qdd
+    mujoco.mj_inverse(model, data)
+    return data.qfrc_inverse[robot.mj_dof_index].copy()
+
+
+def _measure_agreement(robot: EnginePair, n: int) -> tuple[float, float, np.ndarray]:
     """Max |Δτ| [N·m], max |τ| [N·m] and the per-joint max |Δτ| over ``n`` states of ``robot``."""
-    model, data = robot._inverse_pair()
+    model, data = constraint_free(robot.mj_model)
     pdata = robot.pin_model.createData()
     worst = np.zeros(robot.nv)
     scale = 0.0
     for q, qd, qdd in zip(*robot.sample_states(n), strict=True):
-        tau_mj = robot._mj_inverse(model, data, q, qd, qdd)
+        tau_mj = mj_inverse(robot, model, data, q, qd, qdd)
         tau_pin = pin.rnea(robot.pin_model, pdata, robot.pin_configuration(q), qd, qdd)
         tau_pin = tau_pin + robot.damping * qd
         worst = np.maximum(worst, np.abs(tau_pin - tau_mj))
@@ -255,7 +282,7 @@ def _measure_agreement(robot: RobotModel, n: int) -> tuple[float, float, np.ndar
 
 
 def _explain_mismatch(
-    robot: RobotModel, where: str, mismatch: float, scale: float, worst: np.ndarray
+    robot: EnginePair, where: str, mismatch: float, scale: float, worst: np.ndarray
 ) -> str:
     j = int(np.argmax(worst))
     head = (

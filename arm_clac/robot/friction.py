@@ -27,16 +27,13 @@ import copy
 import dataclasses
 import itertools
 import math
-from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from arm_clac.errors import ModelError
 from arm_clac.jit import kernel
-
-if TYPE_CHECKING:
-    from arm_clac.robot.model import RobotModel
+from arm_clac.robot.pair import EnginePair
 
 DEFAULT_COULOMB_VELOCITY = 0.01
 """Smoothing speed ``v_s`` [rad/s or m/s] of the Coulomb column ``tanh(q̇ / v_s)``."""
@@ -103,7 +100,7 @@ class FrictionMismatch:
 
 
 def measure_friction(
-    robot: RobotModel, velocity: float, n: int = FRICTION_STATES
+    robot: EnginePair, velocity: float, n: int = FRICTION_STATES
 ) -> FrictionMismatch:
     """Measure MuJoCo's ``frictionloss`` torque against ``f_c tanh(q̇/v_s)`` on ``n`` states.
 

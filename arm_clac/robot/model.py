@@ -10,7 +10,6 @@ displacements [m] (see :meth:`RobotModel.pin_configuration` for continuous joint
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 from pathlib import Path
@@ -32,6 +31,8 @@ from arm_clac.robot.crosscheck import (
     _match_joints,
     _measure_agreement,
     _refuse_unsupported,
+    constraint_free,
+    mj_inverse,
 )
 from arm_clac.robot.friction import (
     DEFAULT_COULOMB_VELOCITY,
@@ -280,8 +281,8 @@ class RobotModel:
         ``τ = M(q) q̈ + C(q, q̇) q̇ + g(q) + D q̇`` as MuJoCo computes it; a reference for
         tests and the load-time check, not for the control loop (it allocates).
         """
-        model, data = self._inverse_pair()
-        return self._mj_inverse(model, data, q, qd, qdd)
+        model, data = constraint_free(self.mj_model)
+        return mj_inverse(self, model, data, q, qd, qdd)
 
     def inverse_dynamics_pinocchio(
         self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
@@ -290,30 +291,6 @@ class RobotModel:
         data = self.pin_model.createData()
         tau = pin.rnea(self.pin_model, data, self.pin_configuration(q), qd, qdd)
         return tau + self.damping * qd
-
-    # -- constraint-free mj_inverse (also used by the load-time check) ---------------
-
-    def _inverse_pair(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
-        model = copy.copy(self.mj_model)
-        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-        return model, mujoco.MjData(model)
-
-    def _mj_inverse(
-        self,
-        model: mujoco.MjModel,
-        data: mujoco.MjData,
-        q: np.ndarray,
-        qd: np.ndarray,
-        qdd: np.ndarray,
-    ) -> np.ndarray:
-        data.qpos[:] = model.qpos0
-        data.qvel[:] = 0.0
-        data.qacc[:] = 0.0
-        data.qpos[self.mj_qpos_index] = q
-        data.qvel[self.mj_dof_index] = qd
-        data.qacc[self.mj_dof_index] = qdd
-        mujoco.mj_inverse(model, data)
-        return data.qfrc_inverse[self.mj_dof_index].copy()
 
 
 def _velocity_limits(pin_model: pin.Model, nv: int) -> np.ndarray:

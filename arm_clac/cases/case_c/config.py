@@ -12,7 +12,7 @@ from typing import Any, Literal
 
 from arm_clac.cases import check_ode_settings, check_vector
 from arm_clac.cases.dsc import COUPLINGS, DscCoupling
-from arm_clac.cases.rbf import N_STATES, RbfInput
+from arm_clac.cases.rbf import N_STATES, IdealWeights, RbfInput, ideal_weights
 from arm_clac.config import (
     check_finite,
     check_int_range,
@@ -129,6 +129,16 @@ class CaseCConfig:
     def n_steps(self) -> int:
         """Number of control periods per run: ``round(duration / dt)``."""
         return max(1, round(self.duration / self.dt))
+
+    def ideal_weights(self) -> IdealWeights:
+        """θ* of this network on Ω (:func:`arm_clac.cases.rbf.ideal_weights`)."""
+        return ideal_weights(
+            self.rbf_centres,
+            self.rbf_width,
+            self.rbf_input,
+            self.ideal_weight_interval,
+            self.ideal_weight_grid,
+        )
 
 
 def config_from_mapping(data: Mapping[str, Any], where: str = "") -> CaseCConfig:

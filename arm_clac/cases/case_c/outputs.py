@@ -8,7 +8,7 @@ from typing import Any
 from arm_clac import cases
 from arm_clac.cases.case_c.config import CaseCConfig
 from arm_clac.cases.case_c.simulation import RUNS, simulate_run
-from arm_clac.cases.rbf import N_STATES, THETA_TRUE_DEFINITION, ideal_weights
+from arm_clac.cases.rbf import N_STATES, THETA_TRUE_DEFINITION
 
 
 def _panels(n_params: int) -> list[Any]:
@@ -48,7 +48,7 @@ def run_case_c(config: CaseCConfig, out_dir: Path) -> dict[str, Any]:
     from arm_clac.figures import plot_comparison
 
     out_dir = Path(out_dir)
-    ideal = ideal_weights(config)
+    ideal = config.ideal_weights()
     runs = {name: simulate_run(config, name, ideal) for name in RUNS}
     metrics = cases.write_ode_outputs(
         out_dir,

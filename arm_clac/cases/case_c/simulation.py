@@ -44,7 +44,6 @@ from arm_clac.cases.rbf import (
     N_STATES,
     IdealWeights,
     block_regressor,
-    ideal_weights,
     rbf_features,
 )
 from arm_clac.errors import ConfigError
@@ -148,7 +147,7 @@ def simulate_run(config: CaseCConfig, name: str, ideal: IdealWeights | None = No
     Args:
         config: The validated settings.
         name: ``"C.I"`` (σ-modification) or ``"C.II"`` (composite law with the LRE).
-        ideal: θ* for the metrics (default: :func:`ideal_weights` of ``config``).
+        ideal: θ* for the metrics (default: ``config.ideal_weights()``).
 
     Returns:
         The run's trace, final LRE state and metrics. A divergence stops the run and is
@@ -161,7 +160,7 @@ def simulate_run(config: CaseCConfig, name: str, ideal: IdealWeights | None = No
         raise ConfigError(f"unknown run {name!r}; choose one of: {', '.join(RUNS)}")
     law_name = RUNS[name]
     composite = law_name == "composite"
-    ideal = ideal if ideal is not None else ideal_weights(config)
+    ideal = ideal if ideal is not None else config.ideal_weights()
     dt, n_steps, n, pj, p = (
         config.dt,
         config.n_steps,
@@ -330,5 +329,5 @@ def _metrics(
 
 def simulate_case_c(config: CaseCConfig) -> dict[str, CaseCRun]:
     """Simulate C.I and C.II, in that order (one θ* for both). No I/O."""
-    ideal = ideal_weights(config)
+    ideal = config.ideal_weights()
     return {name: simulate_run(config, name, ideal) for name in RUNS}
