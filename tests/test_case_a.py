@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import rerun as rr
 
 from arm_clac.cli import main
 from arm_clac.metrics import WALL_CLOCK_FIELDS
@@ -193,6 +194,31 @@ def test_recording_matches_metrics(paper_run: tuple[Path, dict]) -> None:
         assert int(run["rank"].values[-1, 0]) == m["rank_final"]
         assert run.arm is not None
     assert metrics["runs"]["spectral"]["steps"] == 20000
+
+
+def _document(rrd: Path, name: str) -> str:
+    """The text of the recording's static TextDocument ``/{name}``."""
+    reader = rr.chunk.RrdReader(rrd)
+    (store,) = reader.recordings()
+    for chunk in reader.stream(store=store):
+        if chunk.entity_path == f"/{name}":
+            return str(chunk.to_record_batch().column("TextDocument:text")[0][0].as_py())
+    raise AssertionError(f"{rrd} has no document /{name}")
+
+
+def test_parameters_panel_shows_what_each_parameter_is(
+    paper_run: tuple[Path, dict], base_run: tuple[Path, dict]
+) -> None:
+    text = _document(paper_run[0] / "case_a.rrd", "parameters")
+    assert "- θ1 = I1 + m1 l_c1² + m2 l1² + I2 + m2 l_c2² [kg·m²] (`theta1`)" in text
+    assert "- θ3 = m2 l1 l_c2 [kg·m²] (`theta3`)" in text
+    assert "- θ7 = k_v2 [N·m·s/rad] (`kv2`)" in text
+    assert "θ1 = `theta1`" not in text
+    assert "viscous friction" in text
+    # A base combination is its own description, shown once.
+    base = _document(base_run[0] / "case_a.rrd", "parameters")
+    first = base_run[1]["param_names"][0]
+    assert f"- θ1 = `{first}`\n" in base and " (`" not in base
 
 
 def test_same_command_twice_gives_identical_metrics(tmp_path: Path) -> None:

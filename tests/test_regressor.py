@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
 from paper_arm import THETA, auxiliary_torque, phi_transpose
-from tolerances import N_STATES, PARAM_ATOL, REGRESSOR_ATOL, SEED, TORQUE_ATOL
+from tolerances import N_STATES, PARAM_ATOL, REGRESSOR_ATOL, ROUNDOFF_RTOL, SEED, TORQUE_ATOL
 
 from arm_clac.errors import ConfigError
 from arm_clac.paths import asset
@@ -21,6 +22,7 @@ from arm_clac.regressor import (
     StandardRegressor,
     make_regressor,
 )
+from arm_clac.regressor.paper import PAPER_PARAMETERS
 from arm_clac.robot import RobotModel, load_robot
 
 ASSETS = ("two_link_arm.xml", "two_link_arm.urdf")
@@ -303,3 +305,49 @@ def test_single_joint_regressor() -> None:
             assert y.shape == (1, reg.n_params)
             np.testing.assert_allclose(y @ reg.theta_true, tau, rtol=0, atol=TORQUE_ATOL)
             np.testing.assert_allclose(reg.full(q[k], qd[k], qdd[k]), y, atol=REGRESSOR_ATOL)
+
+
+def _link_quantities(robot: RobotModel) -> dict[str, float]:
+    """The paper's m_j, l_j, l_cj, I_j, k_vj of a planar two-link arm, read from MuJoCo.
+
+    An oracle independent of the regressor (which reads Pinocchio's inertias about each
+    joint): MuJoCo's compiled bodies at q = 0, each link's centre of mass and its inertia
+    about that centre rotated onto the joint axis.
+    """
+    model = robot.mj_model
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    values: dict[str, float] = {}
+    anchors = []
+    for j, name in enumerate(robot.joint_names, start=1):
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        body = model.jnt_bodyid[jid]
+        axis, anchor = data.xaxis[jid], data.xanchor[jid]
+        r = data.xipos[body] - anchor
+        rotation = data.ximat[body].reshape(3, 3)
+        inertia = rotation @ np.diag(model.body_inertia[body]) @ rotation.T
+        values[f"m{j}"] = float(model.body_mass[body])
+        values[f"lc{j}"] = float(np.linalg.norm(r - (r @ axis) * axis))
+        values[f"I{j}"] = float(axis @ inertia @ axis)
+        values[f"kv{j}"] = float(model.dof_damping[model.jnt_dofadr[jid]])
+        anchors.append(anchor.copy())
+    values["l1"] = float(np.linalg.norm(anchors[1] - anchors[0]))
+    return values
+
+
+def test_paper_descriptions_are_the_parameters_theta_true_holds(
+    regressors: dict[str, Regressor],
+) -> None:
+    # The expressions the viewer shows, evaluated at the file's own inertials, are the θ the
+    # regressor computes (from Pinocchio's inertias about the joints, another route):
+    # ROUNDOFF_RTOL, a handful of products and sums each way.
+    reg = regressors["paper"]
+    symbols = _link_quantities(reg.robot)
+    expected = [p.value(symbols) for p in PAPER_PARAMETERS]
+    np.testing.assert_allclose(reg.theta_true, expected, rtol=ROUNDOFF_RTOL, atol=0.0)
+    assert reg.param_names == tuple(p.name for p in PAPER_PARAMETERS)
+    assert reg.param_descriptions[0] == "I1 + m1 l_c1² + m2 l1² + I2 + m2 l_c2² [kg·m²]"
+    assert reg.param_descriptions[5] == "k_v1 [N·m·s/rad]"
+    assert "viscous friction" in reg.symbols
+    # The base regressor's names are their own descriptions.
+    assert regressors["base"].param_descriptions == regressors["base"].param_names

@@ -202,10 +202,23 @@ def summary_markdown(title: str, metrics: Mapping[str, RunMetrics]) -> str:
     return "\n".join(lines)
 
 
-def parameters_markdown(param_names: Sequence[str]) -> str:
-    """The text panel naming θ1…θp: each label's full (base-)parameter expression."""
-    rows = [f"- θ{i + 1} = `{name}`" for i, name in enumerate(param_names)]
-    return "\n".join(["### Parameters θ (θ̂ estimates them)", "", *rows])
+def parameters_markdown(
+    param_names: Sequence[str], descriptions: Sequence[str] = (), symbols: str = ""
+) -> str:
+    """The text panel naming θ1…θp: each label's full parameter expression.
+
+    Args:
+        param_names: Each parameter's name (``metrics.json``'s ``param_names``).
+        descriptions: What each parameter is, when it says more than its name (a base
+            combination is its own description); shown with the name after it.
+        symbols: A line saying what the descriptions' symbols are.
+    """
+    rows = []
+    for i, name in enumerate(param_names):
+        said = descriptions[i] if i < len(descriptions) else name
+        rows.append(f"- θ{i + 1} = `{name}`" if said == name else f"- θ{i + 1} = {said} (`{name}`)")
+    notes = ["", symbols] if symbols else []
+    return "\n".join(["### Parameters θ (θ̂ estimates them)", "", *rows, *notes])
 
 
 def parameter_labels(p: int, hat: bool) -> tuple[str, ...]:

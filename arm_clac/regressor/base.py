@@ -132,6 +132,8 @@ class Regressor:
     """
 
     name: ClassVar[str]
+    symbols: ClassVar[str] = ""
+    """What the symbols of :attr:`param_descriptions` are (empty: they say it themselves)."""
     assemble: ClassVar[Callable[..., None]]
     assemble_full: ClassVar[Callable[..., None]]
     assemble_momentum: ClassVar[Callable[..., None]]
@@ -175,6 +177,15 @@ class Regressor:
         theta.flags.writeable = False
         self.theta_true: np.ndarray = theta
         self.validate()
+
+    @property
+    def param_descriptions(self) -> tuple[str, ...]:
+        """What each parameter is (p,), for the viewer.
+
+        Its name (a base combination names its standard parameters already), unless the
+        parameterisation says more.
+        """
+        return self.param_names
 
     @property
     def kind(self) -> str:

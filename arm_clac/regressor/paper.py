@@ -20,6 +20,8 @@ call more (``R_0(q, 0, q̇)``)::
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import pinocchio as pin
 
@@ -33,8 +35,75 @@ from arm_clac.regressor.base import (
 )
 from arm_clac.regressor.momentum import coriolis_transpose_into
 
-PAPER_NAMES = ("theta1", "theta2", "theta3", "theta4", "theta5", "kv1", "kv2")
-"""The paper's Table IV parameters."""
+
+class PaperParameter(NamedTuple):
+    """One of the paper's parameters: a sum of products of the arm's link quantities.
+
+    The symbols are the paper's, for link j: ``mj`` mass [kg], ``lj`` length [m], ``lcj``
+    distance from joint j to the link's centre of mass [m], ``Ij`` moment of inertia about
+    that centre, normal to the plane of motion [kg·m²], ``kvj`` viscous friction of joint j
+    (``τ = k_vj q̇_j``) [N·m·s/rad].
+
+    Attributes:
+        name: Its name in ``metrics.json`` (:data:`PAPER_NAMES`).
+        terms: The products summed, each a tuple of symbols (a repeated symbol is a power):
+            ``(("m2", "l1", "lc2"),)`` is ``m2 l1 l_c2``.
+        unit: Its unit.
+    """
+
+    name: str
+    terms: tuple[tuple[str, ...], ...]
+    unit: str
+
+    def expression(self) -> str:
+        """The sum as the viewer shows it: ``"I1 + m1 l_c1² + m2 l1² + I2 + m2 l_c2²"``."""
+        return " + ".join(
+            " ".join(_symbol(sym) + _POWERS[term.count(sym)] for sym in dict.fromkeys(term))
+            for term in self.terms
+        )
+
+    def value(self, symbols: dict[str, float]) -> float:
+        """The sum evaluated at the link quantities ``symbols`` (symbol → value, SI)."""
+        return sum(float(np.prod([symbols[sym] for sym in term])) for term in self.terms)
+
+
+_POWERS = {1: "", 2: "²", 3: "³"}
+
+
+def _symbol(sym: str) -> str:
+    """``lc1`` → ``l_c1``, ``kv1`` → ``k_v1``; other symbols as they are."""
+    return f"{sym[0]}_{sym[1:]}" if sym[:2] in ("lc", "kv") else sym
+
+
+PAPER_PARAMETERS = (
+    PaperParameter(
+        "theta1",
+        (("I1",), ("m1", "lc1", "lc1"), ("m2", "l1", "l1"), ("I2",), ("m2", "lc2", "lc2")),
+        "kg·m²",
+    ),
+    PaperParameter("theta2", (("m2", "lc2", "lc2"), ("I2",)), "kg·m²"),
+    PaperParameter("theta3", (("m2", "l1", "lc2"),), "kg·m²"),
+    PaperParameter("theta4", (("m1", "lc1"), ("m2", "l1")), "kg·m"),
+    PaperParameter("theta5", (("m2", "lc2"),), "kg·m"),
+    PaperParameter("kv1", (("kv1",),), "N·m·s/rad"),
+    PaperParameter("kv2", (("kv2",),), "N·m·s/rad"),
+)
+"""The paper's Table IV parameters θ = [θ1 … θ5, k_v1, k_v2] in the link quantities.
+
+:meth:`PaperRegressor._paper_maps` computes the same sums from Pinocchio's inertias (about
+the joint: ``a_jᵀ I_j a_j = I_j + m_j l_cj²`` by the parallel-axis theorem);
+``tests/test_regressor.py`` evaluates these at the shipped arm's inertials and compares.
+"""
+
+PAPER_NAMES = tuple(p.name for p in PAPER_PARAMETERS)
+"""The paper's Table IV parameters' names."""
+
+PAPER_SYMBOLS = (
+    "m_j mass, l_j length, l_cj distance from joint j to the centre of mass of link j, "
+    "I_j moment of inertia about that centre (normal to the plane of motion), "
+    "k_vj viscous friction of joint j (τ_j = k_vj q̇_j)"
+)
+"""What the symbols of :data:`PAPER_PARAMETERS` are, for the viewer."""
 
 GEOMETRY_TOLERANCE = 1e-9
 """Tolerance on unit vectors when checking the paper's planar two-link geometry."""
@@ -105,6 +174,7 @@ class PaperRegressor(Regressor):
     """The paper's 7-parameter regressor of the planar two-link arm (Table IV)."""
 
     name = "paper"
+    symbols = PAPER_SYMBOLS
     assemble = assemble
     assemble_full = assemble_full
     assemble_momentum = assemble_momentum
@@ -120,6 +190,11 @@ class PaperRegressor(Regressor):
         stack_call = np.vstack([inertial, gravity, -inertial, friction])
         stack_full = np.vstack([inertial, gravity, friction])
         return PAPER_NAMES, smap, (stack_call, stack_full)
+
+    @property
+    def param_descriptions(self) -> tuple[str, ...]:
+        """Each parameter's expression in the link quantities, with its unit."""
+        return tuple(f"{p.expression()} [{p.unit}]" for p in PAPER_PARAMETERS)
 
     def command_terms(
         self, q: np.ndarray, vd: np.ndarray, w1: np.ndarray, w2: np.ndarray

@@ -190,7 +190,9 @@ def _write_recording(
         diverged=diverged_runs(metrics),
         documents={
             "summary": summary_markdown(f"{name}: {len(metrics)} variants", metrics),
-            "parameters": parameters_markdown(setup.param_names),
+            "parameters": parameters_markdown(
+                setup.param_names, setup.regressor.param_descriptions, setup.regressor.symbols
+            ),
         },
         labels={
             "theta_hat": parameter_labels(p, True),
