@@ -26,7 +26,9 @@ deterministic (no randomness, no wall clock):
    [units of W], so the spectral variant caps it after about that time (with the
    paper's arm, regressor and reference this gives σ_max of the paper's order).
    ``σ_min = sigma_ratio · σ_max`` (paper: 5/10). The explicit θ̂ update is stable only
-   while ``dt γ k_θ λ_max(W) < 2`` (DESIGN §2); the spectral variant keeps
+   while ``dt γ k_θ λ_max(W) < 2``: one explicit Euler step of its term ``γ k_θ (Z − W θ̂)``
+   multiplies θ̃ along an eigenvector of W (eigenvalue λ) by ``1 − dt γ k_θ λ``, which
+   leaves (−1, 1) once ``dt γ k_θ λ`` passes 2; the spectral variant keeps
    ``λ_max(W) ≤ σ_max``, so ``k_θ = composite_margin / (dt γ σ_max)`` puts it at
    ``dt γ k_θ σ_max = composite_margin`` (default 0.5, the paper's own value:
    0.001 · 5 · 10 · 10). γ is kept from the config. The rank threshold is

@@ -35,7 +35,12 @@ def _compare(out: Path, *flags: str) -> dict:
 
 
 def _bounded(run: dict, sigma_max: float) -> bool:
-    """Spectral eigenvalues ≤ σ_max plus one step's growth (DESIGN §4)."""
+    """Spectral eigenvalues ≤ σ_max plus one step's growth.
+
+    Theorem 1 (ii) bounds λ_max(W) by σ_max in continuous time; sampled, the forgetting uses
+    the eigenvalues before the step's information ``dt Φ Φᵀ`` is added, so W may exceed
+    σ_max by at most one step's ``dt λ_max(Φ Φᵀ)`` (Weyl's inequality), ``max_step_growth``.
+    """
     return run["eigenvalue_max"] <= sigma_max + run["max_step_growth"]
 
 
