@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import ast
 import itertools
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping, Set
 from pathlib import Path
 
 import arm_clac
@@ -53,9 +53,8 @@ def module_names(root: Path, package: str) -> dict[str, Path]:
     return names
 
 
-def _imported(node: ast.AST, here: str, is_package: bool, modules: Iterable[str]) -> list[str]:
-    """The modules of ``modules`` that the import statement ``node`` in ``here`` imports."""
-    known = set(modules)
+def _imported(node: ast.AST, here: str, is_package: bool, known: Set[str]) -> list[str]:
+    """The modules of ``known`` that the import statement ``node`` in ``here`` imports."""
     if isinstance(node, ast.Import):
         return [alias.name for alias in node.names if alias.name in known]
     if not isinstance(node, ast.ImportFrom):
@@ -82,12 +81,13 @@ def _imported(node: ast.AST, here: str, is_package: bool, modules: Iterable[str]
 def import_graph(modules: Mapping[str, Path]) -> Graph:
     """The import graph of ``modules`` (dotted name → file), by the rules of the docstring."""
     graph: Graph = {}
+    known = set(modules)
     for name, path in modules.items():
         edges: dict[str, int] = {}
         tree = ast.parse(path.read_text(), filename=str(path))
         is_package = path.name == "__init__.py"
         for node in ast.walk(tree):
-            for target in _imported(node, name, is_package, modules):
+            for target in _imported(node, name, is_package, known):
                 if target != name:
                     line = getattr(node, "lineno", 0)
                     edges[target] = min(edges.get(target, line), line)
