@@ -4,7 +4,12 @@ Every subcommand module defines ``add_parser(subparsers)`` and ``run(args) -> in
 User mistakes (:class:`~arm_clac.errors.ArmClacError`, bad flags) become one line on
 stderr and exit status 2, never a traceback. SIGINT (Ctrl-C) and SIGTERM stop every
 command within about a second, with one line, exit status 130 or 143, and no output
-written (a run's outputs are staged and only moved into place when complete).
+written (a run's outputs are staged and only moved into place when complete), from the
+first statement of :func:`main` on: this module and the package's ``__init__`` import
+nothing heavy, so the subcommands' imports (NumPy, Numba, MuJoCo, Pinocchio, Rerun) run
+under the same handling. A worker process ended by SIGINT or SIGTERM interrupts the
+command the same way. A command started with SIGINT ignored (a background job of a shell
+script) keeps ignoring it, as do its workers (:mod:`arm_clac.workers`); SIGTERM stops it.
 """
 
 from __future__ import annotations
@@ -14,11 +19,12 @@ import importlib
 import os
 import sys
 from collections.abc import Sequence
+from signal import Signals
 from typing import NoReturn
 
 from arm_clac import __version__
 from arm_clac.errors import ArmClacError
-from arm_clac.workers import Interrupted, stop_on_signals
+from arm_clac.interrupts import Interrupted, signal_number, stop_on_signals
 
 COMMANDS: tuple[str, ...] = (
     "bench",
@@ -58,15 +64,29 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``arm-clac`` console script."""
-    # Rerun's own log lines (e.g. a file sink's I/O error) would add to our one-line errors;
-    # its failures surface as exceptions, reported once. RUST_LOG=warn shows them again.
-    os.environ.setdefault("RUST_LOG", "off")
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Entry point of the ``arm-clac`` console script (and ``python -m arm_clac``)."""
+    command: str | None = None  # known once the arguments are parsed
+    with stop_on_signals() as signals:
+        try:
+            # Rerun's own log lines (e.g. a file sink's I/O error) would add to our one-line
+            # errors; its failures surface as exceptions, reported once. RUST_LOG=warn shows
+            # them again.
+            os.environ.setdefault("RUST_LOG", "off")
+            args = build_parser().parse_args(argv)
+            command = args.command
+            return _run(args)
+        except (KeyboardInterrupt, Interrupted) as exc:
+            return _stopped(command, signal_number(exc))
+        except Exception:
+            if signals.received is None:
+                raise
+            return _stopped(command, signals.received)  # e.g. an ImportError from Ctrl-C
+
+
+def _run(args: argparse.Namespace) -> int:
+    """Run the parsed subcommand; user mistakes become one line and exit status 2."""
     try:
-        with stop_on_signals():
-            return int(args.func(args))
+        return int(args.func(args))
     except ArmClacError as exc:
         print(f"arm-clac {args.command}: error: {exc}", file=sys.stderr)
         return 2
@@ -77,10 +97,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    except (KeyboardInterrupt, Interrupted) as exc:
-        name = "SIGINT" if isinstance(exc, KeyboardInterrupt) else str(exc)
-        print(f"arm-clac {args.command}: stopped by {name}; nothing was written", file=sys.stderr)
-        return 130 if isinstance(exc, KeyboardInterrupt) else 128 + exc.signum
+
+
+def _stopped(command: str | None, signum: int) -> int:
+    """Report an interrupt in one line; its exit status 128 + signal number."""
+    name = f"arm-clac {command}" if command else "arm-clac"
+    print(f"{name}: stopped by {Signals(signum).name}; nothing was written", file=sys.stderr)
+    return 128 + signum
 
 
 if __name__ == "__main__":

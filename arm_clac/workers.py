@@ -5,12 +5,17 @@ own forked process (one process per task: a child that is killed, runs out of me
 crashes in a native library takes only its own task with it). Its result comes back through
 a pipe; an exception raised by ``fn`` is re-raised here, as if ``fn`` had run in this
 process. A child that ends without a result is a :class:`Failure` naming the signal or exit
-status. When this process is interrupted (Ctrl-C, :class:`Interrupted`) or anything else
-goes wrong while waiting, every running child is killed before the exception propagates,
-so a command stops within a fraction of a second.
+status, except one ended by SIGINT or SIGTERM (killed by it, or exit status 130 or 143):
+that is an interrupt, raised here as :class:`KeyboardInterrupt` or :class:`Interrupted`,
+never a failed task. When this process is interrupted (Ctrl-C, :class:`Interrupted`) or
+anything else goes wrong while waiting, every running child is killed before the exception
+propagates, so a command stops within a fraction of a second.
 
-:func:`stop_on_signals` turns SIGTERM into :class:`Interrupted`, as Python turns SIGINT into
-:class:`KeyboardInterrupt`: both unwind the stack, so staged outputs are removed.
+A child takes the parent's SIGINT disposition (ignored if the parent ignores it, see
+:mod:`arm_clac.interrupts`; otherwise it raises :class:`KeyboardInterrupt` and the child
+exits with status 130); SIGTERM kills it. The signals are blocked while a child is forked
+and until it has installed its handlers, so a signal in that window reaches the child's
+handler, not multiprocessing's start-up code (which would print a traceback).
 """
 
 from __future__ import annotations
@@ -18,36 +23,15 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import signal
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from typing import Any, TypeVar
 
+from arm_clac.interrupts import STOP_SIGNALS, raise_if_interrupted
+
 T = TypeVar("T")
 R = TypeVar("R")
-
-
-class Interrupted(BaseException):
-    """SIGTERM received (a ``BaseException``: ``except Exception`` does not swallow it)."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-@contextmanager
-def stop_on_signals() -> Iterator[None]:
-    """Within the block, SIGTERM raises :class:`Interrupted` (main thread only)."""
-
-    def handler(signum: int, frame: object) -> None:
-        raise Interrupted(signum)
-
-    previous = signal.signal(signal.SIGTERM, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 @dataclass(frozen=True)
@@ -85,7 +69,9 @@ def run_tasks(
         The results in the order of ``items``; a :class:`Failure` for a child that died.
 
     Raises:
-        The first exception a task raised (the other children are killed first).
+        The first exception a task raised (the other children are killed first);
+        :class:`KeyboardInterrupt` or :class:`~arm_clac.interrupts.Interrupted` when a
+        child ended by SIGINT or SIGTERM.
     """
     ctx = mp.get_context("fork")
     outcomes: dict[int, Any] = {}
@@ -97,9 +83,13 @@ def run_tasks(
                 index, item = queue.pop(0)
                 receive, send = ctx.Pipe(duplex=False)
                 process = ctx.Process(target=_child, args=(fn, item, send), daemon=True)
-                process.start()
+                mask = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+                try:
+                    process.start()
+                    running[index] = (process, receive)
+                finally:  # a signal that came meanwhile is handled here, the child registered
+                    signal.pthread_sigmask(signal.SIG_SETMASK, mask)
                 send.close()
-                running[index] = (process, receive)
             ready = set(wait([r for _, r in running.values()]))
             for index, (process, receive) in list(running.items()):
                 if receive not in ready:
@@ -108,6 +98,7 @@ def run_tasks(
                     kind, value = receive.recv()
                 except EOFError:  # the child died before sending its result
                     process.join()
+                    raise_if_interrupted(process.exitcode)
                     kind, value = "failed", Failure(_death(process.exitcode))
                 process.join()
                 receive.close()
@@ -126,17 +117,25 @@ def run_tasks(
 
 
 def _child(fn: Callable[[Any], Any], item: Any, send: Connection) -> None:
-    """Run one task in the child and send ``("ok", result)`` or ``("raised", exception)``."""
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # killed by its parent, never caught
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    """Run one task in the child and send ``("ok", result)`` or ``("raised", exception)``.
+
+    Forked with :data:`STOP_SIGNALS` blocked: SIGTERM kills it (never caught), SIGINT
+    raises :class:`KeyboardInterrupt` (exit status 130) unless the parent ignores it.
+    """
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        message: tuple[str, Any] = ("ok", fn(item))
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+        try:
+            message: tuple[str, Any] = ("ok", fn(item))
+        except Exception as exc:  # re-raised by the parent
+            message = ("raised", exc)
+        send.send(message)
+        send.close()
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # done: multiprocessing's exit is quiet
     except KeyboardInterrupt:
-        os._exit(130)  # Ctrl-C reached the whole process group: the parent handles it
-    except Exception as exc:  # re-raised by the parent
-        message = ("raised", exc)
-    send.send(message)
-    send.close()
+        os._exit(130)  # the parent treats it as its own Ctrl-C
 
 
 def _death(code: int | None) -> str:

@@ -1,9 +1,12 @@
 """Stopping and failing cleanly: Ctrl-C, SIGTERM, a worker that dies, a disk that fills.
 
-The signal tests run ``arm-clac case-a`` as a subprocess in its own session (so a signal to
-its process group reaches it and its workers, not pytest) on a long run, stop it once its
-worker processes are running, and check the exit status, that it stopped promptly, that no
-staging folder is left and that an earlier output at ``--out`` is untouched.
+The signal tests run ``arm-clac case-a`` (or ``sweep``) as a subprocess in its own session
+(so a signal to its process group reaches it and its workers, not pytest) on a long run,
+stop it while it imports or once its worker processes are running, and check the exit
+status, that it stopped promptly, that no staging folder is left and that an earlier output
+at ``--out`` is untouched. A worker ended by SIGINT or SIGTERM is an interrupt, not a failed
+run; a command started with SIGINT ignored (a background job of a script) keeps ignoring it,
+and so do its workers.
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ from pathlib import Path
 import pytest
 
 from arm_clac import cli
+from arm_clac.interrupts import Interrupted
+from arm_clac.workers import Failure, run_tasks
 
 pytestmark = pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs Linux /proc")
 
@@ -41,18 +46,53 @@ def _children(pid: int) -> list[int]:
     return found
 
 
-def _start(out: Path, duration: float, *extra: str) -> subprocess.Popen[str]:
-    command = [sys.executable, "-m", "arm_clac", "case-a", "--duration", str(duration)]
+def _ignore_sigint() -> None:
+    """In the child before exec: SIGINT ignored, as a shell does for a background job."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _popen(command: list[str], sigint_ignored: bool = False) -> subprocess.Popen[str]:
+    """Start ``command`` in its own session (its own process group)."""
     return subprocess.Popen(
-        [*command, "--out", str(out), "--quiet", *extra],
+        command,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        preexec_fn=_ignore_sigint if sigint_ignored else None,
     )
 
 
-def _wait_for_workers(proc: subprocess.Popen[str], count: int, limit: float = 90.0) -> list[int]:
+def _start(
+    out: Path,
+    duration: float,
+    *extra: str,
+    entry: tuple[str, ...] = (sys.executable, "-m", "arm_clac"),
+    sigint_ignored: bool = False,
+) -> subprocess.Popen[str]:
+    command = [*entry, "case-a", "--duration", str(duration), "--out", str(out), "--quiet"]
+    return _popen([*command, *extra], sigint_ignored)
+
+
+def _stopped(proc: subprocess.Popen[str], limit: float = PROMPT) -> str:
+    """``proc``'s stderr once it exited, at most ``limit`` s from now (else it is killed)."""
+    try:
+        _, stderr = proc.communicate(timeout=limit)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        raise AssertionError(f"still running {limit} s after the signal") from None
+    return stderr
+
+
+def _one_stop_line(stderr: str, signum: int) -> None:
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, stderr
+    assert "stopped by" in lines[0] and signal.Signals(signum).name in lines[0], stderr
+    assert "Traceback" not in stderr and "failed" not in stderr
+
+
+def _wait_for_workers(proc: subprocess.Popen[str], count: int, limit: float = 180.0) -> list[int]:
     """Wait until ``proc`` has ``count`` worker processes (compiling or running)."""
     deadline = time.monotonic() + limit
     while time.monotonic() < deadline:
@@ -94,21 +134,192 @@ def test_a_signal_stops_a_long_run_promptly_and_writes_nothing(
         os.killpg(proc.pid, signum)  # what Ctrl-C in a terminal does
     else:
         os.kill(proc.pid, signum)  # `kill PID`: the command must stop its workers itself
-    try:
-        _, stderr = proc.communicate(timeout=PROMPT)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.communicate()
-        raise AssertionError(f"still running {PROMPT} s after the signal") from None
+    stderr = _stopped(proc)
     elapsed = time.monotonic() - sent
     assert proc.returncode == status, stderr
     assert elapsed < PROMPT
-    lines = stderr.strip().splitlines()
-    assert len(lines) == 1 and "stopped by" in lines[0] and "nothing was written" in lines[0]
-    assert signal.Signals(signum).name in lines[0]
+    _one_stop_line(stderr, signum)
+    assert "nothing was written" in stderr
     _assert_untouched(out)
     time.sleep(0.2)
     assert [w for w in workers if Path(f"/proc/{w}").exists()] == []
+
+
+IMPORT_MARKERS = (
+    "numpy/_core/_multiarray_umath",
+    "numba/_helperlib",
+    "llvmlite",
+    "mujoco/libmujoco",
+    "pinocchio_pywrap",
+)
+"""Shared libraries the command maps in order while it imports its modules (numpy first):
+seeing one in ``/proc/PID/maps`` means the command is that far into its start-up."""
+
+
+def _signal_once_loaded(proc: subprocess.Popen[str], library: str, signum: int) -> None:
+    """Send ``signum`` to ``proc``'s group as soon as it has mapped ``library``."""
+    deadline = time.monotonic() + 120.0
+    maps = Path(f"/proc/{proc.pid}/maps")
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            loaded = library in maps.read_text()
+        except OSError:  # not yet exec'd, or gone
+            loaded = False
+        if loaded:
+            os.killpg(proc.pid, signum)
+            return
+        time.sleep(0.002)
+    os.killpg(proc.pid, signal.SIGKILL)
+    raise AssertionError(f"{library} never loaded: {proc.communicate()}")
+
+
+CONSOLE_SCRIPT = Path(sys.executable).with_name("arm-clac")
+
+
+@pytest.mark.parametrize(
+    ("library", "signum", "script"),
+    [(m, signal.SIGINT, False) for m in IMPORT_MARKERS]
+    + [("numba/_helperlib", signal.SIGINT, True), ("numba/_helperlib", signal.SIGTERM, False)],
+    ids=[*(f"ctrl-c-at-{m.split('/')[0]}" for m in IMPORT_MARKERS), "console-script", "sigterm"],
+)
+def test_a_signal_while_the_command_starts_is_one_line_and_writes_nothing(
+    tmp_path: Path, library: str, signum: int, script: bool
+) -> None:
+    if script and not CONSOLE_SCRIPT.exists():
+        pytest.skip("the arm-clac console script is not installed beside this Python")
+    out = tmp_path / "out"
+    entry = (str(CONSOLE_SCRIPT),) if script else (sys.executable, "-m", "arm_clac")
+    proc = _start(out, 1500.0, entry=entry)
+    _signal_once_loaded(proc, library, signum)
+    stderr = _stopped(proc)
+    assert proc.returncode == 128 + signum, stderr
+    _one_stop_line(stderr, signum)
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
+def test_a_worker_ended_by_a_signal_interrupts_the_command(tmp_path: Path, signum: int) -> None:
+    """One worker ends by SIGINT (exit 130) or SIGTERM: the command was interrupted, no run
+    is marked failed, nothing is written (before, it was a failed run and the rest ran on)."""
+    out = _earlier_output(tmp_path)
+    proc = _start(out, 1500.0, "--overwrite")
+    workers = _wait_for_workers(proc, 2)
+    time.sleep(1.0)
+    os.kill(workers[0], signum)
+    stderr = _stopped(proc)
+    assert proc.returncode == 128 + signum, stderr
+    _one_stop_line(stderr, signum)
+    _assert_untouched(out)
+
+
+def test_a_command_started_with_sigint_ignored_keeps_ignoring_it(tmp_path: Path) -> None:
+    """A background job of a script inherits SIGINT ignored: the command and its workers go
+    on through a SIGINT to the group (before, the workers died and were failed runs)."""
+    out = _earlier_output(tmp_path)
+    proc = _start(out, 1500.0, "--overwrite", sigint_ignored=True)
+    workers = _wait_for_workers(proc, 2)
+    time.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGINT)
+    with pytest.raises(subprocess.TimeoutExpired):
+        proc.wait(timeout=2.0)
+    assert [w for w in workers if w not in _children(proc.pid)] == []
+    os.killpg(proc.pid, signal.SIGTERM)
+    stderr = _stopped(proc)
+    assert proc.returncode == 143, stderr
+    _one_stop_line(stderr, signal.SIGTERM)
+    _assert_untouched(out)
+
+
+SWEEP = """
+base = "case_a.toml"
+variants = ["uniform", "spectral"]
+[set]
+"simulation.duration" = 1500.0
+[grid]
+"estimator.uniform.forgetting_rate" = [1.0]
+"""
+
+
+@pytest.mark.parametrize(
+    ("signum", "whole_group"),
+    [(signal.SIGINT, True), (signal.SIGTERM, False)],
+    ids=["ctrl-c-to-the-group", "sigterm-to-one-worker"],
+)
+def test_a_signal_stops_a_sweep_and_keeps_the_finished_runs(
+    tmp_path: Path, signum: int, whole_group: bool
+) -> None:
+    path = tmp_path / "long.toml"
+    path.write_text(SWEEP)
+    out = tmp_path / "sweep"
+    command = [sys.executable, "-m", "arm_clac", "sweep", str(path), "--out", str(out)]
+    proc = _popen([*command, "--jobs", "2", "--quiet"])
+    workers = _wait_for_workers(proc, 2)
+    time.sleep(1.0)
+    if whole_group:
+        os.killpg(proc.pid, signum)
+    else:
+        os.kill(workers[0], signum)
+    stderr = _stopped(proc)
+    assert proc.returncode == 128 + signum, stderr
+    _one_stop_line(stderr, signum)
+    assert "the 0 runs finished are kept" in stderr and "--resume" in stderr
+    assert not (out / "results.csv").exists()
+    assert list((out / "runs").iterdir()) == []
+
+
+def _end(how: str) -> str:
+    """A task that ends its worker process as ``how`` says (or returns "ok")."""
+    if how == "killed by SIGINT":
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        os.kill(os.getpid(), signal.SIGINT)
+    elif how.startswith("killed by "):
+        os.kill(os.getpid(), signal.Signals[how.removeprefix("killed by ")])
+    elif how.startswith("exit "):
+        os._exit(int(how.removeprefix("exit ")))
+    elif how == "Ctrl-C":
+        os.kill(os.getpid(), signal.SIGINT)  # the worker's KeyboardInterrupt: exit 130
+    time.sleep(0.5)  # a signal sent to oneself is delivered at once; never reached then
+    return "ok"
+
+
+@pytest.mark.parametrize(
+    ("how", "signum"),
+    [
+        ("Ctrl-C", signal.SIGINT),
+        ("killed by SIGINT", signal.SIGINT),
+        ("exit 130", signal.SIGINT),
+        ("killed by SIGTERM", signal.SIGTERM),
+        ("exit 143", signal.SIGTERM),
+    ],
+)
+def test_a_worker_ended_by_sigint_or_sigterm_raises_the_interrupt(how: str, signum: int) -> None:
+    expected = KeyboardInterrupt if signum == signal.SIGINT else Interrupted
+    with pytest.raises(expected) as raised:
+        run_tasks(_end, ["ok", how, "ok"], 1)
+    if isinstance(raised.value, Interrupted):
+        assert raised.value.signum == signum
+
+
+@pytest.mark.parametrize("how", ["killed by SIGKILL", "killed by SIGHUP", "exit 1"])
+def test_a_worker_ended_otherwise_is_a_failure(how: str) -> None:
+    assert run_tasks(_end, ["ok", how, "ok"], 2)[0::2] == ["ok", "ok"]
+    (failure,) = run_tasks(_end, [how], 1)
+    assert isinstance(failure, Failure) and how.split()[-1] in failure.reason
+
+
+def test_workers_ignore_sigint_when_their_parent_does() -> None:
+    def disposition(item: int) -> bool:
+        os.kill(os.getpid(), signal.SIGINT)
+        return signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        assert run_tasks(disposition, [0, 1], 2) == [True, True]
+    finally:
+        signal.signal(signal.SIGINT, before)
+    assert run_tasks(lambda i: signal.getsignal(signal.SIGINT), [0], 1) == [
+        signal.default_int_handler
+    ]
 
 
 def test_a_killed_worker_is_a_failed_run_and_the_others_are_written(tmp_path: Path) -> None:

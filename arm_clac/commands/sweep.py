@@ -14,9 +14,11 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from signal import Signals
 
 from arm_clac.commands._comparison import FAILED_RUNS
 from arm_clac.config import check_int_range
+from arm_clac.interrupts import Interrupted, signal_number
 from arm_clac.outputs import check_output_dir, default_run_dir
 from arm_clac.sweep.backends import BACKENDS, check_backend, start_backend
 from arm_clac.sweep.progress import SweepProgress
@@ -24,7 +26,6 @@ from arm_clac.sweep.runner import Executor, format_summary, prepare_sweep, run_s
 from arm_clac.sweep.spec import load_sweep
 from arm_clac.sweep.store import SweepStore
 from arm_clac.sweep.summary import group_keys
-from arm_clac.workers import Interrupted
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -73,13 +74,13 @@ def run(args: argparse.Namespace) -> int:
         try:
             rows = run_sweep(prepared, executor)
         except (KeyboardInterrupt, Interrupted) as exc:
-            name = "SIGINT" if isinstance(exc, KeyboardInterrupt) else str(exc)
+            signum = signal_number(exc)
             print(
-                f"arm-clac sweep: stopped by {name}; the {executor.ran} runs finished are kept "
-                f"in {out}: rerun with --resume to run the others",
+                f"arm-clac sweep: stopped by {Signals(signum).name}; the {executor.ran} runs "
+                f"finished are kept in {out}: rerun with --resume to run the others",
                 file=sys.stderr,
             )
-            return 130 if isinstance(exc, KeyboardInterrupt) else 128 + exc.signum
+            return 128 + signum
     finally:
         backend.close()
     summary = write_tables(prepared, store, rows)
