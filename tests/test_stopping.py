@@ -267,6 +267,28 @@ def test_a_signal_stops_a_sweep_and_keeps_the_finished_runs(
     assert list((out / "runs").iterdir()) == []
 
 
+def test_an_error_a_signal_caused_while_importing_is_the_interrupt(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A native module's initialisation turns Ctrl-C into ``ImportError`` (pybind11 does):
+    still one line and exit 130, since the command saw the SIGINT."""
+
+    def interrupted_import() -> None:
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(5.0)  # the handler raises at once; never slept through
+        except KeyboardInterrupt:
+            raise ImportError("initialization failed") from None
+
+    monkeypatch.setattr(cli, "build_parser", interrupted_import)
+    assert cli.main(["case-a"]) == 130
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines == ["arm-clac: stopped by SIGINT; nothing was written"]
+    monkeypatch.setattr(cli, "build_parser", lambda: 1 / 0)
+    with pytest.raises(ZeroDivisionError):  # an error no signal caused is not swallowed
+        cli.main(["case-a"])
+
+
 def _end(how: str) -> str:
     """A task that ends its worker process as ``how`` says (or returns "ok")."""
     if how == "killed by SIGINT":
