@@ -85,11 +85,21 @@ class OutputConfig:
         recording: Write the Rerun recording ``<experiment>.rrd``.
         figures: Write the PNG figures.
         pose_rate: Rate [Hz] at which the arm's 3-D pose is logged to Rerun.
+        signal_rate: Rate [Hz] of the recorded signals (file, live stream, overview),
+            at most 1/dt; ``"auto"``: the control rate while the estimated recording
+            stays under :data:`~arm_clac.recorder.budget.AUTO_BUDGET` bytes, else the
+            largest rate 1/(k·dt) that fits (:mod:`arm_clac.comparison.recording`).
     """
 
     recording: bool = True
     figures: bool = True
     pose_rate: float = 50.0
+    signal_rate: float | Literal["auto"] = "auto"
+
+    def __post_init__(self) -> None:
+        check_positive("output.pose_rate", self.pose_rate)
+        if self.signal_rate != "auto":
+            check_positive("output.signal_rate", self.signal_rate)
 
 
 @dataclass(frozen=True)
@@ -134,6 +144,12 @@ class ArmExperimentConfig:
         for v in self.variants:
             check_variant(v, self.estimator, self.simulation.dt, self.adaptive_law)
         self.scenario.check_against(self.simulation.duration, self.simulation.dt)
+        rate, dt = self.output.signal_rate, self.simulation.dt
+        if rate != "auto" and rate * dt > 1.0 + 1e-9:
+            raise ConfigError(
+                f"output.signal_rate must be at most 1/simulation.dt = {1.0 / dt:g} Hz "
+                f'(or "auto"), got {rate:g}'
+            )
         if len(set(self.variants)) != len(self.variants):
             raise ConfigError(f"variants must not repeat, got {list(self.variants)}")
         if not self.experiment.replace("_", "").replace("-", "").isalnum():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import uuid
 from collections.abc import Callable
 from functools import partial
@@ -11,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from arm_clac.comparison.config import ArmExperimentConfig
+from arm_clac.comparison.recording import RecordingRate, overview_plots, setup_rate
 from arm_clac.comparison.run import FailedVariant, VariantResult, run_variants
 from arm_clac.comparison.setup import ArmSetup, prepare
 from arm_clac.config import dump_toml, to_mapping
@@ -76,8 +78,12 @@ def write_outputs(
     results: dict[str, VariantResult | FailedVariant],
     *,
     jobs: int = 1,
+    rate: RecordingRate | None = None,
 ) -> dict[str, Any]:
     """Write metrics, resolved config, recording and figures of a comparison into ``out``.
+
+    ``rate``: the recording's signal rate (None: :func:`setup_rate` of ``setup``); it is
+    recorded in ``metrics.json`` as ``signal_rate`` [Hz] and ``signal_stride``.
 
     With ``jobs > 1`` the figures are drawn in forked worker processes while this one
     writes the recording (the files do not depend on ``jobs``). A failed run (no trace) is
@@ -86,6 +92,7 @@ def write_outputs(
     cfg = setup.config
     name = cfg.experiment
     runs = {v: r.metrics for v, r in results.items()}
+    rate = rate or setup_rate(setup)
     data = write_metrics(
         out / "metrics.json",
         experiment=name,
@@ -106,6 +113,8 @@ def write_outputs(
             **_plant_limits(setup.robot),
             "tuning": None if setup.tuning is None else setup.tuning.as_dict(),
             **({"scenario": setup.scenario.summary()} if setup.scenario else {}),
+            "signal_rate": rate.rate,
+            "signal_stride": rate.stride,
         },
     )
     (out / "config.toml").write_text(dump_toml(to_mapping(cfg)))
@@ -125,14 +134,14 @@ def write_outputs(
             )
     if jobs > 1 and len(figures) > 1 and can_fork():  # drawn while the recording is written
         tasks: list[Callable[[], Any]] = [
-            partial(_write_recording, out, setup, traces, finished, runs)
+            partial(_write_recording, out, setup, traces, finished, rate.rate, runs)
         ]
         tasks += [partial(f, *args) for f, args in figures]
         for outcome in run_tasks(_call, tasks, min(jobs, len(tasks))):
             if isinstance(outcome, Failure):
                 raise OutputError(f"{out}: a figure was not drawn: {outcome.reason}")
     else:
-        _write_recording(out, setup, traces, finished, runs)
+        _write_recording(out, setup, traces, finished, rate.rate, runs)
         for f, args in figures:
             f(*args)
     return data
@@ -147,18 +156,18 @@ def _write_recording(
     setup: ArmSetup,
     traces: dict[str, Trace],
     results: dict[str, Any],
+    signal_rate: float,
     metrics: dict[str, RunMetrics] | None = None,
 ) -> None:
     """The comparison's ``<experiment>.rrd`` (when ``output.recording``).
+
+    Its signals and overview lines are recorded at ``signal_rate`` [Hz].
 
     Overview: ‖e‖, log10 ‖e‖, λ_min/λ_max(W), rank W, ‖θ̃_e‖, ‖θ̃_u‖ (one line per
     variant), the arms, the metrics table and the parameters θ1…θp; then a tab per variant.
     """
     from arm_clac.recorder.overview import (
-        OverviewPlot,
         diverged_runs,
-        error_plots,
-        excitation_plots,
         parameter_labels,
         parameters_markdown,
         summary_markdown,
@@ -170,12 +179,6 @@ def _write_recording(
         return
     metrics = metrics or {v: r.metrics for v, r in results.items()}
     p = len(setup.theta_true)
-    overview = [
-        *error_plots("error", "e", "rad"),
-        *excitation_plots(),
-        OverviewPlot("theta_e", "‖θ̃_e‖ (excited subspace)", "param_error", "first"),
-        OverviewPlot("theta_u", "‖θ̃_u‖ (unexcited subspace)", "param_error", "last"),
-    ]
     write_recording(
         out / f"{name}.rrd",
         f"arm_clac_{name}",
@@ -186,7 +189,8 @@ def _write_recording(
         if setup.scenario and setup.scenario.config.payload
         else {"theta_true": setup.theta_true},
         pose_rate=cfg.output.pose_rate,
-        overview=overview,
+        signal_rate=signal_rate,
+        overview=overview_plots(),
         diverged=diverged_runs(metrics),
         documents={
             "summary": summary_markdown(f"{name}: {len(metrics)} variants", metrics),
@@ -239,13 +243,19 @@ def run_comparison(
             raise
         raise ConfigError(f"{Path(source).name}: {exc}") from None
     check_output_dir(out, overwrite)
+    rate = setup_rate(setup)
+    note = rate.note()
+    if note is not None and (config.output.recording or live is not None):
+        print(note, file=sys.stderr)
     with staged_output(out, overwrite) as stage:
         target = None
         if live is not None:
             runs = tuple(config.variants)
-            target = LiveTarget(live, f"arm_clac_{config.experiment}", str(uuid.uuid4()), runs)
+            target = LiveTarget(
+                live, f"arm_clac_{config.experiment}", str(uuid.uuid4()), runs, rate.rate
+            )
         results = run_variants(setup, jobs=jobs, progress=progress, live=target)
-        data = write_outputs(stage, setup, results, jobs=jobs)
+        data = write_outputs(stage, setup, results, jobs=jobs, rate=rate)
     return data, format_table({v: r.metrics for v, r in results.items()})
 
 

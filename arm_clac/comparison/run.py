@@ -11,9 +11,12 @@ import numpy as np
 
 from arm_clac.comparison.setup import ArmSetup
 from arm_clac.controller import CompositeLearningController
+from arm_clac.memory import Memory
 from arm_clac.metrics import RunMetrics, summarize_run
 from arm_clac.recorder.live import LiveStream, LiveTarget
+from arm_clac.scenarios import ScenarioPlan
 from arm_clac.simulation import ClosedLoopResult, arm_signal_specs, run_closed_loop
+from arm_clac.trace import SignalSpec
 from arm_clac.variants import build_estimator
 from arm_clac.workers import Failure, can_fork, run_tasks
 
@@ -34,6 +37,20 @@ class FailedVariant:
     variant: str
     metrics: RunMetrics
     result: None = None
+
+
+def run_signal_specs(
+    joint_names: tuple[str, ...],
+    param_names: tuple[str, ...],
+    memory: Memory,
+    plan: ScenarioPlan | None,
+) -> list[SignalSpec]:
+    """The signals a variant's run records: the arm's, its memory's, its scenario's."""
+    return (
+        arm_signal_specs(joint_names, param_names)
+        + [spec for spec, _ in memory.signals()]
+        + (plan.signal_specs(joint_names, param_names) if plan else [])
+    )
 
 
 def run_variant(
@@ -60,7 +77,8 @@ def run_variant(
         setup.regressor, setup.reference(), memory, law, cfg.controller, dt
     )
     robot = setup.robot
-    stream = LiveStream(live, variant) if live is not None else None
+    events = {**cfg.reference.events, **(plan.events() if plan else {})}
+    stream = LiveStream(live, variant, events) if live is not None else None
     result = run_closed_loop(
         robot.mj_model,
         robot.mj_qpos_index,
@@ -72,11 +90,9 @@ def run_variant(
         setup.qd0,
         cfg.simulation,
         cfg.divergence,
-        arm_signal_specs(robot.joint_names, setup.param_names)
-        + [spec for spec, _ in memory.signals()]
-        + (plan.signal_specs(robot.joint_names, setup.param_names) if plan else []),
+        run_signal_specs(robot.joint_names, setup.param_names, memory, plan),
         progress,
-        events={**cfg.reference.events, **(plan.events() if plan else {})},
+        events=events,
         scenario=plan.hooks() if plan else None,
         learn_first=learn_first,
         live=stream,

@@ -21,7 +21,9 @@ and ``time`` (duration, ``step · round(dt·1e9)`` nanoseconds computed in integ
 exact whenever ``dt`` is a whole number of nanoseconds; a float ``duration=`` column
 would truncate and put some stamps 1 ns early). All data are sent with
 ``send_columns``, one call per entity over the whole array: logging costs ≈ 1.5 µs per
-sample instead of ≈ 40 µs per entity and step for ``rr.log``.
+sample instead of ≈ 40 µs per entity and step for ``rr.log``. At a ``signal_rate`` below
+the control rate, signals and overview lines keep the samples of
+:func:`~arm_clac.recorder.decimation.kept_samples` (true samples at their exact times).
 
 The default blueprint (:func:`~arm_clac.recorder.blueprint.build_blueprint`) is stored
 in the file. Colours are fixed per variant (:mod:`arm_clac.colors`).
@@ -42,6 +44,7 @@ from arm_clac.colors import RUN_COLORS, run_colors
 from arm_clac.errors import ConfigError, OutputError
 from arm_clac.recorder.arm import ArmGeometry, arm_layout, log_arm
 from arm_clac.recorder.blueprint import Layout, build_blueprint, entity_name, entity_names
+from arm_clac.recorder.decimation import kept_samples, mark_steps, stride
 from arm_clac.recorder.marks import log_end, log_events, log_marks
 from arm_clac.recorder.overview import (
     OverviewPlot,
@@ -148,6 +151,7 @@ def write_recording(
     arm: ArmGeometry | None = None,
     static: Mapping[str, np.ndarray] | None = None,
     pose_rate: float = 50.0,
+    signal_rate: float | None = None,
     arm_offset: Sequence[float] | None = None,
     overview: Sequence[OverviewPlot] = (),
     diverged: Mapping[str, float] | None = None,
@@ -178,6 +182,11 @@ def write_recording(
             the traces instead.
         pose_rate: Rate [Hz] of the logged arm pose: every ``round(1/(pose_rate·dt))``-th
             step, plus the last pose sample.
+        signal_rate: Rate [Hz] of the recorded signals and overview lines: every
+            ``round(1/(signal_rate·dt))``-th sample, plus the first, the last and those
+            around each event and the divergence (:mod:`arm_clac.recorder.decimation`);
+            None: every sample. Events, the ✕ and the shared-event lines keep their
+            exact times.
         arm_offset: Translation [m] between consecutive runs' arms (run ``i`` is shifted
             by ``i · arm_offset``; (0, 0, 0) overlays them); None: side by side on a grid
             spaced by the arm's reach (:mod:`arm_clac.recorder.arm`), the camera framed on
@@ -204,6 +213,7 @@ def write_recording(
         raise OutputError(f"{path}: is a directory, expected a .rrd file path")
     if not (np.isfinite(pose_rate) and pose_rate > 0):
         raise ConfigError(f"pose_rate must be a finite number > 0 [Hz], got {pose_rate!r}")
+    stride(signal_rate, 1.0)  # refuses a bad rate before anything is written
     offset = None if arm_offset is None else np.asarray(arm_offset, dtype=float)
     if offset is not None and (offset.shape != (3,) or not np.all(np.isfinite(offset))):
         raise ConfigError(f"arm_offset must be 3 finite numbers [m], got {arm_offset!r}")
@@ -279,7 +289,13 @@ def write_recording(
                 static=True,
                 strict=True,
             )
-            series = [(name, trace.step, trace.signals[name]) for name in trace.specs]
+            instants = [*trace.events.values(), *([diverged[run]] if run in diverged else [])]
+            kept = kept_samples(
+                trace.step, stride(signal_rate, trace.dt), mark_steps(instants, trace.dt)
+            )
+            rows = slice(None) if len(kept) == len(trace) else kept
+            step_kept = trace.step[rows]
+            series = [(name, step_kept, trace.signals[name][rows]) for name in trace.specs]
             if len(trace):
                 ends = np.asarray([trace.step[0], trace.step[-1]], dtype=np.int64)
                 series += [(name, ends, np.vstack([v, v])) for name, v in statics.items()]
@@ -291,7 +307,7 @@ def write_recording(
                 y = lines[plot.name].get(run)
                 if y is not None and len(trace):
                     path_ = f"/{ent}/overview/{plot.name}"
-                    _log_series(rec, path_, [run], color, trace.step, dt_ns, y[:, None])
+                    _log_series(rec, path_, [run], color, step_kept, dt_ns, y[rows, None])
                     if run in diverged:
                         log_end(rec, path_, run, color, trace, y, ranges[plot.name])
             events = dict(trace.events)
