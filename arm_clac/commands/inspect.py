@@ -4,8 +4,10 @@ Prints the joints (name, type, sampling range, armature, damping, dry friction, 
 limit), the sizes nq/nv, the parameter counts (standard, base and, for the paper's
 two-link arm, paper), the measured agreement of Pinocchio and MuJoCo at load (max |Δτ|
 against the tolerance), MuJoCo's dry friction against the Coulomb column by band of |q̇|,
-what the loader changed in the file (notes) and the regressor's cost per call (median of
-timed batches). ``--json`` prints the same as one JSON object.
+what the loader changed in the file (notes), the regressor's cost per call (median of
+timed batches) and the estimated size of the recording of ``arm-clac compare MODEL
+--duration S`` (its default variants, ``output.signal_rate = "auto"``). ``--json`` prints
+the same as one JSON object.
 """
 
 from __future__ import annotations
@@ -19,6 +21,10 @@ from typing import Any
 import numpy as np
 
 from arm_clac.commands._experiment import name_list
+from arm_clac.commands.compare import DEFAULT_DURATION, default_config
+from arm_clac.comparison.config import with_overrides
+from arm_clac.comparison.recording import recording_rate
+from arm_clac.config import check_positive
 from arm_clac.errors import ConfigError
 from arm_clac.outputs import jsonable
 from arm_clac.paths import resolve_model_path
@@ -51,6 +57,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default="model",
         help="an MJCF's frictionloss: model it (Coulomb column) or drop it from the plant",
     )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=DEFAULT_DURATION,
+        help="simulated seconds of the compare run whose recording size is estimated "
+        f"(default {DEFAULT_DURATION:g})",
+    )
     p.set_defaults(func=run)
 
 
@@ -78,8 +91,28 @@ def regressor_cost_us(regressor: Regressor, *, full: bool = False, seed: int = 0
     return float(np.median(batches) * 1e6)
 
 
+def recording_estimate(
+    model: str, joint_names: tuple[str, ...], param_names: tuple[str, ...], duration: float
+) -> dict[str, Any]:
+    """The signal rate and estimated size of the recording of ``compare MODEL``."""
+    config = with_overrides(default_config(model), **{"simulation.duration": duration})
+    rate = recording_rate(config, joint_names, param_names)
+    return {
+        "duration": duration,
+        "variants": list(config.variants),
+        "signal_rate": rate.rate,
+        "signal_stride": rate.stride,
+        "estimated_bytes": rate.estimate,
+        "full_rate_bytes": rate.full,
+        "summary": rate.summary(),
+    }
+
+
 def inspect_model(
-    model: str, joints: Sequence[str] | None = None, friction: str = "model"
+    model: str,
+    joints: Sequence[str] | None = None,
+    friction: str = "model",
+    duration: float = DEFAULT_DURATION,
 ) -> dict[str, Any]:
     """Everything ``arm-clac inspect`` reports, as a JSON-ready mapping.
 
@@ -88,10 +121,12 @@ def inspect_model(
         joints: Joints to control (the rest locked, as in ``arm-clac compare --joints``);
             None: every non-mimic joint.
         friction: ``model`` or ``ignore`` an MJCF's dry friction (:func:`load_robot`).
+        duration: Simulated seconds of the compare run whose recording is estimated.
 
     Raises:
         ModelError: the model cannot be loaded or its engines disagree.
     """
+    check_positive("--duration", duration)
     path = resolve_model_path(model)
     robot = load_robot(path, joints=joints, friction=friction)
     regressors = {kind: make_regressor(robot, kind) for kind in ("standard", "base")}
@@ -130,13 +165,16 @@ def inspect_model(
         "regressor_full_us": cost_full[default],
         "regressor_us_by_kind": cost,
         "regressor_full_us_by_kind": cost_full,
+        "recording": recording_estimate(
+            model, robot.joint_names, tuple(regressors["base"].param_names), duration
+        ),
     }
 
 
 def run(args: argparse.Namespace) -> int:
     """Print the report of ``args.model`` (text, or JSON with ``--json``); return 0."""
     joints = None if args.joints is None else name_list("--joints", args.joints, "joint")
-    report = inspect_model(args.model, joints, args.friction)
+    report = inspect_model(args.model, joints, args.friction, args.duration)
     if args.json:
         print(json.dumps(jsonable(report), allow_nan=False))
         return 0
@@ -180,6 +218,11 @@ def run(args: argparse.Namespace) -> int:
     for kind, us in report["regressor_us_by_kind"].items():
         full = report["regressor_full_us_by_kind"][kind]
         print(f"  {kind:<26} {us:10.2f}   {full:10.2f}")
+    rec = report["recording"]
+    print(
+        f"record  compare --duration {rec['duration']:g} ({','.join(rec['variants'])}): "
+        + rec["summary"].removeprefix("recording: ")
+    )
     return 0
 
 

@@ -45,7 +45,7 @@ class RecordingRate:
         if not (self.auto and self.stride > 1):
             return None
         return (
-            f"recording: signals at {self.rate:g} Hz (every {self.stride}th step) to keep "
+            f"recording: signals at {self.rate:.4g} Hz (1 step in {self.stride}) to keep "
             f"the estimated {self.full / 1e6:.0f} MB under {AUTO_BUDGET / 1e6:.0f} MB "
             f"(≈ {self.estimate / 1e6:.0f} MB; set output.signal_rate to choose)"
         )
@@ -53,7 +53,7 @@ class RecordingRate:
     def summary(self) -> str:
         """One line: the rate and the estimated size."""
         return (
-            f"recording: signals at {self.rate:g} Hz"
+            f"recording: signals at {self.rate:.4g} Hz"
             + (" (auto)" if self.auto else "")
             + f", estimated {self.estimate / 1e6:.1f} MB"
             + (f" ({self.full / 1e6:.1f} MB at the control rate)" if self.stride > 1 else "")

@@ -4,7 +4,8 @@ A run's recording holds, per kept sample, every signal entity's row: its float64
 and its two timeline stamps (``step`` and ``time``, int64 each, plus Arrow offsets), and
 per kept pose one LineStrips3D row of float32 points. The estimate is
 
-    bytes ≈ Σ_runs [ n_kept · (BYTES_PER_SCALAR · scalars + BYTES_PER_ROW · entities)
+    bytes ≈ BYTES_PER_FILE + Σ_runs [ BYTES_PER_ENTITY · entities
+                     + n_kept · (BYTES_PER_SCALAR · scalars + BYTES_PER_ROW · entities)
                      + n_poses · (BYTES_PER_POSE_POINT · points + BYTES_PER_POSE) ]
 
 with n_kept = ⌈N / k⌉ + 1 of N samples at stride k, n_poses likewise at the pose stride.
@@ -31,6 +32,12 @@ BYTES_PER_POSE_POINT = 12.0
 
 BYTES_PER_POSE = 28.0
 """Bytes per logged arm pose besides its points."""
+
+BYTES_PER_ENTITY = 20e3
+"""Bytes per signal entity of a run whatever its length: its chunks' headers, its views."""
+
+BYTES_PER_FILE = 40e3
+"""Bytes of a recording without samples: the stream's headers, the blueprint's frame."""
 
 AUTO_BUDGET = 200e6
 """Bytes an ``"auto"`` signal rate keeps the estimated recording under (200 MB).
@@ -66,9 +73,10 @@ def kept_count(samples: int, k: int) -> int:
 
 def estimate_bytes(shapes: Sequence[RunShape], k: int = 1) -> float:
     """Estimated bytes of a recording of ``shapes`` at signal stride ``k`` (module docstring)."""
-    total = 0.0
+    total = BYTES_PER_FILE
     for s in shapes:
         rows = kept_count(s.samples, k)
+        total += BYTES_PER_ENTITY * s.entities
         total += rows * (BYTES_PER_SCALAR * s.scalars + BYTES_PER_ROW * s.entities)
         if s.pose_points:
             poses = kept_count(s.samples, s.pose_stride)
