@@ -14,7 +14,7 @@ Three figures per arm, each a real-time factor ``RTF = simulated seconds / wall 
   ``python``, is reported; one untimed warm-up run per variant first loads the compiled
   kernels);
 * **recorded** — the closed loop plus the common metrics and the Rerun recording of the
-  run (as ``arm-clac case-a`` writes it, figures excluded).
+  run (as ``arm-clac case-a`` writes it, at its ``output.signal_rate``, figures excluded).
 
 With ``end_to_end``, :func:`end_to_end` also times ``arm-clac case-a`` as a whole process
 [s]: first with an empty kernel cache (the first run after installing, compiling every
@@ -42,6 +42,7 @@ import numpy as np
 import pinocchio as pin
 
 from arm_clac.comparison import ArmExperimentConfig, prepare, run_variant, with_overrides
+from arm_clac.comparison.recording import setup_rate
 from arm_clac.config import check_int_range, check_positive
 from arm_clac.jit import kernel
 from arm_clac.metrics import write_metrics
@@ -258,6 +259,7 @@ def run_bench(config: ArmExperimentConfig, repeat: int) -> BenchResult:
         bare_numpy=bare_numpy,
         bare_terms=bare_terms,
     )
+    rate = setup_rate(setup).rate  # the rate the comparison records at
     with tempfile.TemporaryDirectory(prefix="arm_clac_bench_") as tmp:
         folder = Path(tmp)
         for variant in config.variants:
@@ -284,6 +286,7 @@ def run_bench(config: ArmExperimentConfig, repeat: int) -> BenchResult:
                     arm=ArmGeometry(points={variant: res.result.arm_points}),
                     static={"theta_true": setup.theta_true},
                     pose_rate=config.output.pose_rate,
+                    signal_rate=rate,
                 )
                 writing = time.perf_counter() - start
                 total = res.result.wall_time + writing
