@@ -15,7 +15,7 @@ from arm_clac.comparison.config import ArmExperimentConfig, load_config, with_ov
 from arm_clac.comparison.recording import setup_rate
 from arm_clac.comparison.setup import prepare
 from arm_clac.errors import ConfigError
-from arm_clac.paths import experiment
+from arm_clac.paths import experiment, resolve_model_path
 from arm_clac.recorder import entity_name, read_recording, write_recording
 from arm_clac.recorder.budget import RunShape, auto_stride, estimate_bytes
 from arm_clac.recorder.decimation import kept_samples
@@ -195,3 +195,22 @@ def test_live_stream_sends_the_kept_rows(tmp_path: Path) -> None:
             steps += chunk.to_record_batch().column("step").to_numpy().tolist()
     expected = [s for s in range(stop) if s % k == 0 or abs(s - 432) <= 1] + [stop - 1]
     assert sorted(steps) == expected
+
+
+@pytest.mark.parametrize(("model", "duration", "decimated"), [
+    ("two_link_arm.xml", 20.0, False),
+    ("panda_arm.xml", 600.0, True),
+])  # fmt: skip
+def test_inspect_estimates_the_compare_recording(
+    model: str, duration: float, decimated: bool
+) -> None:
+    from arm_clac.commands.inspect import recording_estimate
+    from arm_clac.regressor import make_regressor
+    from arm_clac.robot import load_robot
+
+    robot = load_robot(resolve_model_path(model))
+    names = tuple(make_regressor(robot, "base").param_names)
+    est = recording_estimate(model, robot.joint_names, names, duration)
+    assert (est["signal_stride"] > 1) == decimated
+    assert est["estimated_bytes"] <= 200e6 and est["variants"] == ["none", "uniform", "spectral"]
+    assert est["summary"].startswith("recording: signals at ") and "\n" not in est["summary"]
