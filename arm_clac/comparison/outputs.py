@@ -244,9 +244,6 @@ def run_comparison(
         raise ConfigError(f"{Path(source).name}: {exc}") from None
     check_output_dir(out, overwrite)
     rate = setup_rate(setup)
-    note = rate.note()
-    if note is not None and (config.output.recording or live is not None):
-        print(note, file=sys.stderr)
     with staged_output(out, overwrite) as stage:
         target = None
         if live is not None:
@@ -256,6 +253,9 @@ def run_comparison(
             )
         results = run_variants(setup, jobs=jobs, progress=progress, live=target)
         data = write_outputs(stage, setup, results, jobs=jobs, rate=rate)
+    note = rate.note()  # once written: a stopped run says only that nothing was
+    if note is not None and (config.output.recording or live is not None):
+        print(note, file=sys.stderr)
     return data, format_table({v: r.metrics for v, r in results.items()})
 
 
