@@ -209,12 +209,11 @@ def run_closed_loop(
     command_terms = reg.command_terms
     learn_terms = reg.momentum_terms if momentum else reg.learn_terms
     block = buf.block
-    switch = scenario.plant_switch if scenario is not None else None
+    switches = {s.step: s for s in scenario.plant_switches} if scenario is not None else {}
     noise = scenario.sensor_noise if scenario is not None else None
     disturbance = scenario.disturbance if scenario is not None else None
-    switch_step = switch.step if switch is not None else -1
     rec_q = buf["q"]
-    rec_theta = buf["theta_true"] if switch is not None else None
+    rec_theta = buf["theta_true"] if switches else None
     rec_qm = buf["q_measured"] if noise is not None else rec_q
     rec_dist = buf["disturbance"] if disturbance is not None else None
     kept = [(buf[spec.name], view) for spec, view in mem.signals()]  # the memory's own
@@ -266,7 +265,8 @@ def run_closed_loop(
     start = time.perf_counter()
     k = 0
     for k in range(n_steps + 1):
-        if k == switch_step and switch is not None:
+        switch = switches.get(k) if switches else None
+        if switch is not None:
             m, d, site, tool_body = switched_plant(m, d, switch, sim, site, tool_body)
             qpos, qvel, qacc, qfrc, warn, xanchor, tool, tool_row = plant_arrays(d, site, tool_body)
             theta_now = np.array(switch.theta_true, dtype=float)

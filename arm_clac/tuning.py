@@ -50,7 +50,7 @@ import pinocchio as pin
 from arm_clac.config import check_positive
 from arm_clac.errors import ConfigError
 from arm_clac.filters import LowPassFilter
-from arm_clac.reference import JointLimits, Reference
+from arm_clac.reference import ArmInfo, JointLimits, Reference
 from arm_clac.regressor import Regressor
 from arm_clac.robot import RobotModel
 
@@ -148,6 +148,45 @@ def joint_limits(robot: RobotModel) -> JointLimits:
     )
 
 
+def arm_info(robot: RobotModel, dt: float, duration: float) -> ArmInfo:
+    """What a reference kind may know of ``robot`` (limits, keyframes) and of the run."""
+    m = robot.mj_model
+    qidx = np.asarray(robot.mj_qpos_index)
+    keys = {}
+    for k in range(m.nkey):
+        name = m.key(k).name or f"key{k}"
+        keys[name] = np.array(m.key_qpos[k][qidx], dtype=float)
+    mjcf = robot.path is not None and robot.path.suffix.lower() == ".xml"
+    return ArmInfo(
+        tuple(robot.joint_names), joint_limits(robot), dt, duration, robot.home, keys, mjcf
+    )
+
+
+def filtered_gram(
+    regressor: Regressor, reference: Reference, dt: float, steps: int, filter_bandwidth: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``Σ_k Φ_f Φ_fᵀ`` and ``max_k |Y θ|`` along ``reference`` tracked exactly.
+
+    Over the samples ``k = 0 … steps − 1`` at ``dt``: ``Y = Y(q_r, q̇_r, q̇_r, q̈_r)`` (the
+    regressor of perfect tracking), ``Φ_f`` = ``Yᵀ`` through the filter ``a/(s+a)``.
+
+    Returns:
+        The (p, p) sum (multiply by ``dt`` for ``∫ Φ_f Φ_fᵀ dt``) and the (n,) peak torque.
+    """
+    p = regressor.n_params
+    q_r, qd_r, qdd_r = reference.evaluate_many(np.arange(steps) * dt)
+    lpf = LowPassFilter(filter_bandwidth, dt, (p, q_r.shape[1]))
+    gram = np.zeros((p, p))
+    peak = np.zeros(q_r.shape[1])
+    theta = np.asarray(regressor.theta_true, dtype=float)
+    for k in range(steps):
+        y = regressor.full(q_r[k], qd_r[k], qdd_r[k])
+        np.maximum(peak, np.abs(y @ theta), out=peak)
+        phi_f = lpf.update(y.T)
+        gram += phi_f @ phi_f.T
+    return gram, peak
+
+
 def tune(
     robot: RobotModel,
     regressor: Regressor,
@@ -176,28 +215,18 @@ def tune(
         ConfigError: the reference needs more torque than an effort limit allows, or
             excites nothing.
     """
-    n, p = robot.nv, regressor.n_params
+    n = robot.nv
     steps = max(1, round(config.probe_duration / dt))
     crba_every = max(1, round(0.01 / dt))  # M(q) every 10 ms is plenty for its maximum
-    q_r, qd_r, qdd_r = reference.evaluate_many(np.arange(steps) * dt)
-    lpf = LowPassFilter(filter_bandwidth, dt, (p, n))
-    gram = np.zeros((p, p))
-    peak = np.zeros(n)
+    gram, peak = filtered_gram(regressor, reference, dt, steps, filter_bandwidth)
     mass_diag = np.zeros(n)
     masses = []
     data = robot.pin_model.createData()
-    theta = np.asarray(regressor.theta_true, dtype=float)
-    for k in range(steps):
-        q, qd, qdd = q_r[k], qd_r[k], qdd_r[k]
-        y = regressor.full(q, qd, qdd)
-        np.maximum(peak, np.abs(y @ theta), out=peak)
-        phi_f = lpf.update(y.T)
-        gram += phi_f @ phi_f.T
-        if k % crba_every == 0:
-            m = pin.crba(robot.pin_model, data, robot.pin_configuration(q))
-            m = np.triu(m) + np.triu(m, 1).T
-            masses.append(m)
-            np.maximum(mass_diag, np.diag(m), out=mass_diag)
+    for q in reference.evaluate_many(np.arange(0, steps, crba_every) * dt)[0]:
+        m = pin.crba(robot.pin_model, data, robot.pin_configuration(q))
+        m = np.triu(m) + np.triu(m, 1).T
+        masses.append(m)
+        np.maximum(mass_diag, np.diag(m), out=mass_diag)
     gram /= steps  # Ḡ = (1/T) Σ Φ_f Φ_fᵀ dt with T = steps · dt
     _check_effort(robot, peak)
 
@@ -242,5 +271,5 @@ def _check_effort(robot: RobotModel, peak: np.ndarray) -> None:
         raise ConfigError(
             f"the reference needs {peak[j]:.3g} N·m at joint {robot.joint_names[j]!r}, beyond "
             f"its effort limit {robot.effort_limits[j]:.3g}; lower reference.max_acceleration "
-            "or reference.max_amplitude, or move reference.centre"
+            "or reference.sinusoids.max_amplitude, or move reference.sinusoids.centre"
         )

@@ -255,15 +255,10 @@ def test_bad_flags_are_refused(
         ("[estimator]\nforgetting_rate = 5.0\n", "unknown key 'estimator.forgetting_rate'"),
         # There is one loop: simulation.loop is gone.
         ("[simulation]\nloop = 'reference'\n", "unknown key 'simulation.loop'"),
-        # A key of the other reference kind.
-        (
-            "[reference]\nkind = 'paper'\nharmonics = 5\n",
-            "reference.harmonics applies to reference.kind 'sinusoids' only",
-        ),
-        (
-            "[reference]\nkind = 'sinusoids'\nswitch_time = 1.0\n",
-            "reference.switch_time applies to reference.kind 'paper' only",
-        ),
+        # The flat keys of before the reference package: each kind's settings are its table.
+        ("[reference]\nkind = 'paper'\nharmonics = 5\n", "unknown key 'reference.harmonics'"),
+        ("[reference.paper]\nswitch = 1.0\n", "unknown key 'reference.paper.switch'"),
+        ("[reference]\nkind = 'spline'\n", "unknown reference.kind 'spline'"),
     ],
 )
 def test_bad_config_files_are_refused(

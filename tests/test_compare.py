@@ -21,7 +21,7 @@ from arm_clac.comparison import prepare
 from arm_clac.metrics import WALL_CLOCK_FIELDS
 from arm_clac.paths import asset, experiment
 from arm_clac.recorder import has_blueprint, read_recording
-from arm_clac.reference import ReferenceConfig
+from arm_clac.reference import ArmInfo, ReferenceConfig
 from arm_clac.robot import load_robot
 from arm_clac.tuning import joint_limits
 
@@ -127,11 +127,13 @@ def test_sinusoid_reference_respects_the_bounds() -> None:
     robot = load_robot(asset(ARM))
     limits = joint_limits(robot)
     cfg = ReferenceConfig(kind="sinusoids", seed=7, margin=0.2, max_acceleration=3.0)
-    ref = cfg.build(3, limits)
+    ref = cfg.build(ArmInfo(tuple(robot.joint_names), limits))
     qs, qds, qdds = ref.evaluate_many(np.arange(0.0, 60.0, 0.005))
     centre = 0.5 * (limits.low + limits.high)
     half = 0.5 * (limits.high - limits.low)
-    assert np.all(np.abs(qs - centre) <= np.minimum(0.8 * half, cfg.max_amplitude) + 1e-12)
+    assert np.all(
+        np.abs(qs - centre) <= np.minimum(0.8 * half, cfg.settings().max_amplitude) + 1e-12
+    )
     assert np.all(np.abs(qds) <= cfg.velocity_fraction * limits.velocity + 1e-12)
     assert np.all(np.abs(qdds) <= 3.0 + 1e-12)
     assert np.all(np.ptp(qs, axis=0) > 0.1)  # every joint is excited

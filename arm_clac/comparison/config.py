@@ -145,6 +145,10 @@ class ArmExperimentConfig:
 def load_config(path: str | Path) -> ArmExperimentConfig:
     """Parse and validate an arm-comparison TOML file (errors name the file and the key)."""
     data = load_toml(path)
+    table = data.get("reference")
+    source = table.get("file") if isinstance(table, dict) else None
+    if isinstance(source, dict) and isinstance(source.get("path"), str) and source["path"]:
+        source["path"] = str(Path(path).parent / Path(source["path"]).expanduser())  # beside it
     try:
         return from_mapping(ArmExperimentConfig, data)
     except ConfigError as exc:

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -13,7 +14,12 @@ from arm_clac.comparison.setup import ArmSetup
 from arm_clac.controller import CompositeLearningController
 from arm_clac.metrics import RunMetrics, summarize_run
 from arm_clac.recorder.live import LiveStream, LiveTarget
+from arm_clac.reference import Task
+from arm_clac.scenarios import ScenarioHooks
+from arm_clac.scenarios.payload import PlantSwitch
 from arm_clac.simulation import ClosedLoopResult, arm_signal_specs, run_closed_loop
+from arm_clac.task_metrics import phase_metrics
+from arm_clac.trace import SignalSpec
 from arm_clac.variants import build_estimator
 from arm_clac.workers import Failure, can_fork, run_tasks
 
@@ -36,6 +42,23 @@ class FailedVariant:
     result: None = None
 
 
+def task_switches(setup: ArmSetup, reference: Task) -> tuple[PlantSwitch, ...]:
+    """The plant switches of the task's payload: attach (composed plant), release (nominal)."""
+    if setup.carried is None or setup.theta_carried is None:
+        return ()
+    dt = setup.config.simulation.dt
+    out = []
+    for attach, release in reference.carry:
+        out.append(
+            PlantSwitch(round(attach / dt), setup.carried.mj_model, setup.theta_carried, attach)
+        )
+        if math.isfinite(release):
+            out.append(
+                PlantSwitch(round(release / dt), setup.robot.mj_model, setup.theta_true, release)
+            )
+    return tuple(out)
+
+
 def run_variant(
     setup: ArmSetup,
     variant: str,
@@ -56,10 +79,16 @@ def run_variant(
         variant, p, dt, cfg.estimator, cfg.adaptive_law, setup.theta_hat0, setup.robot.nv
     )
     plan = setup.scenario
+    reference = setup.reference()
     controller = CompositeLearningController(
-        setup.regressor, setup.reference(), memory, law, cfg.controller, dt
+        setup.regressor, reference, memory, law, cfg.controller, dt
     )
     robot = setup.robot
+    hooks = plan.hooks() if plan else None
+    carry = task_switches(setup, reference)
+    if carry:
+        hooks = replace(hooks or ScenarioHooks(), task_switches=carry)
+    theta_spec = [SignalSpec("theta_true", setup.param_names, "", "true θ of the plant")]
     stream = LiveStream(live, variant) if live is not None else None
     result = run_closed_loop(
         robot.mj_model,
@@ -74,10 +103,11 @@ def run_variant(
         cfg.divergence,
         arm_signal_specs(robot.joint_names, setup.param_names)
         + [spec for spec, _ in memory.signals()]
-        + (plan.signal_specs(robot.joint_names, setup.param_names) if plan else []),
+        + (plan.signal_specs(robot.joint_names, setup.param_names) if plan else [])
+        + (theta_spec if carry else []),
         progress,
-        events={**cfg.reference.events, **(plan.events() if plan else {})},
-        scenario=plan.hooks() if plan else None,
+        events={**reference.events, **(plan.events() if plan else {})},
+        scenario=hooks,
         learn_first=learn_first,
         live=stream,
     )
@@ -91,7 +121,9 @@ def run_variant(
         tracking_error=trace["error"],
         eigenvalues=trace["eigenvalues"],
         excitation_matrix_final=np.array(memory.W),
-        theta_true=setup.theta_true if plan is None else plan.theta_after,
+        theta_true=theta_final
+        if carry
+        else (setup.theta_true if plan is None else plan.theta_after),
         theta_hat_final=trace["theta_hat"][-1],
         threshold=cfg.estimator.rank_threshold,
         wall_time=result.wall_time,
@@ -112,6 +144,10 @@ def run_variant(
     )
     if plan is not None:
         metrics.extra["scenario"] = plan.run_metrics(trace, diverged=div is not None)
+    metrics.extra["phases"] = {
+        **phase_metrics(trace, reference.phases, cfg.estimator.rank_threshold),
+        "task": setup.task_excitation(),
+    }
     return VariantResult(variant, result, metrics)
 
 

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -10,11 +12,13 @@ from arm_clac.comparison.config import ArmExperimentConfig
 from arm_clac.errors import ConfigError
 from arm_clac.memory import SpectralConfig
 from arm_clac.paths import resolve_model_path
-from arm_clac.reference import Reference
+from arm_clac.reference import Task
 from arm_clac.regressor import Regressor, make_regressor
 from arm_clac.robot import RobotModel, load_robot
 from arm_clac.scenarios import ScenarioPlan, prepare_scenario
-from arm_clac.tuning import Tuning, joint_limits, tune
+from arm_clac.scenarios.payload import PayloadConfig, composed_theta, load_composed_robot
+from arm_clac.task_metrics import task_excitation
+from arm_clac.tuning import Tuning, arm_info, tune
 
 
 @dataclass
@@ -31,6 +35,8 @@ class ArmSetup:
         theta_hat0: (p,) initial estimate.
         tuning: The derived gains when ``tuning.auto`` was on.
         scenario: The scenario plan, when a scenario is active.
+        carried: The plant with the task's payload attached (``pick_and_place``), else None.
+        theta_carried: (p,) its true θ, else None.
     """
 
     config: ArmExperimentConfig
@@ -41,6 +47,8 @@ class ArmSetup:
     theta_hat0: np.ndarray
     tuning: Tuning | None = None
     scenario: ScenarioPlan | None = None
+    carried: RobotModel | None = None
+    theta_carried: np.ndarray | None = None
 
     @property
     def theta_true(self) -> np.ndarray:
@@ -52,9 +60,24 @@ class ArmSetup:
         """Name of each parameter (p,)."""
         return tuple(self.regressor.param_names)
 
-    def reference(self) -> Reference:
+    @functools.cached_property
+    def excitation(self) -> dict[str, Any]:
+        """Rank and condition of the task's ``∫ Φ_f Φ_fᵀ dt`` (computed once, on first use)."""
+        cfg = self.config
+        sim = cfg.simulation
+        return task_excitation(
+            self.regressor, self.reference(), sim.dt, sim.duration, cfg.controller.a,
+            cfg.estimator.rank_threshold,
+        )  # fmt: skip
+
+    def task_excitation(self) -> dict[str, Any]:
+        """:attr:`excitation` (the ``phases.task`` block of every run)."""
+        return self.excitation
+
+    def reference(self) -> Task:
         """A fresh reference object for the arm."""
-        return self.config.reference.build(len(self.robot.joint_names), joint_limits(self.robot))
+        sim = self.config.simulation
+        return self.config.reference.build(arm_info(self.robot, sim.dt, sim.duration))
 
 
 def _vector(name: str, value: tuple[float, ...] | None, n: int, default: np.ndarray) -> np.ndarray:
@@ -79,13 +102,10 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
         friction=config.robot.friction,
         coulomb_velocity=config.robot.coulomb_velocity,
     )
-    if robot.home is not None and config.reference.kind == "sinusoids":
-        if config.reference.centre is None:  # the file's home keyframe is the centre
-            centre = tuple(float(x) for x in robot.home)
-            config = replace(config, reference=replace(config.reference, centre=centre))
     regressor = make_regressor(robot, config.robot.regressor)
     n, p = len(robot.joint_names), regressor.n_params
-    reference = config.reference.build(n, joint_limits(robot))
+    sim = config.simulation
+    reference = config.reference.build(arm_info(robot, sim.dt, sim.duration))
     tuning = None
     if config.tuning.auto:
         tuning = tune(
@@ -100,6 +120,7 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
         config = _apply_tuning(config, tuning)
     if isinstance(config.controller.k_q, tuple) and len(config.controller.k_q) != n:
         raise ConfigError(f"controller.k_q must have {n} entries, got {len(config.controller.k_q)}")
+    carried, theta_carried = _carried(config, robot, regressor)
     q_r = reference.evaluate_many(np.zeros(1))[0][0]
     init = config.initial
     return ArmSetup(
@@ -113,7 +134,31 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
         scenario=prepare_scenario(config.scenario, robot, regressor, config.simulation.dt)
         if config.scenario.active
         else None,
+        carried=carried,
+        theta_carried=theta_carried,
     )
+
+
+def _carried(
+    config: ArmExperimentConfig, robot: RobotModel, regressor: Regressor
+) -> tuple[RobotModel | None, np.ndarray | None]:
+    """The plant with the pick-and-place payload attached and its θ (else None, None)."""
+    if config.reference.kind != "pick_and_place":
+        return None, None
+    if config.scenario.payload is not None:
+        raise ConfigError(
+            "reference.kind 'pick_and_place' attaches its own payload: remove scenario.payload"
+        )
+    s = config.reference.settings()
+    try:
+        payload = PayloadConfig(1.0, s.mass, s.offset, s.inertia, s.body)
+        composed = load_composed_robot(robot, payload)
+        theta = composed_theta(regressor, composed)
+    except ConfigError as exc:
+        raise ConfigError(
+            str(exc).replace("scenario.payload", "reference.pick_and_place")
+        ) from None
+    return composed, theta
 
 
 def _apply_tuning(config: ArmExperimentConfig, tuning: Tuning) -> ArmExperimentConfig:

@@ -92,11 +92,22 @@ class ScenarioConfig:
 
 @dataclass(frozen=True)
 class ScenarioHooks:
-    """What the simulation loop applies for one run (fresh sources, identical seeds)."""
+    """What the simulation loop applies for one run (fresh sources, identical seeds).
+
+    ``task_switches``: the plant switches of the task (a payload attached and released,
+    ``reference.kind = "pick_and_place"``), besides the payload scenario's one.
+    """
 
     plant_switch: PlantSwitch | None = None
     sensor_noise: SensorNoise | None = None
     disturbance: TorqueDisturbance | None = None
+    task_switches: tuple[PlantSwitch, ...] = ()
+
+    @property
+    def plant_switches(self) -> tuple[PlantSwitch, ...]:
+        """Every plant switch of the run, in step order."""
+        one = (self.plant_switch,) if self.plant_switch is not None else ()
+        return tuple(sorted((*one, *self.task_switches), key=lambda s: s.step))
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,105 @@
+"""Per-phase metrics of a run, and how much its task can teach (``metrics.json`` ``phases``).
+
+From a run's trace at full rate and its reference's phases
+(:class:`~arm_clac.reference.base.Phase`):
+
+* per phase kind, the RMS of ``‖e‖`` over that kind's samples [rad];
+* over each still phase (``dwell``, ``hold``), the change of ``‖θ̃_e‖`` (θ − θ̂ projected on
+  R[W], the recorded ``param_error[:, 0]``) from its first to its last sample: does the
+  memory keep what it learnt when the excitation stops? (``> 0``: it lost some);
+* at the end of each phase, rank W and ``λ_min(W)``.
+
+For the task as a whole, :func:`task_excitation` integrates ``G = ∫ Φ_f Φ_fᵀ dt`` along the
+reference tracked exactly (``Φ_f``: the regressor ``Y(q_r, q̇_r, q̇_r, q̈_r)ᵀ`` through the
+controller's filter ``a/(s+a)``, as the tuning probe does) and reports its numerical rank
+(singular values above ``ε``) and condition number ``λ_max/λ_min`` over that rank.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from arm_clac.metrics import rms_norm
+from arm_clac.reference.base import STILL_KINDS, Phase
+from arm_clac.trace import Trace
+
+if TYPE_CHECKING:
+    from arm_clac.reference import Reference
+    from arm_clac.regressor import Regressor
+
+
+def phase_metrics(trace: Trace, phases: Sequence[Phase], threshold: float) -> dict[str, Any]:
+    """The ``phases`` block of a run (module docstring); phases after the run's end skipped.
+
+    Args:
+        trace: The run's trace (``error``, ``param_error``, ``eigenvalues``).
+        phases: The reference's phases.
+        threshold: ε (eigenvalues ``≥ ε`` count in rank W).
+    """
+    t, err = trace.time, trace["error"]
+    eps = trace["param_error"][:, 0]
+    lam = trace["eigenvalues"]
+    dt = trace.dt
+    by_kind: dict[str, Any] = {}
+    intervals: list[dict[str, Any]] = []
+    for kind in dict.fromkeys(p.kind for p in phases):
+        sel = np.zeros(len(t), dtype=bool)
+        for p in phases:
+            if p.kind == kind:
+                sel |= (t >= p.start - 1e-12) & (t < p.stop - 1e-12)
+        if np.any(sel):
+            by_kind[kind] = {
+                "rms_tracking_error": rms_norm(err[sel]),
+                "duration": float(np.sum(sel) * dt),
+            }
+    changes: list[float] = []
+    for p in phases:
+        first = int(np.searchsorted(t, p.start - 1e-9))
+        if first >= len(t):
+            break
+        last = min(int(np.searchsorted(t, p.stop - 1e-9)), len(t) - 1)
+        row: dict[str, Any] = {"kind": p.kind, "start": p.start, "stop": p.stop}
+        row["rank_end"] = int(np.sum(lam[last] >= threshold))
+        row["eigenvalue_min_end"] = float(np.min(lam[last]))
+        if p.kind in STILL_KINDS:
+            row["excited_parameter_error_change"] = float(eps[last] - eps[first])
+            changes.append(row["excited_parameter_error_change"])
+        intervals.append(row)
+    out: dict[str, Any] = {"kinds": by_kind, "intervals": intervals}
+    if changes:
+        out["still"] = {
+            "excited_parameter_error_change_max": max(changes),
+            "excited_parameter_error_change_mean": float(np.mean(changes)),
+        }
+    return out
+
+
+def task_excitation(
+    regressor: Regressor,
+    reference: Reference,
+    dt: float,
+    duration: float,
+    filter_bandwidth: float,
+    threshold: float,
+) -> dict[str, Any]:
+    """Numerical rank and condition of ``G = ∫ Φ_f Φ_fᵀ dt`` along ``reference``.
+
+    Returns:
+        ``rank`` (eigenvalues of G ``≥ threshold``), ``condition`` (``λ_max/λ_min`` over
+        those; None at rank 0), ``eigenvalue_max`` and ``parameters`` (p).
+    """
+    from arm_clac.tuning import filtered_gram
+
+    steps = max(1, round(duration / dt))
+    gram = filtered_gram(regressor, reference, dt, steps, filter_bandwidth)[0] * dt
+    lam = np.linalg.eigvalsh(gram)
+    kept = lam[lam >= threshold]
+    return {
+        "rank": int(kept.size),
+        "parameters": int(gram.shape[0]),
+        "condition": float(kept[-1] / kept[0]) if kept.size else None,
+        "eigenvalue_max": float(lam[-1]),
+    }
