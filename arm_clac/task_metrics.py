@@ -17,7 +17,7 @@ controller's filter ``a/(s+a)``, as the tuning probe does) and reports its numer
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -103,3 +103,35 @@ def task_excitation(
         "condition": float(kept[-1] / kept[0]) if kept.size else None,
         "eigenvalue_max": float(lam[-1]),
     }
+
+
+def phases_markdown(runs: Mapping[str, Mapping[str, Any]]) -> str:
+    """The overview's per-phase table, one row per run (variant → its ``phases`` block).
+
+    Columns: RMS ‖e‖ per phase kind, the largest change of ‖θ̃_e‖ over a still phase, and
+    rank W at the end.
+    """
+    kinds = list(dict.fromkeys(k for block in runs.values() for k in block.get("kinds", {})))
+    head = [f"rms e {k}" for k in kinds] + ["max Δ‖θ̃_e‖ still", "rank W end"]
+    lines = ["### Phases", "", "| run | " + " | ".join(head) + " |", "|---" * (len(head) + 1) + "|"]
+    for run, block in runs.items():
+        cells = [_cell(block.get("kinds", {}).get(k, {}).get("rms_tracking_error")) for k in kinds]
+        cells.append(_cell(block.get("still", {}).get("excited_parameter_error_change_max")))
+        ends = block.get("intervals", [])
+        cells.append(str(ends[-1]["rank_end"]) if ends else "–")
+        lines.append(f"| {run} | " + " | ".join(cells) + " |")
+    task = next((b["task"] for b in runs.values() if "task" in b), None)
+    if task is not None:
+        cond = task["condition"]
+        lines += [
+            "",
+            f"The task excites rank {task['rank']} of {task['parameters']} directions of "
+            f"∫Φ_fΦ_fᵀ (condition {cond:.3g})."
+            if cond is not None
+            else "The task excites nothing.",
+        ]
+    return "\n".join(lines)
+
+
+def _cell(value: float | None) -> str:
+    return "–" if value is None else f"{value:.3g}"

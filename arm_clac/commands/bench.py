@@ -8,6 +8,7 @@ import json
 from arm_clac.commands._comparison import add_regression_argument, overrides
 from arm_clac.commands._experiment import name_list
 from arm_clac.comparison import load_config, with_overrides
+from arm_clac.errors import ConfigError
 from arm_clac.paths import experiment
 
 
@@ -24,6 +25,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         default=None,
         help="MJCF/URDF arm, run with the settings of `arm-clac compare` "
         "(default: Case A, experiments/case_a.toml)",
+    )
+    p.add_argument(
+        "--config",
+        default=None,
+        help="experiment config to time instead (e.g. experiments/task_pick_and_place.toml)",
     )
     p.add_argument("--joints", default=None, help="comma-separated joints to control")
     p.add_argument("--regressor", default=None, help="paper, base or standard")
@@ -53,7 +59,11 @@ def run(args: argparse.Namespace) -> int:
     changes = overrides(args)  # --duration, --variants, --regressor, --regression, --update
     if args.joints is not None:
         changes["robot.joints"] = name_list("--joints", args.joints, "joint")
-    if args.robot is None:
+    if args.config is not None and args.robot is not None:
+        raise ConfigError("give --config or --robot, not both")
+    if args.config is not None:
+        base = load_config(args.config)
+    elif args.robot is None:
         base = load_config(experiment("case_a.toml"))
     else:
         from arm_clac.commands.compare import default_config

@@ -163,6 +163,7 @@ def _write_recording(
         parameters_markdown,
         summary_markdown,
     )
+    from arm_clac.task_metrics import phases_markdown
 
     cfg = setup.config
     name = cfg.experiment
@@ -183,7 +184,7 @@ def _write_recording(
         arm=ArmGeometry(points={v: r.arm_points for v, r in results.items()}),
         overlay=RECORDING_VIEWS + (scenario_views(setup.scenario) if setup.scenario else ()),
         static={}
-        if setup.scenario and setup.scenario.config.payload
+        if (setup.scenario and setup.scenario.config.payload) or setup.carried is not None
         else {"theta_true": setup.theta_true},
         pose_rate=cfg.output.pose_rate,
         overview=overview,
@@ -191,6 +192,9 @@ def _write_recording(
         documents={
             "summary": summary_markdown(f"{name}: {len(metrics)} variants", metrics),
             "parameters": parameters_markdown(setup.param_names),
+            "phases": phases_markdown(
+                {v: m.extra["phases"] for v, m in metrics.items() if "phases" in m.extra}
+            ),
         },
         labels={
             "theta_hat": parameter_labels(p, True),

@@ -143,12 +143,17 @@ Builder = Callable[[Any, "ReferenceConfig", ArmInfo], Any]
 
 @dataclass(frozen=True)
 class Kind:
-    """A registered reference kind: its settings class and its builder."""
+    """A registered reference kind: its settings class and its builder.
+
+    ``seeded``: whether ``[reference] seed`` changes it (a kind without draws refuses a
+    seed, so a sweep runs it once per setting, not once per seed).
+    """
 
     name: str
     Config: type
     build: Builder
     mjcf_only: bool = False
+    seeded: bool = True
 
 
 REFERENCES: dict[str, Kind] = {}
@@ -156,12 +161,12 @@ REFERENCES: dict[str, Kind] = {}
 
 
 def register_reference(
-    name: str, config: type, *, mjcf_only: bool = False
+    name: str, config: type, *, mjcf_only: bool = False, seeded: bool = True
 ) -> Callable[[Builder], Builder]:
     """Register ``build`` as the builder of kind ``name`` with settings ``config``."""
 
     def wrap(build: Builder) -> Builder:
-        REFERENCES[name] = Kind(name, config, build, mjcf_only)
+        REFERENCES[name] = Kind(name, config, build, mjcf_only, seeded)
         return build
 
     return wrap

@@ -71,6 +71,10 @@ class ReferenceConfig:
     def __post_init__(self) -> None:
         check_kind(self.kind)
         check_int_range("reference.seed", self.seed, 0)
+        if self.seed != 0 and not REFERENCES[self.kind].seeded:
+            raise ConfigError(
+                f"reference.seed applies to seeded kinds only; kind '{self.kind}' draws nothing"
+            )
         for name in ("default_velocity", "max_acceleration"):
             check_positive(f"reference.{name}", getattr(self, name))
         if not (_number(self.margin) and 0.0 <= self.margin < 1.0):

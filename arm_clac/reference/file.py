@@ -114,7 +114,7 @@ def read_samples(path: Path, joints: tuple[str, ...]) -> tuple[np.ndarray, np.nd
     return t, q
 
 
-@register_reference("file", FileConfig)
+@register_reference("file", FileConfig, seeded=False)
 def build(settings: FileConfig, common: ReferenceConfig, arm: ArmInfo) -> Task:
     """The spline through the file's samples (module docstring)."""
     from scipy.interpolate import make_interp_spline  # SciPy is slow to import

@@ -66,7 +66,7 @@ class PaperCaseAReference:
         return q, qd, qdd
 
 
-@register_reference("paper", PaperConfig)
+@register_reference("paper", PaperConfig, seeded=False)
 def build(settings: PaperConfig, common: ReferenceConfig, arm: ArmInfo) -> Task:
     """The paper's reference on a two-joint arm (refused on any other)."""
     if arm.n != 2:
