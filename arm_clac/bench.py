@@ -282,7 +282,9 @@ def run_bench(config: ArmExperimentConfig, repeat: int) -> BenchResult:
                     "arm_clac_bench",
                     {variant: trace},
                     arm=ArmGeometry(points={variant: res.result.arm_points}),
-                    static={"theta_true": setup.theta_true},
+                    static={}  # a plant switch records θ as a signal
+                    if "theta_true" in trace.signals
+                    else {"theta_true": setup.theta_true},
                     pose_rate=config.output.pose_rate,
                 )
                 writing = time.perf_counter() - start

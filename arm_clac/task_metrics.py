@@ -18,13 +18,14 @@ controller's filter ``a/(s+a)``, as the tuning probe does) and reports its numer
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from arm_clac.metrics import rms_norm
-from arm_clac.reference.base import STILL_KINDS, Phase
-from arm_clac.trace import Trace
+from arm_clac.reference.base import PHASE_KINDS, STILL_KINDS, Phase
+from arm_clac.trace import SignalSpec, Trace
 
 if TYPE_CHECKING:
     from arm_clac.reference import Reference
@@ -135,3 +136,22 @@ def phases_markdown(runs: Mapping[str, Mapping[str, Any]]) -> str:
 
 def _cell(value: float | None) -> str:
     return "–" if value is None else f"{value:.3g}"
+
+
+PHASE_SPEC = SignalSpec(
+    "phase", ("phase",), "", "phase: " + ", ".join(f"{i} {k}" for i, k in enumerate(PHASE_KINDS))
+)
+"""The recording's phase lane: the index in :data:`PHASE_KINDS` of each sample's phase."""
+
+
+def with_phase_lane(trace: Trace, phases: Sequence[Phase]) -> Trace:
+    """``trace`` with the phase lane :data:`PHASE_SPEC` (unchanged for a one-kind task)."""
+    if len({p.kind for p in phases}) < 2:
+        return trace
+    lane = np.zeros((len(trace.time), 1))
+    for p in phases:
+        sel = (trace.time >= p.start - 1e-12) & (trace.time < p.stop - 1e-12)
+        lane[sel, 0] = PHASE_KINDS.index(p.kind)
+    lane.flags.writeable = False
+    signals = {**trace.signals, PHASE_SPEC.name: lane}
+    return replace(trace, signals=signals, specs={**trace.specs, PHASE_SPEC.name: PHASE_SPEC})

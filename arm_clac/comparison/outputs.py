@@ -182,7 +182,9 @@ def _write_recording(
         f"arm_clac_{name}",
         traces,
         arm=ArmGeometry(points={v: r.arm_points for v, r in results.items()}),
-        overlay=RECORDING_VIEWS + (scenario_views(setup.scenario) if setup.scenario else ()),
+        overlay=RECORDING_VIEWS
+        + (scenario_views(setup.scenario) if setup.scenario else ())
+        + ((("phase",),) if any("phase" in t.signals for t in traces.values()) else ()),
         static={}
         if (setup.scenario and setup.scenario.config.payload) or setup.carried is not None
         else {"theta_true": setup.theta_true},

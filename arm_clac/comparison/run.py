@@ -18,7 +18,7 @@ from arm_clac.reference import Task
 from arm_clac.scenarios import ScenarioHooks
 from arm_clac.scenarios.payload import PlantSwitch
 from arm_clac.simulation import ClosedLoopResult, arm_signal_specs, run_closed_loop
-from arm_clac.task_metrics import phase_metrics
+from arm_clac.task_metrics import phase_metrics, with_phase_lane
 from arm_clac.trace import SignalSpec
 from arm_clac.variants import build_estimator
 from arm_clac.workers import Failure, can_fork, run_tasks
@@ -148,7 +148,10 @@ def run_variant(
         **phase_metrics(trace, reference.phases, cfg.estimator.rank_threshold),
         "task": setup.task_excitation(),
     }
-    return VariantResult(variant, result, metrics)
+    lane = with_phase_lane(trace, reference.phases)
+    return VariantResult(
+        variant, replace(result, trace=lane) if lane is not trace else result, metrics
+    )
 
 
 class Progress:
