@@ -102,6 +102,12 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
         friction=config.robot.friction,
         coulomb_velocity=config.robot.coulomb_velocity,
     )
+    sinusoids = config.reference.settings("sinusoids")
+    uses = config.reference.kind in ("sinusoids", "intermittent")
+    if robot.home is not None and uses and sinusoids.centre is None:
+        centre = tuple(float(x) for x in robot.home)  # the file's home keyframe, resolved
+        resolved = config.reference.with_settings("sinusoids", replace(sinusoids, centre=centre))
+        config = replace(config, reference=resolved)
     regressor = make_regressor(robot, config.robot.regressor)
     n, p = len(robot.joint_names), regressor.n_params
     sim = config.simulation
