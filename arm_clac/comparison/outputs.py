@@ -172,6 +172,7 @@ def _write_recording(
         parameters_markdown,
         summary_markdown,
     )
+    from arm_clac.task_metrics import phases_markdown
 
     cfg = setup.config
     name = cfg.experiment
@@ -184,9 +185,11 @@ def _write_recording(
         f"arm_clac_{name}",
         traces,
         arm=ArmGeometry(points={v: r.arm_points for v, r in results.items()}),
-        overlay=RECORDING_VIEWS + (scenario_views(setup.scenario) if setup.scenario else ()),
+        overlay=RECORDING_VIEWS
+        + (scenario_views(setup.scenario) if setup.scenario else ())
+        + ((("phase",),) if any("phase" in t.signals for t in traces.values()) else ()),
         static={}
-        if setup.scenario and setup.scenario.config.payload
+        if (setup.scenario and setup.scenario.config.payload) or setup.carried is not None
         else {"theta_true": setup.theta_true},
         pose_rate=cfg.output.pose_rate,
         signal_rate=signal_rate,
@@ -196,6 +199,9 @@ def _write_recording(
             "summary": summary_markdown(f"{name}: {len(metrics)} variants", metrics),
             "parameters": parameters_markdown(
                 setup.param_names, setup.regressor.param_descriptions, setup.regressor.symbols
+            ),
+            "phases": phases_markdown(
+                {v: m.extra["phases"] for v, m in metrics.items() if "phases" in m.extra}
             ),
         },
         labels={

@@ -75,8 +75,12 @@ def run_shapes(
     joint_names: tuple[str, ...],
     param_names: tuple[str, ...],
     plan: ScenarioPlan | None = None,
+    carries: bool = False,
 ) -> list[RunShape]:
-    """What each variant's run puts in the recording (full-length runs, the 3-D pose)."""
+    """What each variant's run puts in the recording (full-length runs, the 3-D pose).
+
+    ``carries``: the task attaches and releases a payload (the plant's θ is recorded).
+    """
     dt = config.simulation.dt
     n_overview = len(overview_plots())
     shapes = []
@@ -85,7 +89,7 @@ def run_shapes(
             variant, len(param_names), dt, config.estimator, config.adaptive_law,
             n_outputs=len(joint_names),
         )  # fmt: skip
-        specs = run_signal_specs(joint_names, param_names, memory, plan)
+        specs = run_signal_specs(joint_names, param_names, memory, plan, carries)
         shapes.append(
             RunShape(
                 samples=config.simulation.n_steps + 1,
@@ -103,10 +107,11 @@ def recording_rate(
     joint_names: tuple[str, ...],
     param_names: tuple[str, ...],
     plan: ScenarioPlan | None = None,
+    carries: bool = False,
 ) -> RecordingRate:
     """The signal rate of ``config``'s recording and its estimated size."""
     dt = config.simulation.dt
-    shapes = run_shapes(config, joint_names, param_names, plan)
+    shapes = run_shapes(config, joint_names, param_names, plan, carries)
     auto = config.output.signal_rate == "auto"
     rate = config.output.signal_rate
     k = auto_stride(shapes) if rate == "auto" else stride(rate, dt)
@@ -121,4 +126,10 @@ def recording_rate(
 
 def setup_rate(setup: ArmSetup) -> RecordingRate:
     """:func:`recording_rate` of a prepared comparison."""
-    return recording_rate(setup.config, setup.robot.joint_names, setup.param_names, setup.scenario)
+    return recording_rate(
+        setup.config,
+        setup.robot.joint_names,
+        setup.param_names,
+        setup.scenario,
+        setup.carried is not None,
+    )

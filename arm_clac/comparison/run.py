@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -14,8 +15,11 @@ from arm_clac.controller import CompositeLearningController
 from arm_clac.memory import Memory
 from arm_clac.metrics import RunMetrics, summarize_run
 from arm_clac.recorder.live import LiveStream, LiveTarget
-from arm_clac.scenarios import ScenarioPlan
+from arm_clac.reference import Task
+from arm_clac.scenarios import ScenarioHooks, ScenarioPlan
+from arm_clac.scenarios.payload import PlantSwitch
 from arm_clac.simulation import ClosedLoopResult, arm_signal_specs, run_closed_loop
+from arm_clac.task_metrics import phase_metrics, with_phase_lane
 from arm_clac.trace import SignalSpec
 from arm_clac.variants import build_estimator
 from arm_clac.workers import Failure, can_fork, run_tasks
@@ -44,13 +48,35 @@ def run_signal_specs(
     param_names: tuple[str, ...],
     memory: Memory,
     plan: ScenarioPlan | None,
+    carries: bool = False,
 ) -> list[SignalSpec]:
-    """The signals a variant's run records: the arm's, its memory's, its scenario's."""
+    """The signals a variant's run records: the arm's, its memory's, its scenario's.
+
+    With ``carries`` (a task attaches and releases a payload), also the plant's true θ.
+    """
     return (
         arm_signal_specs(joint_names, param_names)
         + [spec for spec, _ in memory.signals()]
         + (plan.signal_specs(joint_names, param_names) if plan else [])
+        + ([SignalSpec("theta_true", param_names, "", "true θ of the plant")] if carries else [])
     )
+
+
+def task_switches(setup: ArmSetup, reference: Task) -> tuple[PlantSwitch, ...]:
+    """The plant switches of the task's payload: attach (composed plant), release (nominal)."""
+    if setup.carried is None or setup.theta_carried is None:
+        return ()
+    dt = setup.config.simulation.dt
+    out = []
+    for attach, release in reference.carry:
+        out.append(
+            PlantSwitch(round(attach / dt), setup.carried.mj_model, setup.theta_carried, attach)
+        )
+        if math.isfinite(release):
+            out.append(
+                PlantSwitch(round(release / dt), setup.robot.mj_model, setup.theta_true, release)
+            )
+    return tuple(out)
 
 
 def run_variant(
@@ -73,11 +99,16 @@ def run_variant(
         variant, p, dt, cfg.estimator, cfg.adaptive_law, setup.theta_hat0, setup.robot.nv
     )
     plan = setup.scenario
+    reference = setup.reference()
     controller = CompositeLearningController(
-        setup.regressor, setup.reference(), memory, law, cfg.controller, dt
+        setup.regressor, reference, memory, law, cfg.controller, dt
     )
     robot = setup.robot
-    events = {**cfg.reference.events, **(plan.events() if plan else {})}
+    hooks = plan.hooks() if plan else None
+    carry = task_switches(setup, reference)
+    if carry:
+        hooks = replace(hooks or ScenarioHooks(), task_switches=carry)
+    events = {**reference.events, **(plan.events() if plan else {})}
     stream = LiveStream(live, variant, events) if live is not None else None
     result = run_closed_loop(
         robot.mj_model,
@@ -90,10 +121,10 @@ def run_variant(
         setup.qd0,
         cfg.simulation,
         cfg.divergence,
-        run_signal_specs(robot.joint_names, setup.param_names, memory, plan),
+        run_signal_specs(robot.joint_names, setup.param_names, memory, plan, bool(carry)),
         progress,
         events=events,
-        scenario=plan.hooks() if plan else None,
+        scenario=hooks,
         learn_first=learn_first,
         live=stream,
     )
@@ -107,7 +138,9 @@ def run_variant(
         tracking_error=trace["error"],
         eigenvalues=trace["eigenvalues"],
         excitation_matrix_final=np.array(memory.W),
-        theta_true=setup.theta_true if plan is None else plan.theta_after,
+        theta_true=theta_final
+        if carry
+        else (setup.theta_true if plan is None else plan.theta_after),
         theta_hat_final=trace["theta_hat"][-1],
         threshold=cfg.estimator.rank_threshold,
         wall_time=result.wall_time,
@@ -128,7 +161,14 @@ def run_variant(
     )
     if plan is not None:
         metrics.extra["scenario"] = plan.run_metrics(trace, diverged=div is not None)
-    return VariantResult(variant, result, metrics)
+    metrics.extra["phases"] = {
+        **phase_metrics(trace, reference.phases, cfg.estimator.rank_threshold),
+        "task": setup.task_excitation(),
+    }
+    lane = with_phase_lane(trace, reference.phases)
+    return VariantResult(
+        variant, replace(result, trace=lane) if lane is not trace else result, metrics
+    )
 
 
 class Progress:
