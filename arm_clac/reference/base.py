@@ -10,8 +10,9 @@ A kind is one module: its settings dataclass (the table ``[reference.KIND]``) an
 builder ``build(settings, common, arm) -> Reference``, registered with
 :func:`register_reference`. The builder gets the arm as an :class:`ArmInfo` (joint names,
 :class:`JointLimits`, keyframes, dt and the run's duration) and the settings shared by every
-kind (:class:`~arm_clac.reference.config.ReferenceConfig`: the seed and the limits a
-generic reference keeps to).
+kind (:class:`SharedSettings`, which :class:`~arm_clac.reference.config.ReferenceConfig`
+is: the seed and the limits a generic reference keeps to). This module imports no other
+module of the package: the config and the kinds import it.
 """
 
 from __future__ import annotations
@@ -19,15 +20,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
 from arm_clac.config import check_choice
 from arm_clac.errors import ConfigError
-
-if TYPE_CHECKING:
-    from arm_clac.reference.config import ReferenceConfig
 
 PHASE_KINDS = ("move", "dwell", "hold", "burst", "carry")
 """What a phase can be: moving between waypoints, dwelling at one, holding the posture,
@@ -118,7 +116,41 @@ class Bounds:
     acceleration: np.ndarray
 
 
-def bounds(limits: JointLimits, common: ReferenceConfig, margin: float | None = None) -> Bounds:
+class SharedSettings(Protocol):
+    """The settings of ``[reference]`` every kind shares (what a builder reads of them)."""
+
+    @property
+    def seed(self) -> int:
+        """Seed of every draw of the reference."""
+        ...
+
+    @property
+    def moving_joints(self) -> tuple[str, ...] | None:
+        """Joints that follow the reference (None: all)."""
+        ...
+
+    @property
+    def margin(self) -> float:
+        """Fraction of the half-range kept free at each end."""
+        ...
+
+    @property
+    def velocity_fraction(self) -> float:
+        """Fraction of the file's velocity limit used."""
+        ...
+
+    @property
+    def default_velocity(self) -> float:
+        """Speed bound where the file has none [rad/s or m/s]."""
+        ...
+
+    @property
+    def max_acceleration(self) -> float:
+        """Acceleration bound [rad/s² or m/s²]."""
+        ...
+
+
+def bounds(limits: JointLimits, common: SharedSettings, margin: float | None = None) -> Bounds:
     """The :class:`Bounds` of ``limits`` under the shared settings of ``[reference]``.
 
     Positions: ``[low + m·r, high − m·r]`` with ``r`` the half-range and ``m`` the margin;
@@ -138,7 +170,9 @@ def bounds(limits: JointLimits, common: ReferenceConfig, margin: float | None = 
     )
 
 
-Builder = Callable[[Any, "ReferenceConfig", ArmInfo], Any]
+Builder = Callable[[Any, Any, ArmInfo], Any]
+"""``build(settings, common, arm)``: the kind's settings, the shared ``[reference]`` settings
+(a :class:`~arm_clac.reference.config.ReferenceConfig`, a :class:`SharedSettings`), the arm."""
 
 
 @dataclass(frozen=True)
