@@ -19,6 +19,7 @@ from arm_clac.comparison.run import run_variant, task_switches
 from arm_clac.comparison.setup import ArmSetup
 from arm_clac.paths import experiment
 from arm_clac.reference.base import PHASE_KINDS
+from arm_clac.robot.crosscheck import mj_inverse
 
 TASKS = sorted(p.name for p in experiment("case_a.toml").parent.glob("task_*.toml"))
 
@@ -34,7 +35,7 @@ def _plant_torque(
     """MuJoCo's constraint-free inverse dynamics of ``model`` (the robot's joint layout)."""
     m = copy.copy(model)
     m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-    return setup.robot._mj_inverse(m, mujoco.MjData(m), q, qd, qdd)
+    return mj_inverse(setup.robot, m, mujoco.MjData(m), q, qd, qdd)
 
 
 @pytest.mark.parametrize("name", ["task_pick_and_place.toml", "task_pick_and_place_panda.toml"])
