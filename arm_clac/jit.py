@@ -14,6 +14,19 @@ small generated module in :func:`cache_dir` and compiles that module's copy, whi
 caches like any file. The generated file's name and contents include a hash of every bound
 kernel's source file and of this package's sources, so a change to either recompiles.
 
+**Cache.** Numba's cache of these kernels lives in :func:`cache_dir` ``/numba/<key>``, one
+folder per :func:`_package_fingerprint`: a hash of this package's sources, of the folder it
+is installed in and of the Python, NumPy, Numba and llvmlite versions, so that installs,
+versions and environments sharing one cache folder never read each other's entries (inside
+it Numba keys each function's entries by its source file's path and contents, signature and
+CPU). Numba names the symbols and environments of a compiled function with a per-process
+counter: two processes numbered alike, one compiling a kernel that a composition written by
+the other already holds, left an entry whose environment a later process shared with the
+composition's, missing the constants its Python entry reads (``'descr' is NULL``). The
+counter therefore starts at a random value in each process (:func:`_distinct_symbol_names`),
+and an entry that fails to load or holds another signature is recompiled
+(:class:`_CheckedCache`).
+
 **Python path.** A slot may also be bound to a plain Python callable (a component without a
 kernel, or a subclass that overrides a Python method the kernel would bypass:
 :func:`python_overrides`). The template then runs uncompiled, calling the same kernels one by
@@ -28,7 +41,10 @@ import functools
 import hashlib
 import importlib.util
 import inspect
+import itertools
 import os
+import platform
+import secrets
 import sys
 import tempfile
 import types
@@ -36,12 +52,56 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal, TypeVar
 
+import llvmlite
+import numba
+import numpy
 from numba import config, njit
+from numba.core import sigutils
+from numba.core.bytecode import FunctionIdentity
+from numba.core.caching import FunctionCache
 from numba.core.registry import CPUDispatcher
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 PACKAGE_DIR = Path(__file__).resolve().parent
+
+_UID_BITS = 56
+"""Width of the random start of Numba's function counter (a process compiles < 2^20)."""
+
+
+def _distinct_symbol_names() -> None:
+    """Start Numba's function counter at a random value, in this process and each fork.
+
+    Numba mangles the counter's value into the names of a compiled function's symbols and
+    of its environment (the constants its Python entry reads, e.g. the dtype of a returned
+    array). An environment loaded from the cache is shared by name with every other entry
+    naming it, so two processes that number their compilations alike write entries that a
+    third process mixes up; from random starts, two processes share no number (the chance
+    is ~ n² / 2^56 for n compilations).
+    """
+    FunctionIdentity._unique_ids = itertools.count(1 + secrets.randbits(_UID_BITS))
+
+
+_distinct_symbol_names()
+os.register_at_fork(after_in_child=_distinct_symbol_names)
+
+
+class _CheckedCache(FunctionCache):  # type: ignore[misc]
+    """Numba's cache of one function, where an entry that does not fit is recompiled.
+
+    An entry that fails to load, or that holds another signature than the index says (two
+    writers of one index may each number a new entry alike), is a miss: the function is
+    compiled and the entry rewritten.
+    """
+
+    def load_overload(self, sig: Any, target_context: Any) -> Any:
+        try:
+            cres = super().load_overload(sig, target_context)
+        except Exception:  # any entry that cannot be read is a miss, never an error
+            return None
+        if cres is not None and tuple(cres.signature.args) != sigutils.normalize_signature(sig)[0]:
+            return None
+        return cres
 
 
 def kernel(fn: F, inline: Literal["never", "always"] = "never") -> F:
@@ -49,12 +109,16 @@ def kernel(fn: F, inline: Literal["never", "always"] = "never") -> F:
 
     Numba keys a cached kernel by its own file only: a kernel would keep an old copy of the
     kernels it calls from other files. The cache of these kernels is therefore a folder per
-    version of this package's sources (:func:`cache_dir` ``/numba/<hash>``).
+    version of this package's sources, install folder and compiler (:func:`cache_dir`
+    ``/numba/<key>``, :func:`_package_fingerprint`).
     """
     saved = config.CACHE_DIR  # type: ignore[attr-defined]
     config.CACHE_DIR = str(cache_dir() / "numba" / _package_fingerprint())  # type: ignore[attr-defined]
     try:
-        return njit(cache=True, inline=inline)(fn)  # type: ignore[return-value]
+        dispatcher: Any = njit(cache=True, inline=inline)(fn)
+        if is_compiled(dispatcher):  # not under NUMBA_DISABLE_JIT=1
+            dispatcher._cache = _CheckedCache(fn)
+        return dispatcher  # type: ignore[no-any-return]
     finally:
         config.CACHE_DIR = saved  # type: ignore[attr-defined]
 
@@ -92,10 +156,17 @@ def cache_dir() -> Path:
 
 @functools.cache
 def _package_fingerprint() -> str:
-    """Hash of every source file of arm_clac (a change anywhere recompiles compositions)."""
+    """Key of the kernel cache: a hash of what the compiled code depends on.
+
+    Every source file of arm_clac (a change anywhere recompiles), the folder it is
+    installed in (a composition holds the kernels of the install that compiled it) and
+    the versions of Python, NumPy, Numba and llvmlite and the machine's architecture.
+    """
     digest = hashlib.sha256()
     for path in sorted(PACKAGE_DIR.rglob("*.py")):
         digest.update(path.read_bytes())
+    versions = (sys.version, numpy.__version__, numba.__version__, llvmlite.__version__)
+    digest.update("\n".join((str(PACKAGE_DIR), platform.machine(), *versions)).encode())
     return digest.hexdigest()[:16]
 
 
