@@ -1,10 +1,13 @@
-"""The on-disk cache of the compiled kernels must follow edits of the kernels they call.
+"""The on-disk cache of the compiled kernels: it follows edits, and is safe to share.
 
 Numba caches a kernel under the contents of the file that defines it. A kernel that calls a
 kernel of another file (``arm_clac.memory.none.step`` calls ``arm_clac.memory.base.accumulate``)
 would keep, in its own cache entry, the callee as it was compiled then; ``arm_clac.jit``
-therefore keeps one cache folder per version of the package's sources. The check runs on a
-copy of the package, so the package's own caches are never touched.
+therefore keeps one cache folder per version of the package's sources. One cache folder is
+also filled by many processes, installs and writers at once; the entries one of them writes
+must load, or be recompiled, in every other (``arm_clac.jit``'s "Cache"). Each check runs
+on copies of the package in new processes with their own cache folder, so the package's own
+caches are never touched.
 """
 
 from __future__ import annotations
