@@ -7,7 +7,8 @@ explicitly, so any registered memory can be paired with any registered law that 
 ``drem`` is ``uniform+drem``.
 
 Settings: ``[estimator]`` holds ``rank_threshold`` (ε, shared by every memory: it defines
-rank W and W⊥) and one table per memory, ``[estimator.NAME]`` (its ``Config``); the law's
+rank W and W⊥), ``eigen_period`` (N: W's eigendecomposition every N periods) and one table
+per memory, ``[estimator.NAME]`` (its ``Config``); the law's
 settings are ``[adaptive_law]`` (shared keys and the composite law's gains) and
 ``[adaptive_law.NAME]`` for a law with its own (:class:`arm_clac.laws.AdaptiveLawConfig`).
 A table of a memory (or law) that the comparison does not run is validated and kept, so
@@ -26,6 +27,7 @@ from arm_clac.config import check_choice, check_positive, from_mapping, to_mappi
 from arm_clac.errors import ConfigError
 from arm_clac.laws import DEFAULT_LAW, LAWS, AdaptiveLawConfig, Law, check_law
 from arm_clac.memory import MEMORIES, Memory, check_memory
+from arm_clac.memory.base import check_eigen_period, refusal
 
 
 @dataclass(frozen=True)
@@ -37,13 +39,18 @@ class EstimatorConfig:
             ``λ < ε`` span the unexcited subspace N[W] (paper eq. proj-unexcited).
         memories: Memory name → its settings (an instance of its ``Config``), from the
             tables ``[estimator.NAME]``; a memory without a table uses its defaults.
+        eigen_period: N, whole periods between two eigendecompositions of W (1: every
+            period, the exact path). With N > 1 the memories and laws that support it run
+            with the frozen eigenbasis in between (:mod:`arm_clac.memory.base`).
     """
 
     rank_threshold: float = 0.01
     memories: Mapping[str, Any] = field(default_factory=dict)
+    eigen_period: int = 1
 
     def __post_init__(self) -> None:
         check_positive("estimator.rank_threshold", self.rank_threshold)
+        check_eigen_period(self.eigen_period)
         for name, settings in self.memories.items():
             check_memory(name, "estimator table")
             if not isinstance(settings, MEMORIES[name].Config):
@@ -59,19 +66,20 @@ class EstimatorConfig:
         return found if found is not None else MEMORIES[memory].Config()
 
     def replace(self, **changes: Any) -> EstimatorConfig:
-        """A copy with ``rank_threshold`` and/or memory settings (``spectral=...``) replaced."""
+        """A copy with ``rank_threshold``, ``eigen_period`` and/or memory settings replaced."""
         memories = dict(self.memories)
         threshold = changes.pop("rank_threshold", self.rank_threshold)
+        period = changes.pop("eigen_period", self.eigen_period)
         memories.update(changes)
-        return EstimatorConfig(threshold, memories)
+        return EstimatorConfig(threshold, memories, period)
 
     @classmethod
     def from_table(cls, data: Mapping[str, Any], where: str) -> EstimatorConfig:
-        """Parse ``[estimator]``: ``rank_threshold`` and one table per registered memory."""
-        allowed = ["rank_threshold", *sorted(MEMORIES)]
+        """Parse ``[estimator]``: ``rank_threshold``, ``eigen_period``, one table per memory."""
+        allowed = ["rank_threshold", "eigen_period", *sorted(MEMORIES)]
         memories: dict[str, Any] = {}
         for key, value in data.items():
-            if key == "rank_threshold":
+            if key in ("rank_threshold", "eigen_period"):
                 continue
             if key not in MEMORIES:
                 raise ConfigError(
@@ -82,11 +90,17 @@ class EstimatorConfig:
         threshold = data.get("rank_threshold", cls.rank_threshold)
         if isinstance(threshold, bool) or not isinstance(threshold, int | float):
             raise ConfigError(f"{where}.rank_threshold must be a number, got {threshold!r}")
-        return cls(float(threshold), memories)
+        period = data.get("eigen_period", cls.eigen_period)
+        if isinstance(period, float) and period.is_integer() and period >= 1:
+            period = int(period)  # a sweep's 5.0 is 5
+        check_eigen_period(period)
+        return cls(float(threshold), memories, period)
 
     def to_table(self) -> dict[str, Any]:
         """The ``[estimator]`` table (resolved config)."""
         out: dict[str, Any] = {"rank_threshold": self.rank_threshold}
+        if self.eigen_period != 1:  # the exact path's resolved config stays as it was
+            out["eigen_period"] = self.eigen_period
         for name in sorted(self.memories):
             out[name] = to_mapping(self.memories[name])
         return out
@@ -138,9 +152,14 @@ def check_variant(
     With ``dt``, also settings its memory (``estimator``) or its law (``law``) cannot use.
     """
     memory, law_name = parse_variant(name)
+    law_cls = LAWS[law_name]
+    if estimator is not None and estimator.eigen_period > 1:
+        parts = ((f"the {memory} memory", MEMORIES[memory]), (f"the {law_name} law", law_cls))
+        for what, cls in parts:
+            if not cls.frozen_basis:
+                raise ConfigError(f"variant {name!r}: " + refusal(what, estimator.eigen_period))
     if estimator is not None and dt is not None:
         MEMORIES[memory].check(estimator.settings(memory), dt, estimator.rank_threshold)
-    law_cls = LAWS[law_name]
     if law is not None and dt is not None and isinstance(law, law_cls.Config):
         law_cls.check(law, dt)
 
@@ -167,8 +186,15 @@ def build_estimator(
     """
     memory_name, law_name = parse_variant(variant)
     memory = MEMORIES[memory_name](
-        n_params, dt, estimator.settings(memory_name), estimator.rank_threshold, n_outputs
+        n_params,
+        dt,
+        estimator.settings(memory_name),
+        estimator.rank_threshold,
+        n_outputs,
+        estimator.eigen_period,
     )
     law_cls = LAWS[law_name]
+    if not law_cls.frozen_basis and estimator.eigen_period > 1:
+        raise ConfigError(refusal(f"the {law_name} law", estimator.eigen_period))
     law_settings = law if isinstance(law, law_cls.Config) else law_cls.Config()
     return memory, law_cls(n_params, dt, law_settings, theta_hat0)

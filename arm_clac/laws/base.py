@@ -57,6 +57,8 @@ class Law:
         default_memory: The memory of the variant named by the law alone (``drem`` =
             ``uniform+drem``); None: the law must be paired explicitly (``MEMORY+LAW``).
         step_kernel: ``step(theta, params, lre_state, lre_params, tracking)``.
+        frozen_basis: Whether the law can use a memory's frozen eigenbasis and Rayleigh
+            quotients between decompositions (``estimator.eigen_period > 1``).
         theta_hat: (p,) the estimate, updated in place (same array for the law's lifetime).
         params: ``[p, dt, *own_params()]``.
     """
@@ -66,6 +68,7 @@ class Law:
     Table: ClassVar[type | None] = None
     default_memory: ClassVar[str | None] = None
     step_kernel: ClassVar[Callable[..., None] | None] = None
+    frozen_basis: ClassVar[bool] = True
 
     def __init__(
         self,

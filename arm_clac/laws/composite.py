@@ -20,6 +20,11 @@ eigendecomposition:
   solved as ``V diag(1/(1 + dt γ k_θ λ)) Vᵀ (…)`` with the memory's eigendecomposition, no
   factorisation. Unconditionally stable for the composite term.
 
+With a frozen eigenbasis (``estimator.eigen_period > 1``) V and λ are the memory's frozen
+basis and Rayleigh quotients: W⊥, the weights and the semi-implicit solve (then with
+``V diag(λ) Vᵀ``, W's diagonal part in that basis, for W) use them; the explicit update
+uses W itself.
+
 **Per-direction weights (paper Remark 7).** With ``W = Σ_k λ_k E_k`` the reconstructed LRE
 ``Z_s = Σ_k s_k E_k Z``, ``W_s = Σ_k s_k λ_k E_k`` replaces ``(Z, W)`` in the composite
 term, which becomes ``γ k_θ V diag(s) Vᵀ (Z − W θ̂)`` (explicit) and

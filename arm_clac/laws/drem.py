@@ -161,6 +161,7 @@ class DremLaw(Law):
     Table = DremConfig
     default_memory = "uniform"
     step_kernel = step
+    frozen_basis = False  # Δ = det W and adj(W) Z need W's exact eigendecomposition
 
     @classmethod
     def check(cls, config: Any, dt: float) -> None:

@@ -12,7 +12,14 @@ Z and W *consistently*, so ``Z − W θ`` stays at round-off whenever every samp
 :func:`lre_views` into W (p, p), Z (p), the eigenvalues λ (p, ascending) and eigenvectors V
 (p, p) of W, the unexcited mask (p; 1 where ``λ < ε``) and two counters (rank, steps),
 followed by the memory's own entries (:func:`extra`). Its parameters are one float64 vector
-too: ``[p, dt, ε, <the memory's own>]``.
+too: ``[p, dt, ε, N, <the memory's own>]``.
+
+**Frozen eigenbasis** (``estimator.eigen_period = N > 1``, opt-in; N = 1 is the exact path
+below, unchanged). The ``eigh`` runs every N periods only; in between V is kept and λ holds
+the Rayleigh quotients ``λ_k = v_kᵀ W v_k`` (in the frozen basis W is no longer diagonal),
+updated by each step's exact change of W (O(p² m) for the information, the forgetting's own
+amount), so no O(p³) work is needed for them. W and Z are still updated every period; the
+mask is ``λ_k < ε`` (λ unordered). A memory that supports it sets ``frozen_basis = True``.
 
 **Step.** A memory's kernel ``step(state, params, phi, dz)`` advances one period ``dt`` with
 the sample ``Φ`` held over it and the already integrated increment ``dz`` of Z's information
@@ -44,8 +51,10 @@ from arm_clac.jit import inlined, kernel
 from arm_clac.linalg import matvec
 from arm_clac.trace import SignalSpec
 
-BASE_PARAMS = 3
-"""Entries of every memory's parameter vector before its own: ``p, dt, ε``."""
+BASE_PARAMS = 4
+"""Entries of every memory's parameter vector before its own: ``p, dt, ε, N``.
+
+N is ``estimator.eigen_period``: W's eigendecomposition is recomputed every N periods."""
 
 
 @kernel
@@ -114,6 +123,45 @@ def update_rank(lam: np.ndarray, mask: np.ndarray, counters: np.ndarray, thresho
 
 
 @kernel
+def update_rank_unordered(
+    lam: np.ndarray, mask: np.ndarray, counters: np.ndarray, threshold: float
+) -> None:
+    """Rank and unexcited mask from eigenvalue estimates in any order (``λ_k < ε``: unexcited)."""
+    n_unexcited = 0
+    for i in range(lam.shape[0]):
+        mask[i] = 1.0 if lam[i] < threshold else 0.0
+        n_unexcited += int(mask[i])
+    counters[0] = lam.shape[0] - n_unexcited
+
+
+@kernel
+def track_information(lam: np.ndarray, v: np.ndarray, phi: np.ndarray, step: float) -> None:
+    """``λ_k += step ‖Φᵀ v_k‖²``: the Rayleigh quotients ``v_kᵀ W v_k`` after ``W += step Φ Φᵀ``."""
+    p, m = phi.shape
+    for k in range(p):
+        total = 0.0
+        for r in range(m):
+            projected = 0.0
+            for i in range(p):
+                projected += v[i, k] * phi[i, r]
+            total += projected * projected
+        lam[k] += step * total
+
+
+@inlined
+def decomposes(params: np.ndarray, counters: np.ndarray) -> bool:
+    """Whether the step just counted recomputes W's eigendecomposition (steps 1, N + 1, …)."""
+    period = params[3]
+    return period == 1.0 or (counters[1] - 1.0) % period == 0.0
+
+
+@inlined
+def frozen(params: np.ndarray) -> bool:
+    """Whether the memory runs with a frozen eigenbasis between decompositions (N > 1)."""
+    return params[3] != 1.0
+
+
+@kernel
 def symmetrise(w: np.ndarray) -> None:
     """``W ← (W + Wᵀ)/2``, exactly symmetric (``(a + b)/2`` is the same float as ``(b + a)/2``)."""
     for i in range(w.shape[0]):
@@ -144,13 +192,22 @@ def add_information(
 
 @kernel
 def accumulate(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray) -> None:
-    """``W += dt Φ Φᵀ``, ``Z += dz``, W symmetrised, one step counted, then eigh and rank."""
+    """``W += dt Φ Φᵀ``, ``Z += dz``, W symmetrised, one step counted, then eigh and rank.
+
+    With N > 1 (``params[3]``) the eigh runs on steps 1, N + 1, 2N + 1, …; in between V is
+    kept and λ holds the Rayleigh quotients ``v_kᵀ W v_k`` (the forgetting updated them,
+    :func:`track_information` adds the period's information), in no particular order.
+    """
     w, z, lam, v, mask, counters = lre_views(state, params)
     add_information(w, z, phi, dz, params[1], 1.0)
     symmetrise(w)
     counters[1] += 1.0
-    decompose(w, lam, v)
-    update_rank(lam, mask, counters, params[2])
+    if decomposes(params, counters):
+        decompose(w, lam, v)
+        update_rank(lam, mask, counters, params[2])
+    else:
+        track_information(lam, v, phi, params[1])
+        update_rank_unordered(lam, mask, counters, params[2])
 
 
 @dataclass(frozen=True)
@@ -179,16 +236,20 @@ class Memory:
             ``λ < ε`` span the unexcited subspace N[W] (paper eq. proj-unexcited).
         n_outputs: m, the columns of every regressor Φ (p, m) the memory will be stepped
             with (the arm's controlled joints; a memory that stores samples needs it).
+        eigen_period: N, W's eigendecomposition is recomputed every N periods (1: every
+            period; N > 1 only for a memory with ``frozen_basis``).
 
     Attributes:
         name: Registry name.
         Config: The dataclass of the memory's own settings (its ``[estimator.NAME]`` table).
         step_kernel: ``step(state, params, phi, dz)``, the kernel of one period.
+        frozen_basis: Whether the memory can run with ``eigen_period > 1``.
         state: The state vector (see the module docstring).
-        params: The parameter vector ``[p, dt, ε, *own_params()]``.
+        params: The parameter vector ``[p, dt, ε, N, *own_params()]``.
         W: (p, p) read-only view of the excitation matrix W (symmetric PSD).
         Z: (p,) read-only view of the LRE vector Z (``Z = W θ`` for exact data).
-        eigenvalues: (p,) read-only view of W's eigenvalues, ascending (0 at first).
+        eigenvalues: (p,) read-only view of W's eigenvalues, ascending (0 at first); between
+            two decompositions (N > 1) the Rayleigh quotients in the frozen basis, unordered.
         eigenvectors: (p, p) read-only view of W's orthonormal eigenvectors (column k
             for λ_k).
         unexcited_mask: (p,) read-only view: 1.0 where ``λ < ε`` (unexcited), else 0.0.
@@ -197,6 +258,7 @@ class Memory:
     name: ClassVar[str]
     Config: ClassVar[type] = NoSettings
     step_kernel: ClassVar[Callable[..., None] | None] = None
+    frozen_basis: ClassVar[bool] = False
 
     def __init__(
         self,
@@ -205,7 +267,11 @@ class Memory:
         config: Any = None,
         rank_threshold: float = 0.01,
         n_outputs: int = 1,
+        eigen_period: int = 1,
     ) -> None:
+        check_eigen_period(eigen_period)
+        if eigen_period > 1 and not self.frozen_basis:
+            raise ConfigError(refusal(f"the {self.name} memory", eigen_period))
         check_int_range("n_params", n_params, 1)
         check_int_range("n_outputs", n_outputs, 1)
         check_positive("dt", dt)
@@ -217,7 +283,7 @@ class Memory:
         self.rank_threshold = float(rank_threshold)
         self.check(self.config, self.dt, self.rank_threshold)
         own = [float(x) for x in self.own_params()]
-        self.params = np.array([n_params, self.dt, self.rank_threshold, *own])
+        self.params = np.array([n_params, self.dt, self.rank_threshold, eigen_period, *own])
         self.state = np.zeros(base_size(n_params) + self.extra_size(n_params, n_outputs))
         self._w, self._z, self._lam, self._v, self._mask, self._counters = lre_views(
             self.state, self.params
@@ -355,6 +421,20 @@ def _as_matrix(regressor: np.ndarray, p: int) -> np.ndarray:
     if phi.ndim != 2 or phi.shape[0] != p:
         raise ValueError(f"regressor must have shape ({p},) or ({p}, m), got {phi.shape}")
     return np.ascontiguousarray(phi)
+
+
+def check_eigen_period(value: object) -> None:
+    """Refuse an ``estimator.eigen_period`` that is not a whole number ≥ 1."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ConfigError(f"estimator.eigen_period must be a whole number >= 1, got {value!r}")
+
+
+def refusal(what: str, eigen_period: int) -> str:
+    """The one line refusing ``eigen_period > 1`` for a component that needs W's exact eigh."""
+    return (
+        f"estimator.eigen_period must be 1 for {what} (it needs the exact eigendecomposition "
+        f"of W every period), got {eigen_period!r}"
+    )
 
 
 def check_memory(name: str, field: str = "variant") -> None:

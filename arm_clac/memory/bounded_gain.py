@@ -20,10 +20,15 @@ With ``β₀ dt < 1`` (refused otherwise) the factor is in ``(0, 1]``, so W stay
 semidefinite, and forgetting alone maps λ_min to ``1/k₀ + (1 − β₀ dt)(λ_min − 1/k₀)``:
 it never takes λ_min below 1/k₀. With ``ε < 1/k₀`` (refused otherwise) it therefore never
 lowers the rank. Only eigenvalues ``≥ ε > 0`` are divided by.
+
+With a frozen eigenbasis (``estimator.eigen_period > 1``) λ_min is the smallest Rayleigh
+quotient ``≥ ε`` (never below the true λ_min of W, so ‖P‖ is never overestimated), and the
+quotients scale by ``1 − β dt`` with W, exactly.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,6 +41,7 @@ from arm_clac.memory.base import (
     Memory,
     accumulate,
     extra,
+    frozen,
     lre_views,
     register_memory,
 )
@@ -69,12 +75,15 @@ class BoundedGainConfig:
 def rate(lam: np.ndarray, threshold: float, beta0: float, max_gain: float) -> float:
     """``β₀ (1 − 1/(k₀ λ_min))⁺`` with λ_min the smallest eigenvalue ``≥ ε`` (0 if none).
 
-    ``lam`` ascending [units of W]; returns [1/s].
+    ``lam`` in any order [units of W]; returns [1/s].
     """
+    smallest = math.inf
     for k in range(lam.shape[0]):
-        if lam[k] >= threshold:  # the first excited eigenvalue: λ_min of the excited part
-            return beta0 * max(0.0, 1.0 - 1.0 / (max_gain * lam[k]))
-    return 0.0
+        if lam[k] >= threshold:  # an excited eigenvalue (NaN never is)
+            smallest = min(smallest, lam[k])
+    if smallest == math.inf:
+        return 0.0
+    return beta0 * max(0.0, 1.0 - 1.0 / (max_gain * smallest))
 
 
 @kernel
@@ -88,6 +97,8 @@ def step(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray)
     keep = 1.0 - beta * dt
     w *= keep
     z *= keep
+    if frozen(params):  # the quotients v_kᵀ W v_k scale with W
+        lam *= keep
     accumulate(state, params, phi, dz)
 
 
@@ -102,6 +113,7 @@ class BoundedGainForgetting(Memory):
     name = "bounded_gain"
     Config = BoundedGainConfig
     step_kernel = step
+    frozen_basis = True
 
     @classmethod
     def check(cls, config: BoundedGainConfig, dt: float, rank_threshold: float) -> None:

@@ -37,6 +37,11 @@ regressor, ``√(δ/β)`` in the limit of a weak one. δ has the units of ``W·|
 ``β dt < 1`` (refused otherwise) every forgotten direction keeps at least the fraction
 ``1 − β dt > 0`` of itself: W stays positive semidefinite, N[W] is unchanged by forgetting
 and no eigenvalue crosses zero. Nothing is ever divided by an eigenvalue.
+
+**Frozen eigenbasis** (``estimator.eigen_period > 1``): ``WΦ = W Φ`` directly (O(p² m),
+no eigendecomposition needed; the positivity argument holds for any W ⪰ 0), the same
+operator on W and Z, and the Rayleigh quotients ``v_kᵀ W v_k`` lose exactly
+``β dt (v_kᵀ WΦ) K (v_kᵀ WΦ)ᵀ``.
 """
 
 from __future__ import annotations
@@ -48,7 +53,15 @@ import numpy as np
 
 from arm_clac.config import check_positive
 from arm_clac.jit import kernel
-from arm_clac.memory.base import BASE_PARAMS, Memory, accumulate, lre_views, register_memory
+from arm_clac.linalg import matmul
+from arm_clac.memory.base import (
+    BASE_PARAMS,
+    Memory,
+    accumulate,
+    frozen,
+    lre_views,
+    register_memory,
+)
 
 
 @dataclass(frozen=True)
@@ -112,31 +125,37 @@ def step(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray)
     w, z, lam, v = lre_views(state, params)[:4]
     fraction, delta = params[BASE_PARAMS], params[BASE_PARAMS + 1]  # β dt, δ
     p, m = phi.shape
-    g = np.empty((p, m))  # Vᵀ Φ
-    b = np.empty((p, m))  # Λ₊ Vᵀ Φ = Vᵀ W Φ
-    for k in range(p):
-        lam_k = max(lam[k], 0.0)
+    if frozen(params):
+        w_phi = matmul(w, phi)  # W Φ from W itself: V does not diagonalise W
+        gram = matmul(phi.T, w_phi)  # Φᵀ W Φ + δ I
         for r in range(m):
-            total = 0.0
-            for i in range(p):
-                total += v[i, k] * phi[i, r]
-            g[k, r] = total
-            b[k, r] = lam_k * total
-    gram = np.empty((m, m))  # Φᵀ W Φ + δ I
-    for r in range(m):
-        for s in range(m):
-            total = delta if r == s else 0.0
-            for k in range(p):
-                total += g[k, r] * b[k, s]
-            gram[r, s] = total
+            gram[r, r] += delta
+    else:
+        g = np.empty((p, m))  # Vᵀ Φ
+        b = np.empty((p, m))  # Λ₊ Vᵀ Φ = Vᵀ W Φ
+        for k in range(p):
+            lam_k = max(lam[k], 0.0)
+            for r in range(m):
+                total = 0.0
+                for i in range(p):
+                    total += v[i, k] * phi[i, r]
+                g[k, r] = total
+                b[k, r] = lam_k * total
+        gram = np.empty((m, m))  # Φᵀ W Φ + δ I
+        for r in range(m):
+            for s in range(m):
+                total = delta if r == s else 0.0
+                for k in range(p):
+                    total += g[k, r] * b[k, s]
+                gram[r, s] = total
+        w_phi = np.empty((p, m))  # W Φ = V B
+        for i in range(p):
+            for r in range(m):
+                total = 0.0
+                for k in range(p):
+                    total += v[i, k] * b[k, r]
+                w_phi[i, r] = total
     gain = spd_inverse(gram)
-    w_phi = np.empty((p, m))  # W Φ = V B
-    for i in range(p):
-        for r in range(m):
-            total = 0.0
-            for k in range(p):
-                total += v[i, k] * b[k, r]
-            w_phi[i, r] = total
     scaled = np.empty((p, m))  # β dt WΦ K
     for i in range(p):
         for s in range(m):
@@ -160,6 +179,13 @@ def step(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray)
             for s in range(m):
                 total += scaled[i, s] * w_phi[j, s]
             w[i, j] -= total
+    if frozen(params):  # v_kᵀ W v_k −= (v_kᵀ β dt WΦ K)(v_kᵀ WΦ)ᵀ
+        left, right = matmul(v.T, scaled), matmul(v.T, w_phi)
+        for k in range(p):
+            total = 0.0
+            for s in range(m):
+                total += left[k, s] * right[k, s]
+            lam[k] -= total
     accumulate(state, params, phi, dz)
 
 
@@ -170,6 +196,7 @@ class DirectionalForgetting(Memory):
     name = "directional"
     Config = DirectionalConfig
     step_kernel = step
+    frozen_basis = True
 
     @classmethod
     def check(cls, config: DirectionalConfig, dt: float, rank_threshold: float) -> None:

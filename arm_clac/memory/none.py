@@ -26,3 +26,4 @@ class NoForgetting(Memory):
 
     name = "none"
     step_kernel = step
+    frozen_basis = True

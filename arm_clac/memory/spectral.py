@@ -21,6 +21,26 @@ only active when ``dt λ_max(Φ Φᵀ) > σ_max − σ_min`` (where a plain Eule
 forgetting would overshoot below σ_min) and keeps W positive semidefinite and its rank
 non-decreasing for any ``dt``. Only eigenvalues ``> σ_min > 0`` are divided by. Bound after
 every step: ``λ_max(W_k) ≤ σ_max + dt · max_{j<k} λ_max(Φ_j Φ_jᵀ)`` (Weyl's inequality).
+
+**Frozen eigenbasis** (``estimator.eigen_period = N > 1``). V is W's eigenbasis at the last
+decomposition and ``q_k = v_kᵀ W v_k`` are the Rayleigh quotients (W is no longer diagonal
+in V). The form above would then break ``Z = W θ``: its Z decrement ``V diag(d/q) Vᵀ W θ``
+equals its W decrement ``V diag(d) Vᵀ θ`` only if ``Vᵀ W V`` is diagonal. Instead, with
+``u_k = W v_k`` for the forgotten directions S (``q_k > σ_min``) and
+``a_k = d_k / q_k²`` (d_k as above, from q_k)::
+
+    W ← W − W A W,   Z ← Z − W A Z,   A = Σ_{k∈S} a_k v_k v_kᵀ,
+
+(``W A W = Σ a_k u_k u_kᵀ``, ``W A Z = Σ a_k u_k v_kᵀ Z``), the same left factor
+``I − W A`` on W and Z, so ``Z − W θ`` is unchanged by forgetting (exactly, like
+``directional``); W stays exactly symmetric; and where V is exact
+(``u_k = q_k v_k``) it is the form above. With ``t = Σ_k a_k q_k = Σ_k d_k/q_k``,
+``W − W A W = W^½ (I − W^½ A W^½) W^½ ⪰ (1 − t) W`` (``λ_max(W^½AW^½) ≤ tr = t``), so A
+is scaled by ``1/t`` whenever ``t > 1``: W stays positive semidefinite for every N and N[W]
+is never changed by forgetting. Cost ``O(p² |S|)`` per period instead of the eigh's.
+Bounds: forgetting never increases W (``W A W ⪰ 0``), so between two decompositions
+``λ_max`` grows by at most ``dt Σ λ_max(Φ Φᵀ)``; tested at each recomputation on Case A
+and the three-link arm: ``λ_max(W) ≤ σ_max + (N + 1) dt max λ_max(Φ Φᵀ)``.
 """
 
 from __future__ import annotations
@@ -33,12 +53,13 @@ import numpy as np
 from arm_clac.config import check_positive
 from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
-from arm_clac.linalg import matmul, matvec
+from arm_clac.linalg import dot, matmul, matvec
 from arm_clac.memory.base import (
     BASE_PARAMS,
     Memory,
     accumulate,
     extra,
+    frozen,
     lre_views,
     register_memory,
 )
@@ -125,7 +146,9 @@ def step(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray)
     dt, sigma_min, sigma_max = params[1], params[BASE_PARAMS], params[BASE_PARAMS + 1]
     beta = extra(state, params)
     p = lam.shape[0]
-    if lam[-1] <= sigma_min:  # ascending: nothing to forget
+    if frozen(params):
+        forget_frozen(w, z, lam, v, phi, beta, dt, sigma_min, sigma_max)
+    elif lam[-1] <= sigma_min:  # ascending: nothing to forget
         beta[:] = 0.0
     else:
         gram_max, inverse_band = gram_max_eigenvalue(phi), 1.0 / (sigma_max - sigma_min)
@@ -151,6 +174,61 @@ def step(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray)
     accumulate(state, params, phi, dz)
 
 
+@kernel
+def forget_frozen(
+    w: np.ndarray,
+    z: np.ndarray,
+    lam: np.ndarray,
+    v: np.ndarray,
+    phi: np.ndarray,
+    beta: np.ndarray,
+    dt: float,
+    sigma_min: float,
+    sigma_max: float,
+) -> None:
+    """``W −= W A W``, ``Z −= W A Z`` in the frozen basis V; λ (the quotients) updated exactly.
+
+    ``λ_k −= Σ_{j∈S} a_j (u_jᵀ v_k)²``, the change of ``v_kᵀ W v_k`` (module docstring).
+    """
+    p = lam.shape[0]
+    chosen = np.empty(p, np.int64)
+    n = 0
+    for k in range(p):
+        beta[k] = 0.0
+        if lam[k] > sigma_min:
+            chosen[n] = k
+            n += 1
+    if n == 0:
+        return
+    gram_max, inverse_band = gram_max_eigenvalue(phi), 1.0 / (sigma_max - sigma_min)
+    basis = v[:, chosen[:n]]  # v_k for k ∈ S
+    u = matmul(w, basis)  # u_j = W v_k
+    weight = np.zeros(n)
+    trace = 0.0  # t = Σ a_k q_k
+    for j in range(n):
+        k = chosen[j]
+        q = dot(v[:, k], u[:, j])
+        beta[k] = rate(q, gram_max, sigma_min, inverse_band)
+        decrement = min(dt * beta[k], max(q - sigma_min, 0.0))
+        weight[j] = decrement / (max(q, sigma_min) * max(q, sigma_min))  # 0 unless q > σ_min
+        trace += weight[j] * q
+    if trace > 1.0:  # keep W − W A W ⪰ (1 − t) W ⪰ 0
+        weight /= trace
+    scaled = u * weight  # U diag(a)
+    vz = matvec(basis.T, z)  # v_kᵀ Z
+    forgotten = matmul(scaled, u.T)  # W A W
+    for i in range(p):
+        z[i] -= dot(scaled[i], vz)
+        for j in range(p):
+            w[i, j] -= forgotten[i, j]
+    overlap = matmul(u.T, v)  # u_jᵀ v_k
+    for k in range(p):
+        total = 0.0
+        for j in range(n):
+            total += weight[j] * overlap[j, k] * overlap[j, k]
+        lam[k] -= total
+
+
 @register_memory
 class SpectralForgetting(Memory):
     """The paper's LRE with independent forgetting factors β(λ_k) per eigen-direction.
@@ -163,6 +241,7 @@ class SpectralForgetting(Memory):
     name = "spectral"
     Config = SpectralConfig
     step_kernel = step
+    frozen_basis = True
 
     @classmethod
     def check(cls, config: SpectralConfig, dt: float, rank_threshold: float) -> None:

@@ -5,6 +5,8 @@
 Forward Euler: ``W ← (1 − β dt) W + dt Φ Φᵀ`` (and the same factor on Z), which needs
 ``β dt < 1`` to keep W positive semidefinite. For a constant regressor W converges to
 ``Φ Φᵀ / β`` exactly. Every direction is forgotten alike, so the weakest one is lost too.
+With a frozen eigenbasis (``estimator.eigen_period > 1``) the Rayleigh quotients scale by
+the same factor, exactly.
 """
 
 from __future__ import annotations
@@ -15,7 +17,14 @@ import numpy as np
 
 from arm_clac.config import check_positive
 from arm_clac.jit import kernel
-from arm_clac.memory.base import BASE_PARAMS, Memory, accumulate, lre_views, register_memory
+from arm_clac.memory.base import (
+    BASE_PARAMS,
+    Memory,
+    accumulate,
+    frozen,
+    lre_views,
+    register_memory,
+)
 
 
 @dataclass(frozen=True)
@@ -35,10 +44,12 @@ class UniformConfig:
 @kernel
 def step(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray) -> None:
     """``W ← (1 − β dt) W``, ``Z ← (1 − β dt) Z``, then the period's information."""
-    w, z = lre_views(state, params)[:2]
+    w, z, lam = lre_views(state, params)[:3]
     keep = params[BASE_PARAMS]
     w *= keep
     z *= keep
+    if frozen(params):  # the quotients v_kᵀ W v_k scale with W
+        lam *= keep
     accumulate(state, params, phi, dz)
 
 
@@ -49,6 +60,7 @@ class UniformForgetting(Memory):
     name = "uniform"
     Config = UniformConfig
     step_kernel = step
+    frozen_basis = True
 
     @classmethod
     def check(cls, config: UniformConfig, dt: float, rank_threshold: float) -> None:
