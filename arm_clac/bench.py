@@ -20,6 +20,10 @@ With ``end_to_end``, :func:`end_to_end` also times ``arm-clac case-a`` as a whol
 [s]: first with an empty kernel cache (the first run after installing, compiling every
 kernel), then warm.
 
+With ``estimator.eigen_period = N`` (``--eigen-period``) the floor's eigendecomposition
+runs every N-th step, as the memories' does, and ``bare_terms_us["eigh"]`` is its cost per
+step (the decomposition's cost / N).
+
 ``overhead_ratio = bare_rtf / rtf`` is the cost of a step relative to the floor. Every
 figure is the median of ``repeat`` runs (with min and max). Timings live here, never in
 a test.
@@ -94,6 +98,7 @@ class BenchResult:
     regression: str
     duration: float
     repeat: int
+    eigen_period: int
     bare: Timing
     bare_numpy: Timing
     bare_terms: dict[str, float] = field(default_factory=dict)
@@ -109,6 +114,7 @@ class BenchResult:
             "n_params": self.n_params,
             "duration": self.duration,
             "repeat": self.repeat,
+            "eigen_period": self.eigen_period,
             "bare_rtf": self.bare.median,
             "bare_rtf_min": self.bare.minimum,
             "bare_rtf_max": self.bare.maximum,
@@ -165,14 +171,15 @@ def bare_loop(
     *,
     numpy_eigh: bool = False,
     timed: bool = False,
+    eigen_period: int = 1,
 ) -> BareLoop:
-    """The floor: mj_step, three Pinocchio regressor calls, one p×p ``eigh`` per step.
+    """The floor: mj_step, three Pinocchio regressor calls, one p×p ``eigh`` every N steps.
 
     The arm is driven by a zero torque from a mid-range posture; the eigendecomposition is
     of a fixed symmetric positive definite p×p matrix, by :func:`compiled_eigh`
     (or ``numpy.linalg.eigh`` with ``numpy_eigh``). With ``timed``, each term is timed
     (four clock reads per step, so that run's own RTF is slightly lower; the floor's RTF
-    comes from untimed runs).
+    comes from untimed runs). ``eigen_period`` N: the ``eigh`` runs on every N-th step.
     """
     m = robot.mj_model  # only stepped, never modified
     d = mujoco.MjData(m)
@@ -191,7 +198,7 @@ def bare_loop(
     spent = [0.0, 0.0, 0.0]
     t0 = t1 = t2 = 0.0
     start = clock()
-    for _ in range(n_steps):
+    for step in range(n_steps):
         if timed:
             t0 = clock()
         mujoco.mj_step(m, d)
@@ -205,7 +212,8 @@ def bare_loop(
         regressor(model, data, q, qd, qdd)
         if timed:
             t2 = clock()
-        eigh(w)
+        if step % eigen_period == 0:
+            eigh(w)
         if timed:
             spent[0] += t1 - t0
             spent[1] += t2 - t1
@@ -239,12 +247,19 @@ def run_bench(config: ArmExperimentConfig, repeat: int) -> BenchResult:
     check_positive("--duration", config.simulation.duration)
     setup = prepare(config)
     dt, duration = config.simulation.dt, config.simulation.duration
-    p = len(setup.theta_true)
-    bare = Timing.of([bare_loop(setup.robot, p, duration, dt).rtf for _ in range(repeat)])
-    timed = [bare_loop(setup.robot, p, duration, dt, timed=True) for _ in range(repeat)]
+    p, n = len(setup.theta_true), config.estimator.eigen_period
+    bare = Timing.of(
+        [bare_loop(setup.robot, p, duration, dt, eigen_period=n).rtf for _ in range(repeat)]
+    )
+    timed = [
+        bare_loop(setup.robot, p, duration, dt, timed=True, eigen_period=n) for _ in range(repeat)
+    ]
     bare_terms = {t: statistics.median(f.terms[t] for f in timed) for t in BARE_TERMS}
     bare_numpy = Timing.of(
-        [bare_loop(setup.robot, p, duration, dt, numpy_eigh=True).rtf for _ in range(repeat)]
+        [
+            bare_loop(setup.robot, p, duration, dt, numpy_eigh=True, eigen_period=n).rtf
+            for _ in range(repeat)
+        ]
     )
     warm_up = prepare(with_overrides(config, **{"simulation.duration": min(duration, 0.05)}))
     result = BenchResult(
@@ -254,6 +269,7 @@ def run_bench(config: ArmExperimentConfig, repeat: int) -> BenchResult:
         regression=config.controller.regression,
         duration=duration,
         repeat=repeat,
+        eigen_period=n,
         bare=bare,
         bare_numpy=bare_numpy,
         bare_terms=bare_terms,
@@ -307,9 +323,10 @@ def format_bench(result: BenchResult) -> str:
     lines = [
         f"robot {result.robot}, regressor {result.regressor} (p = {result.n_params}), "
         f"{result.regression} regression, "
-        f"{result.duration:g} s simulated, median of {result.repeat}",
+        f"{result.duration:g} s simulated, median of {result.repeat}, "
+        f"eigendecomposition every {result.eigen_period} period(s)",
         f"bare loop (mj_step + 3 Pinocchio regressors + eigh {result.n_params}x"
-        f"{result.n_params}): RTF {result.bare.median:.1f} "
+        f"{result.n_params} / {result.eigen_period}): RTF {result.bare.median:.1f} "
         f"[{result.bare.minimum:.1f}, {result.bare.maximum:.1f}] "
         f"(with numpy.linalg.eigh: {result.bare_numpy.median:.1f})",
         "floor per step: "

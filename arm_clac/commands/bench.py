@@ -8,6 +8,7 @@ import json
 from arm_clac.commands._comparison import add_regression_argument, overrides
 from arm_clac.commands._experiment import name_list
 from arm_clac.comparison import load_config, with_overrides
+from arm_clac.errors import ConfigError
 from arm_clac.paths import experiment
 
 
@@ -42,7 +43,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         action="store_true",
         help="also time `arm-clac case-a` as a process: first run (empty kernel cache), warm",
     )
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--eigen-period",
+        default=None,
+        help="comma-separated N: W's eigendecomposition every N periods "
+        "(estimator.eigen_period; default the configuration's, 1); each N is benched in turn",
+    )
+    p.add_argument(
+        "--json", action="store_true", help="print one JSON object (a list for several N)"
+    )
     p.set_defaults(func=run)
 
 
@@ -60,10 +69,31 @@ def run(args: argparse.Namespace) -> int:
 
         base = default_config(args.robot)
     config = with_overrides(base, **changes)
-    result = run_bench(config, args.repeat)
+    periods = [config.estimator.eigen_period]
+    if args.eigen_period is not None:
+        periods = [
+            eigen_period(text) for text in name_list("--eigen-period", args.eigen_period, "N")
+        ]
+    configs = [with_overrides(config, **{"estimator.eigen_period": n}) for n in periods]
+    results = [run_bench(c, args.repeat) for c in configs]
     if args.end_to_end:
         from arm_clac.bench import end_to_end
 
-        result.end_to_end.update(end_to_end(args.repeat))
-    print(json.dumps(result.to_dict(), indent=2) if args.json else format_bench(result))
+        results[0].end_to_end.update(end_to_end(args.repeat))
+    if args.json:
+        objects = [r.to_dict() for r in results]
+        print(json.dumps(objects[0] if len(objects) == 1 else objects, indent=2))
+    else:
+        print("\n\n".join(format_bench(r) for r in results))
     return 0
+
+
+def eigen_period(text: str) -> int:
+    """One ``--eigen-period`` value: a whole number ≥ 1 (else ConfigError, one line)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1 or str(value) != text.strip():
+        raise ConfigError(f"--eigen-period must be whole numbers >= 1, got {text!r}")
+    return value
