@@ -174,7 +174,7 @@ def test_bench_refuses_a_bad_eigen_period(capsys: pytest.CaptureFixture[str], va
 def test_memory_refuses_frozen_basis_it_cannot_run() -> None:
     from arm_clac.errors import ConfigError
 
-    for name, cls in MEMORIES.items():
+    for cls in MEMORIES.values():
         if not cls.frozen_basis:
             with pytest.raises(ConfigError, match="must be 1 for the"):
                 cls(3, DT, None, 0.01, 1, 2)
