@@ -11,6 +11,7 @@ recomputation of the eigendecomposition (steps 1, N + 1, …): W positive semide
 from __future__ import annotations
 
 import functools
+import json
 from collections.abc import Callable
 from pathlib import Path
 
@@ -179,3 +180,11 @@ def test_memory_refuses_frozen_basis_it_cannot_run() -> None:
             with pytest.raises(ConfigError, match="must be 1 for the"):
                 cls(3, DT, None, 0.01, 1, 2)
     assert {n for n, c in MEMORIES.items() if c.frozen_basis} == set(FROZEN)
+
+
+def test_bench_runs_each_eigen_period(capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["bench", "--duration", "0.05", "--repeat", "1", "--variants", "spectral"]
+    assert main([*args, "--eigen-period", "1,5", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert [d["eigen_period"] for d in data] == [1, 5]
+    assert all(d["runs"]["spectral"]["status"] == "ok" for d in data)
