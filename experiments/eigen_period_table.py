@@ -59,6 +59,9 @@ def main(path: str) -> None:
             print(f"| {n} | {arm} | {cells} | {speed} |")
     kept = [n for n in periods if all(worst_of[m] <= RULE for m in periods if m <= n)]
     print(f"\nlargest N with every deviation <= {RULE:g}: {max(kept) if kept else 1}")
+    for n in [1, *periods]:
+        residual = [float(by_n[n]["lre_residual_final"]) for by_n in runs.values() if n in by_n]
+        print(f"N = {n}: largest final |Z - W theta| over the runs {max(residual):.1e}")
 
 
 if __name__ == "__main__":
