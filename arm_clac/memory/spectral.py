@@ -39,8 +39,9 @@ equals its W decrement ``V diag(d) Vᵀ θ`` only if ``Vᵀ W V`` is diagonal. I
 is scaled by ``1/t`` whenever ``t > 1``: W stays positive semidefinite for every N and N[W]
 is never changed by forgetting. Cost ``O(p² |S|)`` per period instead of the eigh's.
 Bounds: forgetting never increases W (``W A W ⪰ 0``), so between two decompositions
-``λ_max`` grows by at most ``dt Σ λ_max(Φ Φᵀ)``; tested at each recomputation on Case A
-and the three-link arm: ``λ_max(W) ≤ σ_max + (N + 1) dt max λ_max(Φ Φᵀ)``.
+``λ_max`` grows by at most ``N dt max λ_max(Φ Φᵀ)`` (proved); tested at each recomputation
+on the paper's arm and the three-link arm with exact data (not proved):
+``λ_max(W) ≤ σ_max + (N + 1) dt max λ_max(Φ Φᵀ)``.
 """
 
 from __future__ import annotations
@@ -201,9 +202,15 @@ def forget_frozen(
     if n == 0:
         return
     gram_max, inverse_band = gram_max_eigenvalue(phi), 1.0 / (sigma_max - sigma_min)
-    basis = v[:, chosen[:n]]  # v_k for k ∈ S
-    u = matmul(w, basis)  # u_j = W v_k
-    weight = np.zeros(n)
+    u = np.empty((p, n))  # u_j = W v_k for the j-th k ∈ S
+    for i in range(p):
+        for j in range(n):
+            total = 0.0
+            for c in range(p):
+                total += w[i, c] * v[c, chosen[j]]
+            u[i, j] = total
+    weight = np.empty(n)  # a_k
+    vz = np.empty(n)  # v_kᵀ Z
     trace = 0.0  # t = Σ a_k q_k
     for j in range(n):
         k = chosen[j]
@@ -212,10 +219,13 @@ def forget_frozen(
         decrement = min(dt * beta[k], max(q - sigma_min, 0.0))
         weight[j] = decrement / (max(q, sigma_min) * max(q, sigma_min))  # 0 unless q > σ_min
         trace += weight[j] * q
-    if trace > 1.0:  # keep W − W A W ⪰ (1 − t) W ⪰ 0
-        weight /= trace
-    scaled = u * weight  # U diag(a)
-    vz = matvec(basis.T, z)  # v_kᵀ Z
+        vz[j] = dot(v[:, k], z)
+    scale = 1.0 / trace if trace > 1.0 else 1.0  # keep W − W A W ⪰ (1 − t) W ⪰ 0
+    scaled = np.empty((p, n))  # U diag(a)
+    for j in range(n):
+        weight[j] *= scale
+        for i in range(p):
+            scaled[i, j] = u[i, j] * weight[j]
     forgotten = matmul(scaled, u.T)  # W A W
     for i in range(p):
         z[i] -= dot(scaled[i], vz)
