@@ -188,3 +188,28 @@ def test_bench_runs_each_eigen_period(capsys: pytest.CaptureFixture[str]) -> Non
     data = json.loads(capsys.readouterr().out)
     assert [d["eigen_period"] for d in data] == [1, 5]
     assert all(d["runs"]["spectral"]["status"] == "ok" for d in data)
+
+
+def test_semi_implicit_solve_is_refined_against_w_itself() -> None:
+    """With a frozen basis V diag(λ) Vᵀ ≠ W; the refined θ̂⁺ solves (I + dt γ k_θ W) θ̂⁺ = rhs."""
+    from arm_clac.laws import AdaptiveLawConfig, CompositeAdaptiveLaw
+
+    phi_of, theta = _paper_arm()
+    memory = MEMORIES["spectral"](7, DT, None, 0.01, 2, 20)
+    for k in range(3010):  # step 3010: 9 steps after the decomposition of step 3001
+        phi = phi_of(k * DT)
+        memory.step(phi, 1.1 * (phi.T @ theta))  # θ·1.1: Z ≠ W θ̂ for θ̂ = θ
+    w = memory.W
+    assert not np.allclose(
+        memory.eigenvectors.T @ w @ memory.eigenvectors, np.diag(memory.eigenvalues), atol=1e-6
+    )
+    config = AdaptiveLawConfig(gamma=50.0, k_theta=10.0, mu=1.0, discretisation="semi-implicit")
+    law = CompositeAdaptiveLaw(7, DT, config, theta)
+    new = law.step(np.zeros(7), memory).copy()
+    gain = DT * 50.0 * 10.0
+    rhs = theta + gain * memory.Z  # at full rank W⊥ = 0
+    assert memory.rank == 7
+    exact = np.linalg.solve(np.eye(7) + gain * w, rhs)
+    # ROUNDOFF_RTOL·10: conjugate gradients stop at ‖r‖ ≤ 1e-14 ‖rhs‖, and I + dt γ k_θ W
+    # is well conditioned here (cond ≈ 6), so θ̂⁺ is exact to ~1e-13 relative.
+    np.testing.assert_allclose(new, exact, rtol=0, atol=ROUNDOFF_RTOL * 10 * np.abs(exact).max())

@@ -21,9 +21,11 @@ eigendecomposition:
   factorisation. Unconditionally stable for the composite term.
 
 With a frozen eigenbasis (``estimator.eigen_period > 1``) V and λ are the memory's frozen
-basis and Rayleigh quotients: W⊥, the weights and the semi-implicit solve (then with
-``V diag(λ) Vᵀ``, W's diagonal part in that basis, for W) use them; the explicit update
-uses W itself.
+basis and Rayleigh quotients: W⊥ and the weights use them, the explicit update uses W
+itself, and the semi-implicit solve with ``V diag(λ) Vᵀ`` (W's diagonal part in that basis)
+is the preconditioner of conjugate gradients on ``(I + dt γ k_θ W) θ̂⁺ = rhs`` with W itself
+(O(p²) per iteration, a few iterations; with a noise floor it is not refined: W_s is
+defined by W's exact eigenvectors).
 
 **Per-direction weights (paper Remark 7).** With ``W = Σ_k λ_k E_k`` the reconstructed LRE
 ``Z_s = Σ_k s_k E_k Z``, ``W_s = Σ_k s_k λ_k E_k`` replaces ``(Z, W)`` in the composite
@@ -36,6 +38,7 @@ for weak directions "overpowered" by noise. The μ-modification still acts on N[
 from __future__ import annotations
 
 import dataclasses
+import math
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -54,8 +57,9 @@ from arm_clac.config import (
 from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
 from arm_clac.laws.base import LAWS, Law, register_law
-from arm_clac.linalg import matvec
+from arm_clac.linalg import dot, matvec
 from arm_clac.memory import lre_views, project_unexcited
+from arm_clac.memory.base import frozen
 
 Discretisation = Literal["explicit", "semi-implicit"]
 DISCRETISATIONS: tuple[str, ...] = ("explicit", "semi-implicit")
@@ -176,13 +180,59 @@ def step(
     rhs = np.empty(p)
     for i in range(p):
         rhs[i] = (zs[i] * gain + tracking[i] - damping[i]) * dt + theta[i]
-    projected = matvec(v.T, rhs)  # θ̂⁺ = V diag(1/(1 + dt γ k_θ s λ)) Vᵀ rhs
     s = weights(lam, floor)
-    for k in range(p):
-        projected[k] /= 1.0 + (dt * gain) * s[k] * lam[k]
-    new = matvec(v, projected)
+    new = implicit_solve(v, lam, s, dt * gain, rhs)
+    if frozen(lre_params) and not weighted:  # V diag(λ) Vᵀ ≠ W: solve with W itself
+        refine(new, w, v, lam, s, dt * gain, rhs)
     for i in range(p):
         theta[i] = new[i]
+
+
+@kernel
+def refine(
+    x: np.ndarray,
+    w: np.ndarray,
+    v: np.ndarray,
+    lam: np.ndarray,
+    s: np.ndarray,
+    scale: float,
+    rhs: np.ndarray,
+) -> None:
+    """``(I + scale W) x = rhs`` by conjugate gradients from ``x``, each iteration O(p²).
+
+    Preconditioned by the frozen-basis solve :func:`implicit_solve` (SPD). Stops when
+    ``‖r‖ ≤ 1e-14 ‖rhs‖`` or after p iterations (exact in exact arithmetic).
+    """
+    p = x.shape[0]
+    residual = rhs - x - scale * matvec(w, x)
+    tolerance = 1e-14 * math.sqrt(dot(rhs, rhs))
+    z = implicit_solve(v, lam, s, scale, residual)
+    direction = z.copy()
+    rz = dot(residual, z)
+    for _ in range(p):
+        if math.sqrt(dot(residual, residual)) <= tolerance or rz <= 0.0:
+            return
+        image = direction + scale * matvec(w, direction)
+        step = rz / dot(direction, image)
+        for i in range(p):
+            x[i] += step * direction[i]
+            residual[i] -= step * image[i]
+        z = implicit_solve(v, lam, s, scale, residual)
+        rz_new = dot(residual, z)
+        for i in range(p):
+            direction[i] = z[i] + (rz_new / rz) * direction[i]
+        rz = rz_new
+
+
+@kernel
+def implicit_solve(
+    v: np.ndarray, lam: np.ndarray, s: np.ndarray, scale: float, rhs: np.ndarray
+) -> np.ndarray:
+    """``V diag(1/(1 + scale s λ)) Vᵀ rhs``: ``(I + scale W_s)⁻¹ rhs`` when V diagonalises W."""
+    projected = matvec(v.T, rhs)
+    for k in range(lam.shape[0]):
+        projected[k] /= 1.0 + scale * s[k] * lam[k]  # λ ≥ 0 (PSD W, or its Rayleigh quotients)
+    return matvec(v, projected)
 
 
 @kernel
