@@ -27,6 +27,7 @@ RULE = 1e-3
 
 
 def main(path: str) -> None:
+    """Print the table of the sweep's ``results.csv`` at ``path`` and the rules of thumb."""
     rows = list(csv.DictReader(Path(path).open()))
     runs: dict[tuple[str, str, str], dict[int, dict[str, str]]] = defaultdict(dict)
     for row in rows:
