@@ -51,6 +51,15 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT at its default, as in a terminal's foreground job.
+
+    Explicit, so that the tests mean the same when pytest itself runs with SIGINT ignored
+    (started in the background by a script), which its children would otherwise inherit.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _popen(command: list[str], sigint_ignored: bool = False) -> subprocess.Popen[str]:
     """Start ``command`` in its own session (its own process group)."""
     return subprocess.Popen(
@@ -59,7 +68,7 @@ def _popen(command: list[str], sigint_ignored: bool = False) -> subprocess.Popen
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
-        preexec_fn=_ignore_sigint if sigint_ignored else None,
+        preexec_fn=_ignore_sigint if sigint_ignored else _default_sigint,
     )
 
 

@@ -114,6 +114,9 @@ def test_web_prints_a_url_that_serves_the_viewer_until_interrupted(tmp_path: Pat
         stderr=subprocess.PIPE,
         text=True,
         env=env,
+        # SIGINT at its default even when pytest runs with it ignored (a background job),
+        # which the command would otherwise inherit and keep ignoring.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         assert proc.stdout is not None
@@ -125,7 +128,12 @@ def test_web_prints_a_url_that_serves_the_viewer_until_interrupted(tmp_path: Pat
             assert b"<html" in page.read(4096).lower()
     finally:
         proc.send_signal(signal.SIGINT)
-        status = proc.wait(timeout=30)
+        try:
+            status = proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:  # never leave the server running: SIGTERM stops it
+            proc.terminate()
+            proc.wait(timeout=30)
+            raise
     assert status == 130
     with pytest.raises(OSError):  # the server is gone with it
         urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2)
