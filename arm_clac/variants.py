@@ -41,7 +41,7 @@ class EstimatorConfig:
             tables ``[estimator.NAME]``; a memory without a table uses its defaults.
         eigen_period: N, whole periods between two eigendecompositions of W (1: every
             period, the exact path). With N > 1 the memories and laws that support it run
-            with the frozen eigenbasis in between (:mod:`arm_clac.memory.base`).
+            with the frozen eigenbasis in between (:mod:`arm_clac.memory.lre`).
     """
 
     rank_threshold: float = 0.01

@@ -22,7 +22,7 @@ from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
 from arm_clac.laws import CompositeAdaptiveLaw
 from arm_clac.memory import MEMORIES, Memory, SpectralForgetting, register_memory
-from arm_clac.memory.base import BASE_PARAMS, accumulate, lre_views
+from arm_clac.memory.lre import BASE_PARAMS, accumulate, lre_views
 from arm_clac.paths import experiment
 from arm_clac.regressor import PaperRegressor
 from arm_clac.simulation import arm_signal_specs, run_closed_loop

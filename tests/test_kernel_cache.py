@@ -1,7 +1,7 @@
 """The on-disk cache of the compiled kernels: it follows edits, and is safe to share.
 
 Numba caches a kernel under the contents of the file that defines it. A kernel that calls a
-kernel of another file (``arm_clac.memory.none.step`` calls ``arm_clac.memory.base.accumulate``)
+kernel of another file (``arm_clac.memory.none.step`` calls ``arm_clac.memory.lre.accumulate``)
 would keep, in its own cache entry, the callee as it was compiled then; ``arm_clac.jit``
 therefore keeps one cache folder per version of the package's sources. One cache folder is
 also filled by many processes, installs and writers at once; the entries one of them writes
@@ -51,7 +51,7 @@ def test_editing_a_called_kernel_changes_its_cached_callers(tmp_path: Path) -> N
         return float(proc.stdout)
 
     assert w_after_one_step() == 1.0  # compiles and caches every kernel of the copy
-    base = package / "memory" / "base.py"
+    base = package / "memory" / "lre.py"
     text = base.read_text()
     doubled = text.replace("w[i, j] += step * total", "w[i, j] += 2.0 * step * total")
     assert doubled != text, "add_information() changed: update this test's edit"
@@ -126,7 +126,7 @@ def test_a_kernel_recompiled_beside_a_cached_composition_loads_in_a_later_proces
     third process read a constant past its end (``'descr' is NULL``)."""
     install, cache = _copy_package(tmp_path / "install"), tmp_path / "cache"
     assert _run_probe(install, cache, "py,loop")[::-1] == EXPECTED
-    lost = _entries(cache, "base.project_unexcited")
+    lost = _entries(cache, "lre.project_unexcited")
     assert len(lost) == 2, lost  # its index and its one data file
     for path in lost:
         path.unlink()
@@ -150,7 +150,7 @@ def test_an_entry_holding_another_signature_is_recompiled(tmp_path: Path) -> Non
     ints, floats = tmp_path / "ints", tmp_path / "floats"
     assert _run_probe(install, ints, "py", "int64") == EXPECTED[1:]  # matvec returns float64
     assert _run_probe(install, floats, "py") == EXPECTED[1:]
-    (int_data,) = (p for p in _entries(ints, "base.project_unexcited") if p.suffix == ".nbc")
-    (float_data,) = (p for p in _entries(floats, "base.project_unexcited") if p.suffix == ".nbc")
+    (int_data,) = (p for p in _entries(ints, "lre.project_unexcited") if p.suffix == ".nbc")
+    (float_data,) = (p for p in _entries(floats, "lre.project_unexcited") if p.suffix == ".nbc")
     shutil.copyfile(int_data, float_data)
     assert _run_probe(install, floats, "py") == EXPECTED[1:]

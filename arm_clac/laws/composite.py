@@ -59,7 +59,7 @@ from arm_clac.jit import kernel
 from arm_clac.laws.base import LAWS, Law, register_law
 from arm_clac.linalg import dot, matvec
 from arm_clac.memory import lre_views, project_unexcited
-from arm_clac.memory.base import frozen
+from arm_clac.memory.lre import frozen
 
 Discretisation = Literal["explicit", "semi-implicit"]
 DISCRETISATIONS: tuple[str, ...] = ("explicit", "semi-implicit")

@@ -9,18 +9,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from arm_clac.memory.base import (
-    MEMORIES,
-    Memory,
-    check_memory,
-    lre_views,
-    project_unexcited,
-    register_memory,
-)
+from arm_clac.memory.base import MEMORIES, Memory, check_memory, register_memory
 from arm_clac.memory.bounded_gain import BoundedGainConfig, BoundedGainForgetting
 from arm_clac.memory.directional import DirectionalConfig, DirectionalForgetting
 from arm_clac.memory.history_stack import HistoryStack, HistoryStackConfig
 from arm_clac.memory.interval_excitation import IntervalExcitation, IntervalExcitationConfig
+from arm_clac.memory.lre import lre_views, project_unexcited
 from arm_clac.memory.none import NoForgetting
 from arm_clac.memory.periodic import PeriodicAttenuation, PeriodicConfig
 from arm_clac.memory.sliding_window import SlidingWindow, SlidingWindowConfig

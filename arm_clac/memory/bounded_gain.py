@@ -36,15 +36,8 @@ import numpy as np
 from arm_clac.config import check_positive
 from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
-from arm_clac.memory.base import (
-    BASE_PARAMS,
-    Memory,
-    accumulate,
-    extra,
-    frozen,
-    lre_views,
-    register_memory,
-)
+from arm_clac.memory.base import Memory, register_memory
+from arm_clac.memory.lre import BASE_PARAMS, accumulate, extra, forget_uniformly, lre_views
 from arm_clac.trace import SignalSpec
 
 
@@ -89,16 +82,12 @@ def rate(lam: np.ndarray, threshold: float, beta0: float, max_gain: float) -> fl
 @kernel
 def step(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray) -> None:
     """``W ← (1 − β dt) W``, ``Z ← (1 − β dt) Z`` with β = β(‖P‖), then accumulate."""
-    w, z, lam = lre_views(state, params)[:3]
+    lam = lre_views(state, params)[2]
     dt, threshold = params[1], params[2]
     beta0, max_gain = params[BASE_PARAMS], params[BASE_PARAMS + 1]
     beta = rate(lam, threshold, beta0, max_gain)
     extra(state, params)[0] = beta
-    keep = 1.0 - beta * dt
-    w *= keep
-    z *= keep
-    if frozen(params):  # the quotients v_kᵀ W v_k scale with W
-        lam *= keep
+    forget_uniformly(state, params, 1.0 - beta * dt)
     accumulate(state, params, phi, dz)
 
 

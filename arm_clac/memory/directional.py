@@ -54,14 +54,8 @@ import numpy as np
 from arm_clac.config import check_positive
 from arm_clac.jit import kernel
 from arm_clac.linalg import matmul
-from arm_clac.memory.base import (
-    BASE_PARAMS,
-    Memory,
-    accumulate,
-    frozen,
-    lre_views,
-    register_memory,
-)
+from arm_clac.memory.base import Memory, register_memory
+from arm_clac.memory.lre import BASE_PARAMS, accumulate, frozen, lre_views
 
 
 @dataclass(frozen=True)

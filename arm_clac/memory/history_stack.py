@@ -56,16 +56,8 @@ import numpy as np
 from arm_clac.config import check_int_range, check_nonnegative, check_positive
 from arm_clac.errors import ConfigError
 from arm_clac.jit import inlined, kernel
-from arm_clac.memory.base import (
-    BASE_PARAMS,
-    Memory,
-    decompose,
-    extra,
-    lre_views,
-    register_memory,
-    symmetrise,
-    update_rank,
-)
+from arm_clac.memory.base import Memory, register_memory
+from arm_clac.memory.lre import BASE_PARAMS, decompose, extra, lre_views, symmetrise, update_rank
 from arm_clac.trace import SignalSpec
 
 PER_PARAMETER = 3

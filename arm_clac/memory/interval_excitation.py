@@ -47,15 +47,8 @@ import numpy as np
 
 from arm_clac.config import check_positive
 from arm_clac.jit import kernel
-from arm_clac.memory.base import (
-    Memory,
-    add_information,
-    decompose,
-    extra,
-    lre_views,
-    register_memory,
-    update_rank,
-)
+from arm_clac.memory.base import Memory, register_memory
+from arm_clac.memory.lre import add_information, decompose, extra, lre_views, update_rank
 from arm_clac.memory.sliding_window import (
     reset_ring,
     ring_size,

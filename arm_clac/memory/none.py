@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from arm_clac.jit import kernel
-from arm_clac.memory.base import Memory, accumulate, register_memory
+from arm_clac.memory.base import Memory, register_memory
+from arm_clac.memory.lre import accumulate
 
 
 @kernel

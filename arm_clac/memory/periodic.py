@@ -21,16 +21,8 @@ import numpy as np
 from arm_clac.config import check_positive
 from arm_clac.jit import kernel
 from arm_clac.linalg import matmul_into, matvec
-from arm_clac.memory.base import (
-    BASE_PARAMS,
-    Memory,
-    accumulate,
-    extra,
-    lre_views,
-    register_memory,
-    symmetrise,
-    update_rank,
-)
+from arm_clac.memory.base import Memory, register_memory
+from arm_clac.memory.lre import BASE_PARAMS, accumulate, extra, lre_views, symmetrise, update_rank
 
 
 @dataclass(frozen=True)

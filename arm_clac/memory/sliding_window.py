@@ -41,15 +41,8 @@ import numpy as np
 from arm_clac.config import check_positive
 from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
-from arm_clac.memory.base import (
-    Memory,
-    accumulate,
-    add_information,
-    base_size,
-    extra,
-    lre_views,
-    register_memory,
-)
+from arm_clac.memory.base import Memory, register_memory
+from arm_clac.memory.lre import accumulate, add_information, base_size, extra, lre_views
 
 RING_META = 3
 """Entries of a ring buffer before its samples: next slot, slots filled, m (columns of Φ)."""

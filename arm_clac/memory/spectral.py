@@ -55,15 +55,8 @@ from arm_clac.config import check_positive
 from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
 from arm_clac.linalg import dot, matmul, matvec
-from arm_clac.memory.base import (
-    BASE_PARAMS,
-    Memory,
-    accumulate,
-    extra,
-    frozen,
-    lre_views,
-    register_memory,
-)
+from arm_clac.memory.base import Memory, register_memory
+from arm_clac.memory.lre import BASE_PARAMS, accumulate, extra, frozen, lre_views
 
 
 @dataclass(frozen=True)

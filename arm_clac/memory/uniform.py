@@ -17,14 +17,8 @@ import numpy as np
 
 from arm_clac.config import check_positive
 from arm_clac.jit import kernel
-from arm_clac.memory.base import (
-    BASE_PARAMS,
-    Memory,
-    accumulate,
-    frozen,
-    lre_views,
-    register_memory,
-)
+from arm_clac.memory.base import Memory, register_memory
+from arm_clac.memory.lre import BASE_PARAMS, accumulate, forget_uniformly
 
 
 @dataclass(frozen=True)
@@ -44,12 +38,7 @@ class UniformConfig:
 @kernel
 def step(state: np.ndarray, params: np.ndarray, phi: np.ndarray, dz: np.ndarray) -> None:
     """``W ← (1 − β dt) W``, ``Z ← (1 − β dt) Z``, then the period's information."""
-    w, z, lam = lre_views(state, params)[:3]
-    keep = params[BASE_PARAMS]
-    w *= keep
-    z *= keep
-    if frozen(params):  # the quotients v_kᵀ W v_k scale with W
-        lam *= keep
+    forget_uniformly(state, params, params[BASE_PARAMS])
     accumulate(state, params, phi, dz)
 
 
