@@ -1,21 +1,28 @@
 """The deviation table of ``study_eigen_period.toml``: each N against N = 1 on the same runs.
 
-    python experiments/eigen_period_table.py runs/study_eigen_period/results.csv
+    python experiments/eigen_period_table.py runs/study_eigen_period/results.csv [BENCH.json]
 
 For every (arm, θ̂ update, variant) the relative change ``|x_N − x_1| / |x_1|`` of the RMS
 tracking error (whole run and last half), of ‖θ̃_e‖ (the final θ − θ̂ on R[W]) and of
 λ_max(W) (the run's maximum); printed per N, arm and update as the largest over the
 variants, then the rule of thumb: the largest N whose deviations all stay ≤ 1e-3. Also the
 median real-time factor of each N relative to N = 1 (machine-dependent).
+
+With ``BENCH.json`` (``arm-clac bench ... --eigen-period 1,2,... --json``, one invocation so
+that every N is timed in the same sitting) it also prints the trade-off curve: per N, the
+bench's RTF of each variant and the largest deviation of the sweep, over every arm and on
+the bench's arm alone.
 """
 
 from __future__ import annotations
 
 import csv
+import json
 import statistics
 import sys
 from collections import defaultdict
 from pathlib import Path
+from typing import Any
 
 METRICS = {
     "rms e": "rms_tracking_error",
@@ -26,8 +33,13 @@ METRICS = {
 RULE = 1e-3
 
 
-def main(path: str) -> None:
-    """Print the table of the sweep's ``results.csv`` at ``path`` and the rules of thumb."""
+def main(path: str, bench: str | None = None) -> None:
+    """Print the sweep's deviation table, the rules of thumb and (``bench``) the trade-off.
+
+    Args:
+        path: The sweep's ``results.csv``.
+        bench: ``arm-clac bench --json`` output for several N, or None.
+    """
     rows = list(csv.DictReader(Path(path).open()))
     runs: dict[tuple[str, str, str], dict[int, dict[str, str]]] = defaultdict(dict)
     for row in rows:
@@ -48,12 +60,10 @@ def main(path: str) -> None:
                 if key[:2] != arm or n not in by_n or 1 not in by_n:
                     continue
                 base, row = by_n[1], by_n[n]
+                for label, change in changes(base, row).items():
+                    worst[label] = max(worst[label], change)
                 if base["status"] != "ok" or row["status"] != "ok":
-                    worst = dict.fromkeys(METRICS, float("inf"))
                     continue
-                for label, column in METRICS.items():
-                    ref, value = float(base[column]), float(row[column])
-                    worst[label] = max(worst[label], abs(value - ref) / abs(ref))
                 speedups.append(float(row["real_time_factor"]) / float(base["real_time_factor"]))
             if not speedups:
                 continue
@@ -69,7 +79,48 @@ def main(path: str) -> None:
     for n in [1, *periods]:
         residual = [float(by_n[n]["lre_residual_final"]) for by_n in runs.values() if n in by_n]
         print(f"N = {n}: largest final |Z - W theta| over the runs {max(residual):.1e}")
+    if bench is not None:
+        trade_off(runs, worst_of, json.loads(Path(bench).read_text()))
+
+
+def changes(base: dict[str, str], row: dict[str, str]) -> dict[str, float]:
+    """Per :data:`METRICS` label, ``|x_N − x_1| / |x_1|`` (inf where a run is not ``ok``)."""
+    if base["status"] != "ok" or row["status"] != "ok":
+        return dict.fromkeys(METRICS, float("inf"))
+    return {
+        label: abs(float(row[c]) - float(base[c])) / abs(float(base[c]))
+        for label, c in METRICS.items()
+    }
+
+
+def trade_off(
+    runs: dict[tuple[str, str, str], dict[int, dict[str, str]]],
+    worst_of: dict[int, float],
+    benches: list[dict[str, Any]] | dict[str, Any],
+) -> None:
+    """Print RTF (the bench's, per variant) against the sweep's largest deviation, per N."""
+    benches = benches if isinstance(benches, list) else [benches]
+    arm = Path(str(benches[0]["robot"])).stem
+    names = list(benches[0]["runs"])
+    print(f"\ntrade-off on {arm} (RTF: arm-clac bench, one sitting)")
+    print(
+        "| N | " + " | ".join(f"{v} RTF" for v in names) + " | largest deviation, "
+        f"{arm} | largest deviation, all arms |"
+    )
+    print("|---|" + "---|" * (len(names) + 2))
+    for entry in benches:
+        n = int(entry["eigen_period"])
+        own = max(
+            (
+                max(changes(by_n[1], by_n[n]).values())
+                for key, by_n in runs.items()
+                if key[0] == arm and n in by_n and 1 in by_n and n > 1
+            ),
+            default=0.0,
+        )
+        rtfs = " | ".join(f"{entry['runs'][v]['rtf']:.2f}" for v in names)
+        print(f"| {n} | {rtfs} | {own:.1e} | {worst_of.get(n, 0.0):.1e} |")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    main(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else None)
