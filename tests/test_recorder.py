@@ -242,3 +242,13 @@ def test_time_selection_marks_the_first_event(recording: Path, runs: dict[str, T
     first = min(v for t in runs.values() for v in t.events.values())
     end = max(float(t.time[-1]) for t in runs.values())
     assert selections == [[{"min": round(first * 1e9), "max": round(end * 1e9)}]]
+
+
+def test_overview_marks_plant_events_but_not_phase_changes() -> None:
+    # A task's phase changes ("dwell 1", "move 2", …) would be a line per dwell in every
+    # overview plot, each named in its legend; they stay in the event log and phase lane.
+    from arm_clac.recorder.overview import shared_events
+
+    events = {"move 2": 0.3, "dwell 1": 0.2, "attach 1": 0.25, "release 1": 0.6, "switch": 1.0}
+    traces = {name: _trace(seed, N_FULL, events=events) for seed, name in enumerate("ab")}
+    assert shared_events(traces) == {"attach 1": 0.25, "release 1": 0.6, "switch": 1.0}

@@ -16,6 +16,7 @@ from typing import Literal
 import numpy as np
 
 from arm_clac.metrics import RunMetrics, format_table
+from arm_clac.reference.base import PHASE_KINDS
 from arm_clac.trace import Trace
 
 Reduce = Literal["norm", "log10norm", "first", "last", "diffnorm"]
@@ -142,12 +143,15 @@ def shared_events(runs: Mapping[str, Trace]) -> dict[str, float]:
     """Events to mark in every overview plot: those of every run that lasted past them.
 
     (An event of one estimator's own memory, e.g. a kept-window switch, stays in the event
-    log; a reference or payload switch, which every run sees, is marked.)
+    log; a reference or payload switch, which every run sees, is marked. So do a task's
+    attach and release; its phase changes, ``KIND N``, stay in the event log and the runs'
+    phase lanes: a line per dwell would crowd every plot and its legend.)
     """
     out: dict[str, float] = {}
     for trace in runs.values():
         for name, t in trace.events.items():
-            out.setdefault(name, float(t))
+            if name.split(" ")[0] not in PHASE_KINDS:
+                out.setdefault(name, float(t))
     for name, t in list(out.items()):
         lasted = [tr for tr in runs.values() if len(tr) and float(tr.time[-1]) >= t]
         if not lasted or any(name not in tr.events for tr in lasted):
