@@ -33,6 +33,7 @@ COMMANDS: tuple[str, ...] = (
     "case-c",
     "compare",
     "inspect",
+    "report",
     "run",
     "sweep",
     "view",

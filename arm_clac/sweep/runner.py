@@ -20,6 +20,7 @@ from arm_clac.sweep.figures import write_figures
 from arm_clac.sweep.plan import Plan, PlannedRun, Point, make_plan
 from arm_clac.sweep.progress import SweepProgress
 from arm_clac.sweep.spec import SweepSpec
+from arm_clac.sweep.statistics import compared_metrics, statistics_rows, verdicts
 from arm_clac.sweep.store import SweepStore
 from arm_clac.sweep.summary import candidate_scores, summarize, tuning_rows, winners
 from arm_clac.sweep.table import Row, make_row, write_csv, write_parquet
@@ -140,7 +141,7 @@ def run_sweep(prepared: Prepared, executor: Executor) -> list[Row]:
 
 
 def write_tables(prepared: Prepared, store: SweepStore, rows: list[Row]) -> list[Row]:
-    """Write results (csv, parquet), summary, tuning table and figures; return the summary."""
+    """Write results, summary, statistics, tuning table and figures; return the summary."""
     spec = prepared.spec
     tune = spec.tune
     swept = prepared.swept
@@ -154,6 +155,10 @@ def write_tables(prepared: Prepared, store: SweepStore, rows: list[Row]) -> list
         table = tuning_rows(tune_rows, swept, tune.metric, candidate_scores(tune_rows, tune.metric))
         store.write_with("tuning.csv", lambda p: write_csv(p, table))
     tuned = tune.keys if tune is not None else ()
+    tested = [r for r in public if tune is None or r.get("phase") == "test"]
+    metrics = compared_metrics(tested, [tune.metric] if tune is not None else [])
+    found = verdicts(tested, swept, tuned, metrics, tune.seed if tune is not None else 0)
+    store.write_with("statistics.csv", lambda p: write_csv(p, statistics_rows(found)))
     write_figures(store.out / "figures", public, swept, tuned, tune is not None)
     return summary
 

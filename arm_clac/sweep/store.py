@@ -4,7 +4,7 @@ Layout of ``DIR``::
 
     sweep.toml            the resolved sweep file (its base config inlined; runnable)
     runs/<run>/           metrics.json, config.toml (+ recording, figures if turned on)
-    results.csv, results.parquet, summary.csv, tuning.csv, figures/*.png
+    results.csv, results.parquet, summary.csv, statistics.csv, tuning.csv, figures/*.png
 
 Each run's folder is staged and renamed into place when the run ends
 (:func:`~arm_clac.outputs.staged_output`), so an interrupted sweep leaves only whole

@@ -1,0 +1,205 @@
+"""``arm-clac report``: a sweep's verdicts as a page (Markdown with PNGs, and HTML).
+
+Per group (the values of the swept keys that are neither seeds nor tuned):
+
+- per compared metric, the ranked table of :mod:`arm_clac.sweep.statistics` (median
+  [IQR] over the ``ok`` runs, ratio to the reference with its 95 % bootstrap interval,
+  win rate, Wilcoxon p, runs ok/diverged/failed) and the verdict: a declared best or the
+  variants that tie;
+- the Pareto front of tracking against parameter error over the tuned winners
+  (:mod:`arm_clac.sweep.report_figures`);
+- in a tuning study, the tuning curves and the tuned settings (``tuning.csv``).
+
+The page is a pure function of the sweep folder's tables (the bootstrap is seeded with
+``tune.seed``, 0 without ``[tune]``), so the same folder gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from arm_clac.errors import ConfigError
+from arm_clac.sweep.folder import SweepFolder
+from arm_clac.sweep.page import Block, Heading, Image, Table, Text, markdown, to_html
+from arm_clac.sweep.report_figures import Point, pareto_figure, tuning_figure
+from arm_clac.sweep.spec import is_seed_key
+from arm_clac.sweep.statistics import RATIO_CAP, Verdict, compared_metrics, standing, verdicts
+from arm_clac.sweep.summary import metric_names
+from arm_clac.sweep.table import Row, cell, number
+from arm_clac.sweep.tune import TuneSpec
+
+TRACKING = "rms_tracking_error"
+"""The Pareto plane's x metric."""
+
+PARAMETERS = "parameter_error_final"
+"""The Pareto plane's y metric."""
+
+HEAD = ("rank", "variant", "median [IQR]", "ratio to ref. [95 % CI]", "wins", "p", "ok/div/fail")
+"""Columns of a ranked table."""
+
+
+def fmt(x: float) -> str:
+    """A number to 3 significant digits (``–`` for NaN, ``∞`` for a capped ratio)."""
+    if math.isnan(x):
+        return "–"
+    if x >= RATIO_CAP / 10 or math.isinf(x):
+        return "∞"
+    return f"{x:.3g}"
+
+
+def ident(value: Any) -> str:
+    """A group value as text, the same from a results table, ``tuning.csv`` or a run."""
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return repr(float(value))
+    return str(cell(value))
+
+
+def group_title(setting: dict[str, Any]) -> str:
+    """``key = value, ...`` (arrays as ``[…]``; ``all runs`` when nothing is swept)."""
+    parts = []
+    for k, v in setting.items():
+        text = ident(v) if not isinstance(v, int | float) else f"{v:g}"
+        parts.append(f"{k} = {'[…]' if text.startswith('[') else text}")
+    return ", ".join(parts) or "all runs"
+
+
+def check_metrics(names: Sequence[str], rows: Sequence[Row], swept: Sequence[str]) -> None:
+    """Refuse a ``--metric`` that no run of the sweep reports."""
+    known = sorted(metric_names(rows, swept))
+    for name in names:
+        if name not in known:
+            raise ConfigError(f"unknown --metric {name!r}; this sweep's runs report: "
+                              f"{', '.join(known)}")  # fmt: skip
+
+
+def ranked_table(verdict: Verdict) -> Table:
+    """The ranked table of one group and metric."""
+    rows = []
+    for i, c in enumerate(verdict.rows):
+        spread = f"{fmt(c.median)} [{fmt(c.iqr)}]" if c.ok else "diverged" if c.diverged else "–"
+        ci = f"{fmt(c.ratio)} [{fmt(c.low)}, {fmt(c.high)}]" if i else "1 (reference)"
+        wins = f"{c.win_rate * 100:.0f} % of {c.paired}" if i and c.paired else "–"
+        p = f"{c.p:.2g}" if i and not math.isnan(c.p) else "–"
+        label = f"{c.variant} ({standing(verdict, c.variant)})"
+        rows.append((str(i + 1), label, spread, ci, wins, p, f"{c.ok}/{c.diverged}/{c.failed}"))
+    return Table(HEAD, tuple(rows))
+
+
+def verdict_text(v: Verdict) -> str:
+    """One sentence: the declared best, or who ties with the reference."""
+    if v.best is not None:
+        return (f"Best: {v.best} (against every other variant the 95 % interval of the "
+                "per-seed ratio lies above 1).")  # fmt: skip
+    if not v.ties:
+        return f"Only {v.reference} ran."
+    return (f"No strict best: {v.reference} (lowest median) ties with {', '.join(v.ties)} "
+            "(their intervals contain 1, or fewer than two seeds were paired).")  # fmt: skip
+
+
+def _medians(rows: Sequence[Row], metric: str) -> float:
+    values = [number(r.get(metric)) for r in rows if r["status"] == "ok"]
+    values = [x for x in values if math.isfinite(x)]
+    return float(np.median(values)) if values else math.nan
+
+
+def build_report(folder: SweepFolder, out: Path, metrics: Sequence[str] = ()) -> list[Block]:
+    """The page's blocks; its figures are written into ``out/figures``."""
+    spec, tune = folder.spec, folder.spec.tune
+    tested = [r for r in folder.rows if tune is None or r.get("phase") == "test"]
+    check_metrics(metrics, tested, folder.swept)
+    tuned = tune.keys if tune is not None else ()
+    chosen = list(metrics) or compared_metrics(tested, [tune.metric] if tune else [])
+    found = verdicts(tested, folder.swept, tuned, chosen, tune.seed if tune else 0)
+    keys = [k for k in folder.swept if not is_seed_key(k) and k not in tuned]
+    status = {s: sum(r["status"] == s for r in folder.rows) for s in ("ok", "diverged", "failed")}
+    blocks: list[Block] = [
+        Heading("Sweep report", 1),
+        Text(f"{len(folder.rows)} runs ({status['ok']} ok, {status['diverged']} diverged, "
+             f"{status['failed']} failed) of the variants {', '.join(spec.variants)}."),
+    ]  # fmt: skip
+    if folder.missing:
+        blocks.append(Text(f"Partial: {folder.missing} planned runs are missing from this "
+                           "report (an unfinished sweep)."))  # fmt: skip
+    seeds = [k for k in folder.swept if is_seed_key(k)]
+    blocks.append(Text(_method(tune, seeds)))
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    settings = list(dict.fromkeys(tuple(ident(v.setting[k]) for k in keys) for v in found))
+    for g, setting_id in enumerate(settings, 1):
+        mine = [v for v in found if tuple(ident(v.setting[k]) for k in keys) == setting_id]
+        title = group_title(mine[0].setting)
+        blocks.append(Heading(f"Group {g}: {title}", 2))
+        for v in mine:
+            blocks += [Heading(v.metric, 3), Text(verdict_text(v)), ranked_table(v)]
+        members = [r for r in tested if tuple(ident(r.get(k)) for k in keys) == setting_id]
+        blocks += _pareto(out, g, title, members, spec.variants)
+        if tune is not None:
+            blocks += _tuning(out, g, title, folder.tuning, keys, setting_id, tune)
+    return blocks
+
+
+def _method(tune: Any, seeds: Sequence[str]) -> str:
+    where = f"seed key {', '.join(seeds)}" if seeds else "no seed key (one run per variant)"
+    if tune is None:
+        return f"Variants compared seed by seed ({where}); lower is better for every metric."
+    return (f"Each variant tuned for {tune.metric} ({tune.trials} trials, seeds "
+            f"{list(tune.tune_seeds)}) and compared seed by seed on the test seeds "
+            f"{list(tune.test_seeds)} ({where}); lower is better for every metric.")  # fmt: skip
+
+
+def _pareto(
+    out: Path, g: int, title: str, rows: Sequence[Row], variants: Sequence[str]
+) -> list[Block]:
+    points: list[Point] = [
+        (v, _medians(mine, TRACKING), _medians(mine, PARAMETERS))
+        for v in variants
+        if (mine := [r for r in rows if r["variant"] == v])
+    ]
+    name = f"figures/group{g}_pareto.png"
+    if not pareto_figure(out / name, title, points, variants):
+        return [Text("No variant has an ok run: no Pareto front.")]
+    return [Heading("Tracking against parameter error", 3),
+            Image(name, f"Group {g}: median RMS tracking error against median final ‖θ̃‖ "
+                        "of each tuned winner, with the Pareto front")]  # fmt: skip
+
+
+def _tuning(
+    out: Path, g: int, title: str, table: Sequence[Row], keys: Sequence[str],
+    setting_id: tuple[str, ...], tune: TuneSpec,
+) -> list[Block]:  # fmt: skip
+    metric = tune.metric
+    mine = [r for r in table if tuple(ident(r.get(k)) for k in keys) == setting_id]
+    score = f"{metric}.score"
+    curves: dict[str, list[float]] = {}
+    for r in sorted(mine, key=lambda r: r["trial"]):
+        curve = curves.setdefault(r["variant"], [])
+        x = number(r.get(score))
+        curve.append(min([*curve[-1:], x if math.isfinite(x) else math.inf]))
+    blocks: list[Block] = [Heading("Tuning curves", 3)]
+    name = f"figures/group{g}_tuning.png"
+    if tuning_figure(out / name, title, curves, metric):
+        blocks.append(Image(name, f"Group {g}: best {metric} so far against the trial, "
+                                  "per variant"))  # fmt: skip
+    rows = []
+    for r in mine:
+        if r.get("chosen") is True:
+            values = ", ".join(f"{k} = {r[k]:g}" if isinstance(r[k], float) else f"{k} = {r[k]}"
+                               for k in tune.keys if r.get(k) is not None)  # fmt: skip
+            rows.append((r["variant"], str(r["trial"]), fmt(number(r.get(score))),
+                         values or "(nothing tuned)"))  # fmt: skip
+    head = ("variant", "trial", f"score ({metric})", "setting")
+    blocks += [Heading("Tuned settings", 3), Table(head, tuple(rows))]
+    return blocks
+
+
+def write_report(folder: SweepFolder, out: Path, metrics: Sequence[str] = ()) -> list[Path]:
+    """Write ``out/report.md``, ``out/report.html`` and their figures; the pages written."""
+    blocks = build_report(folder, out, metrics)
+    md, page = out / "report.md", out / "report.html"
+    md.write_text(markdown(blocks))
+    page.write_text(to_html(blocks, "Sweep report"))
+    return [md, page]
