@@ -318,3 +318,32 @@ def test_shipped_studies_are_valid(name: str) -> None:
     assert prepared.total == len(prepared.first) + sum(
         len(prepared.plan.seeds(g, spec.tune.test_seeds)) for g in range(len(prepared.plan.points))
     ) * len(spec.variants)
+
+
+def test_a_key_a_variant_does_not_read_does_not_multiply_its_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = _write(
+        tmp_path,
+        "unread.toml",
+        'base = "case_a.toml"\nvariants = ["uniform", "spectral"]\n[set]\n'
+        '"simulation.duration" = 0.2\n[grid]\n'
+        '"estimator.uniform.forgetting_rate" = [1.0, 2.0, 5.0]\n',
+    )
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--quiet", "--jobs", "1"]) == 0
+    assert "(6 runs, 4 run now)" in capsys.readouterr().out  # spectral ran once, not 3 times
+    rows = _rows(out)
+    spectral = [r for r in rows if r["variant"] == "spectral"]
+    assert [r["estimator.uniform.forgetting_rate"] for r in spectral] == ["1.0", "2.0", "5.0"]
+    assert len({r["run"] for r in spectral}) == 1
+    assert len({r["run"] for r in rows if r["variant"] == "uniform"}) == 3
+    # The key is still checked: a value no variant could take is refused.
+    bad = _write(
+        tmp_path,
+        "bad.toml",
+        'base = "case_a.toml"\nvariants = ["spectral"]\n[grid]\n'
+        '"estimator.uniform.forgetting_rate" = [-1.0]\n',
+    )
+    assert main(["sweep", str(bad), "--out", str(tmp_path / "bad"), "--quiet"]) == 2
+    assert "forgetting_rate" in capsys.readouterr().err

@@ -1,7 +1,9 @@
 """The runs of a sweep: one validated config per grid point, variant (and tuning trial).
 
 A run's config is the base with ``[set]``, the point's grid and zip values (and a tuning
-candidate and seed) applied as dotted overrides and ``variants`` set to its one variant;
+candidate and seed) applied as dotted overrides and ``variants`` set to its one variant,
+leaving out the keys the variant does not read (another memory's ``estimator.NAME.*``,
+another law's ``adaptive_law.NAME.*``: :func:`reads`), so that they do not multiply its runs;
 it is validated by :func:`~arm_clac.comparison.with_overrides` like any ``--set``.
 Unless the sweep sets ``output.recording`` or ``output.figures`` itself, a run writes
 neither. A run is identified by the SHA-256 of its resolved config's TOML text (the
@@ -72,7 +74,10 @@ class Plan:
     def config(self, point: Mapping[str, Any], variant: str) -> ArmExperimentConfig:
         """The validated config of ``variant`` at ``point`` (dotted overrides)."""
         spec = self.spec
-        changes: dict[str, Any] = {**spec.fixed, **point, "variants": [variant]}
+        changes: dict[str, Any] = {
+            **{k: v for k, v in {**spec.fixed, **point}.items() if reads(variant, k)},
+            "variants": [variant],
+        }
         for key in OUTPUT_KEYS:
             changes.setdefault(key, False)
         auto = changes.get("tuning.auto", spec.base.tuning.auto)
@@ -147,6 +152,27 @@ class Plan:
         ]
 
 
+def reads(variant: str, key: str) -> bool:
+    """Whether ``variant`` reads ``key``: not another memory's or law's own table.
+
+    ``estimator.NAME.*`` of another memory and ``adaptive_law.NAME.*`` of another law are
+    left out of its config, so a grid over one memory's setting runs every other variant
+    once (its runs share one config and key).
+    """
+    from arm_clac.laws import LAWS
+    from arm_clac.memory import MEMORIES
+    from arm_clac.variants import parse_variant
+
+    section, _, rest = key.partition(".")
+    name = rest.partition(".")[0] if "." in rest else ""
+    memory, law = parse_variant(variant)
+    if section == "estimator" and name in MEMORIES:
+        return name == memory
+    if section == "adaptive_law" and name in LAWS:
+        return name == law
+    return True
+
+
 def grid_points(spec: SweepSpec) -> list[Point]:
     """The cartesian product of ``[grid]`` times the pairs of ``[zip]`` (grid-major)."""
     grid = [
@@ -166,6 +192,8 @@ def make_plan(spec: SweepSpec) -> Plan:
     plan = Plan(spec, grid_points(spec))
     try:
         for point in plan.points:
+            # Every key once, read or not (a variant's config leaves out what it ignores).
+            with_overrides(spec.base, **spec.fixed, **point, variants=[spec.variants[0]])
             for variant in spec.variants:
                 plan.config(point, variant)
             plan.seeded.append(_seedable(plan, point))
