@@ -10,10 +10,10 @@ import pytest
 from arm_clac.cli import main
 
 DATA = Path(__file__).parent / "data" / "sweep_report"
-"""A small tuning study's tables (``small.toml``: 3 variants, 2 updates, 4 test seeds, 1 s
-runs), as ``arm-clac sweep tests/data/sweep_report/small.toml --out DIR`` wrote them, and
-the page ``arm-clac report DIR`` made from them (``expected/``). Regenerate both together
-when the page's layout changes on purpose."""
+"""A small tuning study's tables (``small.toml``: 3 variants, 2 updates, 3 objectives, one
+of them lexicographic, 4 test seeds, 1 s runs), as ``arm-clac sweep small.toml --out DIR``
+wrote them, and the page ``arm-clac report DIR`` made from them (``expected/``).
+Regenerate both together when the page's layout changes on purpose."""
 
 SHIPPED = ("sweep.toml", "results.parquet", "tuning.csv")
 
@@ -91,3 +91,37 @@ def test_an_unfinished_sweep_lists_its_missing_runs(
     page = (sweep / "report" / "report.md").read_text()
     assert "3 runs (3 ok, 0 diverged, 0 failed)" in page
     assert "Partial: 1 planned runs are missing" in page
+
+
+def test_each_objective_picks_its_own_winner() -> None:
+    # The shipped tuning table: a candidate is chosen by an objective exactly when it has
+    # the lowest score (lexicographic over the objective's metrics, then the earlier trial).
+    import csv
+    import itertools
+
+    with (DATA / "tuning.csv").open(newline="") as f:
+        table = list(csv.DictReader(f))
+    objectives = [
+        ("rms_tracking_error",),
+        ("rms_tracking_error_last_half",),
+        ("excited_parameter_error_final", "rms_tracking_error"),
+    ]
+    groups = {(r["variant"], r["adaptive_law.discretisation"]) for r in table}
+    assert len(groups) == 6
+    for variant, update in groups:
+        mine = [
+            r
+            for r in table
+            if (r["variant"], r["adaptive_law.discretisation"]) == (variant, update)
+        ]
+        for objective in objectives:
+            name = " then ".join(objective)
+            best = min(
+                mine, key=lambda r: (*(float(r[f"{m}.score"]) for m in objective), int(r["trial"]))
+            )
+            chosen = [r for r in mine if name in r["chosen_by"].split("; ")]
+            assert chosen == [best], (variant, update, name)
+            # The tuning curve ends at the winner's first score and never rises.
+            curve = [float(r[f"best.{name}"]) for r in mine]
+            assert curve[-1] == float(best[f"{objective[0]}.score"])
+            assert all(b <= a for a, b in itertools.pairwise(curve))

@@ -347,3 +347,36 @@ def test_a_key_a_variant_does_not_read_does_not_multiply_its_runs(
     )
     assert main(["sweep", str(bad), "--out", str(tmp_path / "bad"), "--quiet"]) == 2
     assert "forgetting_rate" in capsys.readouterr().err
+
+
+def test_objectives_break_ties_lexicographically() -> None:
+    from arm_clac.sweep.summary import winners
+
+    scores = {(0, "a", 0): (1.0, 0.5), (0, "a", 1): (1.0, 0.2), (0, "a", 2): (2.0, 0.1)}
+    assert winners(scores) == {(0, "a"): 1}
+    assert winners({(0, "a", 0): (1.0, 0.2), (0, "a", 1): (1.0, 0.2)}) == {(0, "a"): 0}
+
+
+@pytest.mark.parametrize(
+    ("tune", "message"),
+    [
+        ('objectives = ["rms_bogus"]', "unknown tune objective 'rms_bogus'"),
+        (
+            'objectives = [["rms_tracking_error", "rms_bogus"]]',
+            "unknown tune objective 'rms_bogus'",
+        ),
+        ("objectives = []", "tune.objectives must be a non-empty list"),
+        ('metric = "rms_tracking_error"\nobjectives = ["rms_tracking_error"]', "not both"),
+        ('objectives = ["rms_tracking_error", "rms_tracking_error"]', "must not repeat"),
+    ],
+)
+def test_a_bad_objective_is_one_line_and_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], tune: str, message: str
+) -> None:
+    text = TUNE.replace("[tune]\n", f"[tune]\n{tune}\n")
+    path = _write(tmp_path, "bad.toml", text)
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert not out.exists()

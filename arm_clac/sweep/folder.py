@@ -15,10 +15,10 @@ from typing import Any
 
 from arm_clac.errors import ConfigError
 from arm_clac.sweep.plan import PlannedRun
-from arm_clac.sweep.runner import prepare_sweep
+from arm_clac.sweep.runner import prepare_sweep, test_runs
 from arm_clac.sweep.spec import SweepSpec, load_sweep
 from arm_clac.sweep.store import SweepStore
-from arm_clac.sweep.summary import candidate_scores, tuning_rows, winners
+from arm_clac.sweep.summary import tuning_rows
 from arm_clac.sweep.table import Row, make_row
 
 SHOWN_MISSING = 5
@@ -93,12 +93,11 @@ def _from_runs(
     rows = rows_of(prepared.first)
     if spec.tune is None:
         return _public(rows), [], missing
-    scores = candidate_scores(rows, spec.tune.metric)
-    table = tuning_rows(rows, swept, spec.tune.metric, scores)
+    table = tuning_rows(rows, swept, spec.tune.objectives)
     if missing:
         return _public(rows), table, missing
-    tests = prepared.plan.test_runs(prepared.candidates, winners(scores))
-    missing = [r for r in tests if not store.done(r.key)]
+    tests = test_runs(prepared, rows)
+    missing = list({r.key: r for r in tests if not store.done(r.key)}.values())
     return _public(rows + rows_of(tests)), table, missing
 
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import partial
 from typing import Any
 
@@ -44,6 +44,7 @@ class PlannedRun:
         phase: ``"sweep"``, or ``"tune"`` / ``"test"`` in a tuning study.
         trial: The tuning candidate's index (-1 outside tuning).
         group: Index of the grid point.
+        objective: The tuning objective whose winner this test run is (else empty).
     """
 
     key: str
@@ -53,6 +54,7 @@ class PlannedRun:
     phase: str = "sweep"
     trial: int = -1
     group: int = 0
+    objective: str = ""
 
 
 @dataclass
@@ -139,15 +141,22 @@ class Plan:
         ]
 
     def test_runs(
-        self, candidates: Mapping[str, list[Point]], winners: Mapping[tuple[int, str], int]
+        self,
+        candidates: Mapping[str, list[Point]],
+        winners: Mapping[tuple[int, str], int],
+        objective: str = "",
     ) -> list[PlannedRun]:
-        """Each point × variant at its winning candidate × test seed."""
+        """Each point × variant at its winning candidate (for ``objective``) × test seed."""
         tune = self.spec.tune
         assert tune is not None
         return [
-            self.run({**point, **candidates[v][winners[g, v]], **seed}, v, g, "test", winners[g, v])
+            replace(
+                self.run({**point, **candidates[v][w], **seed}, v, g, "test", w),
+                objective=objective,
+            )
             for g, point in enumerate(self.points)
             for v in self.spec.variants
+            if (w := winners[g, v]) is not None
             for seed in self.seeds(g, tune.test_seeds)
         ]
 

@@ -31,7 +31,7 @@ from arm_clac.sweep.spec import is_seed_key
 from arm_clac.sweep.statistics import RATIO_CAP, Verdict, compared_metrics, standing, verdicts
 from arm_clac.sweep.summary import metric_names
 from arm_clac.sweep.table import Row, cell, number
-from arm_clac.sweep.tune import TuneSpec
+from arm_clac.sweep.tune import TuneSpec, objective_name
 
 TRACKING = "rms_tracking_error"
 """The Pareto plane's x metric."""
@@ -113,8 +113,10 @@ def build_report(folder: SweepFolder, out: Path, metrics: Sequence[str] = ()) ->
     tested = [r for r in folder.rows if tune is None or r.get("phase") == "test"]
     check_metrics(metrics, tested, folder.swept)
     tuned = tune.keys if tune is not None else ()
-    chosen = list(metrics) or compared_metrics(tested, [tune.metric] if tune else [])
-    found = verdicts(tested, folder.swept, tuned, chosen, tune.seed if tune else 0)
+    chosen = list(metrics) or compared_metrics(tested, tune.metrics if tune else [])
+    grouped = [*folder.swept, "objective"] if tune else folder.swept
+    found = verdicts(tested, grouped, tuned, chosen, tune.seed if tune else 0)
+    objectives = [objective_name(o) for o in tune.objectives] if tune else [None]
     keys = [k for k in folder.swept if not is_seed_key(k) and k not in tuned]
     status = {s: sum(r["status"] == s for r in folder.rows) for s in ("ok", "diverged", "failed")}
     blocks: list[Block] = [
@@ -128,37 +130,52 @@ def build_report(folder: SweepFolder, out: Path, metrics: Sequence[str] = ()) ->
     seeds = [k for k in folder.swept if is_seed_key(k)]
     blocks.append(Text(_method(tune, seeds)))
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    settings = list(dict.fromkeys(tuple(ident(v.setting[k]) for k in keys) for v in found))
+
+    def where(row: dict[str, Any]) -> tuple[str, ...]:
+        return tuple(ident(row.get(k)) for k in keys)
+
+    settings = list(dict.fromkeys(where(v.setting) for v in found))
+    level = 4 if len(objectives) > 1 else 3
     for g, setting_id in enumerate(settings, 1):
-        mine = [v for v in found if tuple(ident(v.setting[k]) for k in keys) == setting_id]
-        title = group_title(mine[0].setting)
+        mine = [v for v in found if where(v.setting) == setting_id]
+        title = group_title({k: mine[0].setting[k] for k in keys})
         blocks.append(Heading(f"Group {g}: {title}", 2))
-        for v in mine:
-            blocks += [Heading(v.metric, 3), Text(verdict_text(v)), ranked_table(v)]
-        members = [r for r in tested if tuple(ident(r.get(k)) for k in keys) == setting_id]
-        blocks += _pareto(out, g, title, members, spec.variants)
+        for objective in objectives:
+            if level == 4:
+                blocks.append(Heading(f"Tuned for {objective}", 3))
+            for v in mine:
+                if v.setting.get("objective") == objective:
+                    blocks += [Heading(v.metric, level), Text(verdict_text(v)), ranked_table(v)]
+        members = [r for r in tested if where(r) == setting_id]
+        blocks += _pareto(out, g, title, members, spec.variants, objectives)
         if tune is not None:
-            blocks += _tuning(out, g, title, folder.tuning, keys, setting_id, tune)
+            table = [r for r in folder.tuning if where(r) == setting_id]
+            blocks += _tuning(out, g, title, table, tune)
     return blocks
 
 
-def _method(tune: Any, seeds: Sequence[str]) -> str:
+def _method(tune: TuneSpec | None, seeds: Sequence[str]) -> str:
     where = f"seed key {', '.join(seeds)}" if seeds else "no seed key (one run per variant)"
     if tune is None:
         return f"Variants compared seed by seed ({where}); lower is better for every metric."
-    return (f"Each variant tuned for {tune.metric} ({tune.trials} trials, seeds "
-            f"{list(tune.tune_seeds)}) and compared seed by seed on the test seeds "
-            f"{list(tune.test_seeds)} ({where}); lower is better for every metric.")  # fmt: skip
+    names = "; ".join(objective_name(o) for o in tune.objectives)
+    return (f"Each variant tuned for each objective ({names}) with {tune.trials} trials on "
+            f"the seeds {list(tune.tune_seeds)}, its winners compared seed by seed on the "
+            f"test seeds {list(tune.test_seeds)} ({where}); lower is better for every "
+            "metric.")  # fmt: skip
 
 
 def _pareto(
-    out: Path, g: int, title: str, rows: Sequence[Row], variants: Sequence[str]
-) -> list[Block]:
-    points: list[Point] = [
-        (v, _medians(mine, TRACKING), _medians(mine, PARAMETERS))
-        for v in variants
-        if (mine := [r for r in rows if r["variant"] == v])
-    ]
+    out: Path, g: int, title: str, rows: Sequence[Row], variants: Sequence[str],
+    objectives: Sequence[str | None],
+) -> list[Block]:  # fmt: skip
+    points: list[Point] = []
+    for objective in objectives:
+        for v in variants:
+            mine = [r for r in rows if r["variant"] == v and r.get("objective") == objective]
+            label = v if len(objectives) == 1 else f"{v} ({objective})"
+            if mine:
+                points.append((label, _medians(mine, TRACKING), _medians(mine, PARAMETERS)))
     name = f"figures/group{g}_pareto.png"
     if not pareto_figure(out / name, title, points, variants):
         return [Text("No variant has an ok run: no Pareto front.")]
@@ -167,33 +184,35 @@ def _pareto(
                         "of each tuned winner, with the Pareto front")]  # fmt: skip
 
 
-def _tuning(
-    out: Path, g: int, title: str, table: Sequence[Row], keys: Sequence[str],
-    setting_id: tuple[str, ...], tune: TuneSpec,
-) -> list[Block]:  # fmt: skip
-    metric = tune.metric
-    mine = [r for r in table if tuple(ident(r.get(k)) for k in keys) == setting_id]
-    score = f"{metric}.score"
+def _tuning(out: Path, g: int, title: str, table: Sequence[Row], tune: TuneSpec) -> list[Block]:
+    """Tuning curves (``best.<objective>`` of ``tuning.csv``) and the tuned settings."""
+    objectives = [objective_name(o) for o in tune.objectives]
     curves: dict[str, list[float]] = {}
-    for r in sorted(mine, key=lambda r: r["trial"]):
-        curve = curves.setdefault(r["variant"], [])
-        x = number(r.get(score))
-        curve.append(min([*curve[-1:], x if math.isfinite(x) else math.inf]))
+    for objective in objectives:
+        for r in table:
+            label = r["variant"] if len(objectives) == 1 else f"{r['variant']} ({objective})"
+            x = number(r.get(f"best.{objective}"))
+            curves.setdefault(label, []).append(x if math.isfinite(x) else math.inf)
     blocks: list[Block] = [Heading("Tuning curves", 3)]
     name = f"figures/group{g}_tuning.png"
-    if tuning_figure(out / name, title, curves, metric):
-        blocks.append(Image(name, f"Group {g}: best {metric} so far against the trial, "
-                                  "per variant"))  # fmt: skip
+    what = "best score so far (median over the tune seeds of each objective's first metric)"
+    if tuning_figure(out / name, title, curves, what):
+        blocks.append(Image(name, f"Group {g}: {what} against the trial, per variant"))
     rows = []
-    for r in mine:
-        if r.get("chosen") is True:
-            values = ", ".join(f"{k} = {r[k]:g}" if isinstance(r[k], float) else f"{k} = {r[k]}"
-                               for k in tune.keys if r.get(k) is not None)  # fmt: skip
-            rows.append((r["variant"], str(r["trial"]), fmt(number(r.get(score))),
-                         values or "(nothing tuned)"))  # fmt: skip
-    head = ("variant", "trial", f"score ({metric})", "setting")
+    for objective, metrics in zip(objectives, tune.objectives, strict=True):
+        for r in table:
+            if objective in str(r.get("chosen_by") or "").split("; "):
+                values = ", ".join(_setting(k, r[k]) for k in tune.keys if r.get(k) is not None)
+                scores = ", ".join(fmt(number(r.get(f"{m}.score"))) for m in metrics)
+                rows.append((r["variant"], objective, str(r["trial"]), scores,
+                             values or "(nothing tuned)"))  # fmt: skip
+    head = ("variant", "tuned for", "trial", "score", "setting")
     blocks += [Heading("Tuned settings", 3), Table(head, tuple(rows))]
     return blocks
+
+
+def _setting(key: str, value: Any) -> str:
+    return f"{key} = {value:g}" if isinstance(value, float) else f"{key} = {value}"
 
 
 def write_report(folder: SweepFolder, out: Path, metrics: Sequence[str] = ()) -> list[Path]:

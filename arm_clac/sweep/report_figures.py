@@ -31,6 +31,9 @@ TITLE_WIDTH = 70
 PNG_METADATA = {"Software": None}
 """No Matplotlib version in the PNG (deterministic bytes)."""
 
+LINE_STYLES = ("-", "--", ":", "-.")
+"""Line style per objective of the tuning curves (cycled)."""
+
 Point = tuple[str, float, float]
 """(label, x, y) of one tuned winner."""
 
@@ -107,21 +110,29 @@ def pareto_figure(path: Path, title: str, points: Sequence[Point], variants: Seq
     return True
 
 
-def tuning_figure(path: Path, title: str, curves: dict[str, list[float]], metric: str) -> bool:
-    """Draw each variant's best score so far against the trial (False: nothing finite)."""
+def tuning_figure(path: Path, title: str, curves: dict[str, list[float]], what: str) -> bool:
+    """Draw each curve (``variant`` or ``variant (objective)``) against the trial.
+
+    Colour: the variant; line style: the objective (in order of appearance). False when
+    no curve has a finite point.
+    """
     finite = {v: c for v, c in curves.items() if any(_positive(x) for x in c)}
     if not finite:
         return False
-    colors = run_colors_float(list(curves))
+    variants = list(dict.fromkeys(label.split(" ", 1)[0] for label in curves))
+    colors = run_colors_float(variants)
+    suffixes = list(dict.fromkeys(label.partition(" ")[2] for label in curves))
     fig, ax = _axes(4.5)
     for v, curve in finite.items():
         xs = [i for i, x in enumerate(curve) if _positive(x)]
-        ax.step(xs, [curve[i] for i in xs], where="post", color=colors[v], label=v, marker=".")
+        style = LINE_STYLES[suffixes.index(v.partition(" ")[2]) % len(LINE_STYLES)]
+        ax.step(xs, [curve[i] for i in xs], where="post", color=colors[v.split(" ", 1)[0]],
+                label=v, marker=".", ls=style)  # fmt: skip
     ax.set_yscale("log")
     _log_axes(ax, x=False)
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("trial")
-    ax.set_ylabel(f"best {metric} so far (median over tune seeds)")
+    ax.set_ylabel(textwrap.fill(what, 50), fontsize=8)
     missing = [v for v in curves if v not in finite]
     why = f"not drawn (no finite score): {', '.join(missing)}" if missing else ""
     _save(fig, ax, path, f"Tuning curves — {title}", why)

@@ -25,6 +25,7 @@ from arm_clac.sweep.store import SweepStore
 from arm_clac.sweep.summary import candidate_scores, summarize, tuning_rows, winners
 from arm_clac.sweep.table import Row, make_row, write_csv, write_parquet
 from arm_clac.sweep.task import RunOutcome
+from arm_clac.sweep.tune import objective_name
 
 RUN_EXTRAS = ("max_step_growth", "saturated_samples", "lre_residual_final", "steps")
 """Numeric per-run keys of an arm comparison besides :class:`RunMetrics`' fields."""
@@ -55,16 +56,20 @@ class Prepared:
         return [*self.spec.swept_keys, *([tune.seed_key] if tune else [])]
 
 
+METRIC_PREFIXES = ("scenario.", "phases.")
+"""Nested blocks of metrics.json whose scalars are results columns (and objectives)."""
+
+
 def check_metric(name: str) -> None:
-    """Refuse a ``tune.metric`` that no run reports."""
+    """Refuse a tuning objective's metric that no run reports."""
     numeric = [
         f.name for f in dataclasses.fields(RunMetrics) if f.type in ("float", "int", "float | None")
     ]
     allowed = [*numeric, *RUN_EXTRAS]
-    if name not in allowed and not name.startswith("scenario."):
+    if name not in allowed and not name.startswith(METRIC_PREFIXES):
         raise ConfigError(
-            f"unknown tune.metric {name!r}; choose one of: {', '.join(sorted(allowed))}, "
-            "or a scenario.* column"
+            f"unknown tune objective {name!r}; choose one of: {', '.join(sorted(allowed))}, "
+            "or a scenario.* or phases.* column (e.g. phases.kinds.dwell.rms_tracking_error)"
         )
 
 
@@ -75,15 +80,29 @@ def prepare_sweep(spec: SweepSpec) -> Prepared:
         runs = plan.sweep_runs()
         return Prepared(spec, plan, runs, {}, len(runs))
     try:
-        check_metric(spec.tune.metric)
+        for metric in spec.tune.metrics:
+            check_metric(metric)
     except ConfigError as exc:
         raise ConfigError(f"{spec.name}: {exc}") from None
     candidates = plan.candidates()
     first = plan.tune_runs(candidates)
-    tests = sum(len(plan.seeds(g, spec.tune.test_seeds)) for g in range(len(plan.points))) * len(
-        spec.variants
-    )
+    seeds = sum(len(plan.seeds(g, spec.tune.test_seeds)) for g in range(len(plan.points)))
+    tests = seeds * len(spec.variants) * len(spec.tune.objectives)
     return Prepared(spec, plan, first, candidates, len(first) + tests)
+
+
+def test_runs(prepared: Prepared, tune_rows: Sequence[Row]) -> list[PlannedRun]:
+    """The test runs of every objective's winners (rows: the tune runs, with ``_group``)."""
+    tune = prepared.spec.tune
+    assert tune is not None
+    metrics = list(tune.metrics)
+    scores = candidate_scores(tune_rows, metrics)
+    out = []
+    for objective in tune.objectives:
+        mine = {c: tuple(s[metrics.index(m)] for m in objective) for c, s in scores.items()}
+        chosen = winners(mine)
+        out += prepared.plan.test_runs(prepared.candidates, chosen, objective_name(objective))
+    return out
 
 
 class Executor:
@@ -118,7 +137,7 @@ class Executor:
 
 def run_sweep(prepared: Prepared, executor: Executor) -> list[Row]:
     """Execute the sweep phase by phase; the rows of every run, in plan order."""
-    spec, plan = prepared.spec, prepared.plan
+    spec = prepared.spec
     tuning = spec.tune is not None
     swept = prepared.swept
 
@@ -131,8 +150,7 @@ def run_sweep(prepared: Prepared, executor: Executor) -> list[Row]:
         return rows
     for row, run in zip(rows, prepared.first, strict=True):
         row["_group"] = run.group
-    chosen = winners(candidate_scores(rows, spec.tune.metric))
-    tests = plan.test_runs(prepared.candidates, chosen)
+    tests = test_runs(prepared, rows)
     executor.execute(tests)
     test_rows = rows_of(tests)
     for row, run in zip(test_rows, tests, strict=True):
@@ -152,14 +170,18 @@ def write_tables(prepared: Prepared, store: SweepStore, rows: list[Row]) -> list
     store.write_with("summary.csv", lambda p: write_csv(p, summary))
     if tune is not None:
         tune_rows = [r for r in rows if r.get("phase") == "tune"]
-        table = tuning_rows(tune_rows, swept, tune.metric, candidate_scores(tune_rows, tune.metric))
+        table = tuning_rows(tune_rows, swept, tune.objectives)
         store.write_with("tuning.csv", lambda p: write_csv(p, table))
     tuned = tune.keys if tune is not None else ()
     tested = [r for r in public if tune is None or r.get("phase") == "test"]
-    metrics = compared_metrics(tested, [tune.metric] if tune is not None else [])
-    found = verdicts(tested, swept, tuned, metrics, tune.seed if tune is not None else 0)
+    metrics = compared_metrics(tested, tune.metrics if tune is not None else [])
+    grouped = [*swept, "objective"] if tune is not None else swept
+    found = verdicts(tested, grouped, tuned, metrics, tune.seed if tune is not None else 0)
     store.write_with("statistics.csv", lambda p: write_csv(p, statistics_rows(found)))
-    write_figures(store.out / "figures", public, swept, tuned, tune is not None)
+    # The box plots and the scatter show the first objective's winners.
+    first = objective_name(tune.objectives[0]) if tune is not None else None
+    drawn = [r for r in public if r.get("objective") in (None, first)]
+    write_figures(store.out / "figures", drawn, swept, tuned, tune is not None)
     return summary
 
 

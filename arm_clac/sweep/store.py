@@ -102,7 +102,8 @@ def resolved_sweep(spec: SweepSpec) -> str:
     if spec.tune is not None:
         t = spec.tune
         data["tune"] = {
-            "metric": t.metric, "trials": t.trials, "seed": t.seed, "seed_key": t.seed_key,
+            **_objectives(t.objectives), "trials": t.trials, "seed": t.seed,
+            "seed_key": t.seed_key,
             "tune_seeds": list(t.tune_seeds), "test_seeds": list(t.test_seeds),
             "space": {
                 v: {k: _dimension_table(d) for k, d in dims.items()} for v, dims in t.space.items()
@@ -110,6 +111,13 @@ def resolved_sweep(spec: SweepSpec) -> str:
         }  # fmt: skip
     data["base"] = to_mapping(spec.base)
     return dump_toml(_quoted(data))
+
+
+def _objectives(objectives: tuple[tuple[str, ...], ...]) -> dict[str, Any]:
+    """``metric = NAME`` for one single-metric objective, else ``objectives = [...]``."""
+    if len(objectives) == 1 and len(objectives[0]) == 1:
+        return {"metric": objectives[0][0]}
+    return {"objectives": [o[0] if len(o) == 1 else list(o) for o in objectives]}
 
 
 def _dimension_table(dim: Any) -> dict[str, Any]:

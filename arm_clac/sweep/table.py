@@ -1,7 +1,8 @@
 """The results table: one row per run, written as ``results.csv`` and ``results.parquet``.
 
 Columns, in this order: ``variant``; one per swept key, named by its dotted key (grid,
-zip, the tuned keys, then ``tune.seed_key``); ``phase`` and ``trial`` in a tuning study;
+zip, the tuned keys, then ``tune.seed_key``); ``phase``, ``trial`` and ``objective`` (of
+a test run: the objective it won) in a tuning study;
 ``status``, ``divergence_time``; every scalar of the run's object in ``metrics.json``
 (numbers, and strings such as ``divergence_reason``; a nested table such as
 ``scenario.payload`` gives dotted columns; lists are left out); last ``run``, the run's
@@ -50,6 +51,7 @@ def make_row(
     if tuning:
         row["phase"] = run.phase
         row["trial"] = run.trial
+        row["objective"] = run.objective or None
     values = scalars(metrics)
     values.pop("variant", None)
     for key in LEADING:

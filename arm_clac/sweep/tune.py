@@ -4,6 +4,9 @@
 
     [tune]
     metric = "rms_tracking_error"     # a scalar metric of metrics.json (a results column)
+    # or one winner per objective (each a metric, or a list: ties broken by the next one):
+    # objectives = ["rms_tracking_error", "rms_tracking_error_last_half",
+    #               ["excited_parameter_error_final", "rms_tracking_error"]]
     trials = 8                        # candidate settings per variant, the same for all
     seed = 0                          # seed of the random search
     seed_key = "reference.seed"       # the config key the seeds below are written to
@@ -25,7 +28,10 @@ the backend, the number of workers or the other variants. A draw the config refu
 (e.g. σ_min ≥ σ_max) is redrawn. A variant without a space has nothing to tune: it runs
 its base setting (one candidate). A candidate's score is the median of ``metric`` over
 the tune seeds, a diverged or failed run counting as +∞; the lowest score wins (ties: the
-earlier trial).
+earlier trial). A list of metrics is an objective compared lexicographically (the median
+of the first; among equal ones, of the second; ...). With ``objectives`` every objective
+picks its own winner per variant and group from the same tune runs, and each winner runs
+on the test seeds (a run chosen by several objectives runs once).
 """
 
 from __future__ import annotations
@@ -41,8 +47,22 @@ import numpy as np
 from arm_clac.config import check_int_range
 from arm_clac.errors import ConfigError
 
-TUNE_KEYS = ("metric", "seed", "seed_key", "space", "test_seeds", "trials", "tune_seeds")
+TUNE_KEYS = (
+    "metric", "objectives", "seed", "seed_key", "space", "test_seeds", "trials", "tune_seeds",
+)  # fmt: skip
 """The keys of ``[tune]``."""
+
+Objective = tuple[str, ...]
+"""Metrics minimised lexicographically (the first, then the next among equal ones)."""
+
+OBJECTIVE_JOIN = " then "
+"""Joins an objective's metrics in its name (``a then b``)."""
+
+
+def objective_name(objective: Objective) -> str:
+    """``metric`` or ``metric then tie-breaker ...`` (the ``objective`` column)."""
+    return OBJECTIVE_JOIN.join(objective)
+
 
 MAX_REDRAWS = 100
 """Draws per accepted candidate before a space is refused as (almost) all invalid."""
@@ -79,7 +99,8 @@ class TuneSpec:
     """A validated ``[tune]`` table (see the module docstring).
 
     Attributes:
-        metric: Results column minimised (median over the tune seeds).
+        objectives: Each a tuple of results columns minimised lexicographically (medians
+            over the tune seeds); one winner per objective.
         trials: Candidates per variant.
         seed: Seed of the random search.
         seed_key: Dotted config key the tune and test seeds are written to.
@@ -88,13 +109,23 @@ class TuneSpec:
         space: Variant → dotted key → :class:`Dimension`.
     """
 
-    metric: str
+    objectives: tuple[Objective, ...]
     trials: int
     seed: int
     seed_key: str
     tune_seeds: tuple[int, ...]
     test_seeds: tuple[int, ...]
     space: dict[str, dict[str, Dimension]]
+
+    @property
+    def metric(self) -> str:
+        """The first objective's first metric."""
+        return self.objectives[0][0]
+
+    @property
+    def metrics(self) -> tuple[str, ...]:
+        """Every metric of every objective, in order of first appearance."""
+        return tuple(dict.fromkeys(m for o in self.objectives for m in o))
 
     @property
     def keys(self) -> tuple[str, ...]:
@@ -147,9 +178,17 @@ def parse_tune(table: Any, variants: Sequence[str]) -> TuneSpec:
     unknown = sorted(set(table) - set(TUNE_KEYS))
     if unknown:
         raise ConfigError(f"unknown key 'tune.{unknown[0]}'; allowed keys: {', '.join(TUNE_KEYS)}")
-    metric = table.get("metric", "rms_tracking_error")
-    if not isinstance(metric, str) or not metric:
-        raise ConfigError(f"tune.metric must be a metric name, got {metric!r}")
+    if "metric" in table and "objectives" in table:
+        raise ConfigError("give tune.metric (one objective) or tune.objectives, not both")
+    if "objectives" in table:
+        listed = table["objectives"]
+        if not isinstance(listed, list) or not listed:
+            raise ConfigError(f"tune.objectives must be a non-empty list, got {listed!r}")
+        objectives = tuple(_objective("tune.objectives[]", o) for o in listed)
+        if len(set(objectives)) != len(objectives):
+            raise ConfigError(f"tune.objectives must not repeat, got {listed}")
+    else:
+        objectives = (_objective("tune.metric", table.get("metric", "rms_tracking_error")),)
     trials = table.get("trials", 8)
     check_int_range("tune.trials", trials, 1, 10_000)
     seed = table.get("seed", 0)
@@ -177,7 +216,18 @@ def parse_tune(table: Any, variants: Sequence[str]) -> TuneSpec:
         space[variant] = {
             key: _dimension(f"tune.space.{variant}.{key}", dim) for key, dim in _dotted(dims)
         }
-    return TuneSpec(metric, trials, seed, seed_key, tune_seeds, test_seeds, space)
+    return TuneSpec(objectives, trials, seed, seed_key, tune_seeds, test_seeds, space)
+
+
+def _objective(name: str, value: Any) -> Objective:
+    """A metric name, or a non-empty list of distinct ones (lexicographic)."""
+    metrics = [value] if isinstance(value, str) else value
+    if (
+        not isinstance(metrics, list) or not metrics
+        or not all(isinstance(m, str) and m for m in metrics) or len(set(metrics)) < len(metrics)
+    ):  # fmt: skip
+        raise ConfigError(f"{name} must be a metric name or a list of distinct ones, got {value!r}")
+    return tuple(metrics)
 
 
 def _dotted(dims: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
