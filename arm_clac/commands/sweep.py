@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         progress = SweepProgress(prepared.total, not args.quiet)
         executor = Executor(store, backend, progress)
         try:
-            rows = run_sweep(prepared, executor)
+            rows = run_sweep(prepared, executor, jobs)
         except (KeyboardInterrupt, Interrupted) as exc:
             signum = signal_number(exc)
             print(

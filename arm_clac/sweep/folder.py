@@ -63,6 +63,12 @@ def read_sweep(out: Path, partial: bool = False) -> SweepFolder:
         rows = _parquet(results)
         tuning = _csv_rows(out / "tuning.csv") if tune else []
         return SweepFolder(out, spec, swept, rows, tuning)
+    if tune is not None and tune.sampler == "tpe":
+        raise ConfigError(
+            f"{out}: unfinished sweep (no results table); a tpe search draws its runs batch by "
+            f"batch, so they are not known in advance: finish it with arm-clac sweep "
+            f"{out / 'sweep.toml'} --out {out} --resume"
+        )
     rows, tuning, missing = _from_runs(out, spec, swept)
     if missing and not partial:
         names = ", ".join(f"{r.key} ({r.variant}, {r.phase})" for r in missing[:SHOWN_MISSING])

@@ -31,6 +31,9 @@ OUTPUT_KEYS = ("output.recording", "output.figures")
 Point = dict[str, Any]
 """Dotted key → value of one grid (and zip) point."""
 
+Candidates = dict[tuple[int, str], list[Point]]
+"""(point, variant) → its tuning candidates, in trial order."""
+
 
 @dataclass(frozen=True)
 class PlannedRun:
@@ -112,51 +115,61 @@ class Plan:
         """Each variant's tuning candidates, valid at every point (see :mod:`.tune`)."""
         tune = self.spec.tune
         assert tune is not None
-
-        def accept(variant: str, candidate: Point) -> str | None:
-            for g, point in enumerate(self.points):
-                try:
-                    self.config(
-                        {**point, **candidate, **self.seeds(g, tune.tune_seeds)[0]}, variant
-                    )
-                except ConfigError as exc:
-                    return str(exc)
-            return None
-
         try:
-            return {v: tune.candidates(v, partial(accept, v)) for v in self.spec.variants}
+            return {v: tune.candidates(v, partial(self.refusal, v)) for v in self.spec.variants}
         except ConfigError as exc:
             raise ConfigError(f"{self.spec.name}: {exc}") from None
 
-    def tune_runs(self, candidates: Mapping[str, list[Point]]) -> list[PlannedRun]:
-        """Every point × variant × candidate × tune seed."""
+    def refusal(self, variant: str, candidate: Point) -> str | None:
+        """None if ``candidate`` is a valid config of ``variant`` at every point, else why not."""
         tune = self.spec.tune
         assert tune is not None
+        for g, point in enumerate(self.points):
+            try:
+                self.config({**point, **candidate, **self.seeds(g, tune.tune_seeds)[0]}, variant)
+            except ConfigError as exc:
+                return str(exc)
+        return None
+
+    def per_group(self, candidates: Mapping[str, list[Point]]) -> Candidates:
+        """The same candidates of each variant at every point (the random search)."""
+        return {(g, v): candidates[v] for g in range(len(self.points)) for v in self.spec.variants}
+
+    def trial_runs(
+        self, group: int, variant: str, trial: int, candidate: Point
+    ) -> list[PlannedRun]:
+        """One candidate's runs at one point: one per tune seed."""
+        tune = self.spec.tune
+        assert tune is not None
+        point = self.points[group]
         return [
-            self.run({**point, **candidate, **seed}, v, g, "tune", i)
-            for g, point in enumerate(self.points)
-            for v in self.spec.variants
-            for i, candidate in enumerate(candidates[v])
-            for seed in self.seeds(g, tune.tune_seeds)
+            self.run({**point, **candidate, **seed}, variant, group, "tune", trial)
+            for seed in self.seeds(group, tune.tune_seeds)
+        ]
+
+    def tune_runs(self, candidates: Candidates) -> list[PlannedRun]:
+        """Every point × variant × candidate × tune seed (point-major)."""
+        return [
+            run
+            for (g, v), found in candidates.items()
+            for i, candidate in enumerate(found)
+            for run in self.trial_runs(g, v, i, candidate)
         ]
 
     def test_runs(
-        self,
-        candidates: Mapping[str, list[Point]],
-        winners: Mapping[tuple[int, str], int],
-        objective: str = "",
+        self, candidates: Candidates, winners: Mapping[tuple[int, str], int], objective: str = ""
     ) -> list[PlannedRun]:
         """Each point × variant at its winning candidate (for ``objective``) × test seed."""
         tune = self.spec.tune
         assert tune is not None
         return [
             replace(
-                self.run({**point, **candidates[v][w], **seed}, v, g, "test", w),
+                self.run({**point, **candidates[g, v][w], **seed}, v, g, "test", w),
                 objective=objective,
             )
             for g, point in enumerate(self.points)
             for v in self.spec.variants
-            if (w := winners[g, v]) is not None
+            for w in (winners[g, v],)
             for seed in self.seeds(g, tune.test_seeds)
         ]
 

@@ -159,7 +159,10 @@ def _method(tune: TuneSpec | None, seeds: Sequence[str]) -> str:
     if tune is None:
         return f"Variants compared seed by seed ({where}); lower is better for every metric."
     names = "; ".join(objective_name(o) for o in tune.objectives)
-    return (f"Each variant tuned for each objective ({names}) with {tune.trials} trials on "
+    budget = (f"{tune.trials_per_dimension} trials per dimension" if tune.trials_per_dimension
+              else f"{tune.trials} trials")  # fmt: skip
+    search = "TPE" if tune.sampler == "tpe" else "random search"
+    return (f"Each variant tuned for each objective ({names}) with {budget} ({search}) on "
             f"the seeds {list(tune.tune_seeds)}, its winners compared seed by seed on the "
             f"test seeds {list(tune.test_seeds)} ({where}); lower is better for every "
             "metric.")  # fmt: skip

@@ -17,7 +17,7 @@ from arm_clac.errors import ConfigError
 from arm_clac.metrics import RunMetrics
 from arm_clac.sweep.backends import Backend
 from arm_clac.sweep.figures import write_figures
-from arm_clac.sweep.plan import Plan, PlannedRun, Point, make_plan
+from arm_clac.sweep.plan import Candidates, Plan, PlannedRun, make_plan
 from arm_clac.sweep.progress import SweepProgress
 from arm_clac.sweep.spec import SweepSpec
 from arm_clac.sweep.statistics import compared_metrics, statistics_rows, verdicts
@@ -39,14 +39,15 @@ class Prepared:
         spec: The sweep file.
         plan: Its points.
         first: The runs of the first phase (all runs, or the tune runs).
-        candidates: Each variant's tuning candidates (empty without ``[tune]``).
+        candidates: Each point's and variant's tuning candidates (empty without
+            ``[tune]``; a TPE search fills them as it runs).
         total: How many runs the sweep makes (rows of the table).
     """
 
     spec: SweepSpec
     plan: Plan
     first: list[PlannedRun]
-    candidates: dict[str, list[Point]]
+    candidates: Candidates
     total: int
 
     @property
@@ -84,10 +85,15 @@ def prepare_sweep(spec: SweepSpec) -> Prepared:
             check_metric(metric)
     except ConfigError as exc:
         raise ConfigError(f"{spec.name}: {exc}") from None
-    candidates = plan.candidates()
+    tune, groups = spec.tune, range(len(plan.points))
+    seeds = sum(len(plan.seeds(g, tune.test_seeds)) for g in groups)
+    tests = seeds * len(spec.variants) * len(tune.objectives)
+    if tune.sampler == "tpe":  # candidates drawn as the search runs
+        trials = sum(tune.trials_for(v) for v in spec.variants)
+        tuning = trials * sum(len(plan.seeds(g, tune.tune_seeds)) for g in groups)
+        return Prepared(spec, plan, [], {}, tuning + tests)
+    candidates = plan.per_group(plan.candidates())
     first = plan.tune_runs(candidates)
-    seeds = sum(len(plan.seeds(g, spec.tune.test_seeds)) for g in range(len(plan.points)))
-    tests = seeds * len(spec.variants) * len(spec.tune.objectives)
     return Prepared(spec, plan, first, candidates, len(first) + tests)
 
 
@@ -118,7 +124,7 @@ class Executor:
     def execute(self, runs: Sequence[PlannedRun]) -> None:
         """Run every distinct config of ``runs`` not done yet (a repeated config runs once)."""
         unique = list({r.key: r for r in runs}.values())
-        todo = [r for r in unique if not self.store.done(r.key)]
+        todo = [r for r in unique if not self.store.done(r.key) and r.key not in self.failed]
         self.progress.skip(len(runs) - len(todo))
 
         def on_done(run: PlannedRun, outcome: RunOutcome) -> None:
@@ -135,27 +141,35 @@ class Executor:
         return self.failed[key] if key in self.failed else self.store.metrics(key)
 
 
-def run_sweep(prepared: Prepared, executor: Executor) -> list[Row]:
-    """Execute the sweep phase by phase; the rows of every run, in plan order."""
+def run_sweep(prepared: Prepared, executor: Executor, batch: int = 1) -> list[Row]:
+    """Execute the sweep phase by phase; the rows of every run, in plan order.
+
+    ``batch``: trials a TPE search asks at once per group and variant (``--jobs``).
+    """
     spec = prepared.spec
     tuning = spec.tune is not None
     swept = prepared.swept
 
     def rows_of(runs: Sequence[PlannedRun]) -> list[Row]:
-        return [make_row(r, swept, executor.metrics(r.key), tuning) for r in runs]
+        rows = [make_row(r, swept, executor.metrics(r.key), tuning) for r in runs]
+        for row, run in zip(rows, runs, strict=True):
+            row["_group"] = run.group
+        return rows
 
-    executor.execute(prepared.first)
-    rows = rows_of(prepared.first)
+    def execute(runs: list[PlannedRun]) -> list[Row]:
+        executor.execute(runs)
+        return rows_of(runs)
+
+    if spec.tune is not None and spec.tune.sampler == "tpe":
+        from arm_clac.sweep.search import tpe_candidates
+
+        prepared.candidates = tpe_candidates(prepared.plan, execute, batch)
+        prepared.first = prepared.plan.tune_runs(prepared.candidates)
+    rows = execute(prepared.first)
     if spec.tune is None:
         return rows
-    for row, run in zip(rows, prepared.first, strict=True):
-        row["_group"] = run.group
     tests = test_runs(prepared, rows)
-    executor.execute(tests)
-    test_rows = rows_of(tests)
-    for row, run in zip(test_rows, tests, strict=True):
-        row["_group"] = run.group
-    return rows + test_rows
+    return rows + execute(tests)
 
 
 def write_tables(prepared: Prepared, store: SweepStore, rows: list[Row]) -> list[Row]:

@@ -102,7 +102,10 @@ def resolved_sweep(spec: SweepSpec) -> str:
     if spec.tune is not None:
         t = spec.tune
         data["tune"] = {
-            **_objectives(t.objectives), "trials": t.trials, "seed": t.seed,
+            **_objectives(t.objectives),
+            **({"trials_per_dimension": t.trials_per_dimension} if t.trials_per_dimension
+               else {"trials": t.trials}),
+            **({"sampler": t.sampler} if t.sampler != "random" else {}), "seed": t.seed,
             "seed_key": t.seed_key,
             "tune_seeds": list(t.tune_seeds), "test_seeds": list(t.test_seeds),
             "space": {

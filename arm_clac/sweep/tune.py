@@ -8,6 +8,8 @@
     # objectives = ["rms_tracking_error", "rms_tracking_error_last_half",
     #               ["excited_parameter_error_final", "rms_tracking_error"]]
     trials = 8                        # candidate settings per variant, the same for all
+    # trials_per_dimension = 6        # or: 6 × the dimension of each variant's space
+    sampler = "random"                # or "tpe": Optuna's TPE (arm_clac.sweep.search)
     seed = 0                          # seed of the random search
     seed_key = "reference.seed"       # the config key the seeds below are written to
     tune_seeds = [0, 1, 2]            # candidates are ranked on these ...
@@ -36,6 +38,7 @@ on the test seeds (a run chosen by several objectives runs once).
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import zlib
 from collections.abc import Callable, Mapping, Sequence
@@ -44,12 +47,19 @@ from typing import Any
 
 import numpy as np
 
-from arm_clac.config import check_int_range
+from arm_clac.config import check_choice, check_int_range
 from arm_clac.errors import ConfigError
 
 TUNE_KEYS = (
-    "metric", "objectives", "seed", "seed_key", "space", "test_seeds", "trials", "tune_seeds",
+    "metric", "objectives", "sampler", "seed", "seed_key", "space", "test_seeds", "trials",
+    "trials_per_dimension", "tune_seeds",
 )  # fmt: skip
+
+SAMPLERS = ("random", "tpe")
+"""Values of ``tune.sampler``: the seeded random search, or Optuna's TPE (:mod:`.search`)."""
+
+OPTUNA_HINT = "pip install 'arm_clac[tune]'"
+"""How to get Optuna."""
 """The keys of ``[tune]``."""
 
 Objective = tuple[str, ...]
@@ -87,6 +97,10 @@ class Dimension:
             x = math.exp(rng.uniform(math.log(self.low), math.log(self.high)))
         else:
             x = float(rng.uniform(self.low, self.high))
+        return self.rounded(x)
+
+    def rounded(self, x: float) -> Any:
+        """A drawn number as used: whole, a multiple of ``step``, or 6 significant digits."""
         if self.integer:
             return round(x)
         if self.step:
@@ -107,6 +121,9 @@ class TuneSpec:
         tune_seeds: Seeds candidates are ranked on.
         test_seeds: Seeds the winner is evaluated on (disjoint from ``tune_seeds``).
         space: Variant → dotted key → :class:`Dimension`.
+        sampler: ``"random"`` or ``"tpe"``.
+        trials_per_dimension: If > 0, a variant's trials are this × its space's dimension
+            (instead of ``trials``).
     """
 
     objectives: tuple[Objective, ...]
@@ -116,6 +133,15 @@ class TuneSpec:
     tune_seeds: tuple[int, ...]
     test_seeds: tuple[int, ...]
     space: dict[str, dict[str, Dimension]]
+    sampler: str = "random"
+    trials_per_dimension: int = 0
+
+    def trials_for(self, variant: str) -> int:
+        """Candidates of ``variant``: 1 without a space, else ``trials`` (or per dimension)."""
+        dims = self.space.get(variant)
+        if not dims:
+            return 1
+        return self.trials_per_dimension * len(dims) if self.trials_per_dimension else self.trials
 
     @property
     def metric(self) -> str:
@@ -149,20 +175,26 @@ class TuneSpec:
             return [{}]
         rng = np.random.default_rng([self.seed, zlib.crc32(variant.encode())])
         out: list[dict[str, Any]] = []
+        trials = self.trials_for(variant)
         reason = ""
-        for _ in range(MAX_REDRAWS * self.trials):
+        for _ in range(MAX_REDRAWS * trials):
             candidate = {key: dim.draw(rng) for key, dim in dims.items()}
             refused = accept(candidate)
             if refused is None:
                 out.append(candidate)
-                if len(out) == self.trials:
+                if len(out) == trials:
                     return out
             else:
                 reason = refused
-        raise ConfigError(
-            f"[tune.space.{variant}]: only {len(out)} of {MAX_REDRAWS * self.trials} draws "
-            f"are valid configs (last refusal: {reason})"
-        )
+        raise too_few_valid(variant, len(out), MAX_REDRAWS * trials, reason)
+
+
+def too_few_valid(variant: str, valid: int, draws: int, reason: str) -> ConfigError:
+    """The error of a space whose draws the config (almost) always refuses."""
+    return ConfigError(
+        f"[tune.space.{variant}]: only {valid} of {draws} draws are valid configs "
+        f"(last refusal: {reason})"
+    )
 
 
 def score(values: Sequence[float]) -> float:
@@ -189,8 +221,19 @@ def parse_tune(table: Any, variants: Sequence[str]) -> TuneSpec:
             raise ConfigError(f"tune.objectives must not repeat, got {listed}")
     else:
         objectives = (_objective("tune.metric", table.get("metric", "rms_tracking_error")),)
+    if "trials" in table and "trials_per_dimension" in table:
+        raise ConfigError("give tune.trials or tune.trials_per_dimension, not both")
     trials = table.get("trials", 8)
     check_int_range("tune.trials", trials, 1, 10_000)
+    per_dimension = table.get("trials_per_dimension", 0)
+    if "trials_per_dimension" in table:
+        check_int_range("tune.trials_per_dimension", per_dimension, 1, 10_000)
+    sampler = table.get("sampler", "random")
+    check_choice("tune.sampler", sampler, SAMPLERS)
+    if sampler == "tpe" and importlib.util.find_spec("optuna") is None:
+        raise ConfigError(
+            f'tune.sampler = "tpe" needs Optuna, which is not installed: {OPTUNA_HINT}'
+        )
     seed = table.get("seed", 0)
     check_int_range("tune.seed", seed, 0)
     seed_key = table.get("seed_key", "reference.seed")
@@ -216,7 +259,9 @@ def parse_tune(table: Any, variants: Sequence[str]) -> TuneSpec:
         space[variant] = {
             key: _dimension(f"tune.space.{variant}.{key}", dim) for key, dim in _dotted(dims)
         }
-    return TuneSpec(objectives, trials, seed, seed_key, tune_seeds, test_seeds, space)
+    return TuneSpec(
+        objectives, trials, seed, seed_key, tune_seeds, test_seeds, space, sampler, per_dimension
+    )
 
 
 def _objective(name: str, value: Any) -> Objective:
