@@ -317,7 +317,7 @@ def test_shipped_studies_are_valid(name: str) -> None:
     assert set(spec.tune.space) == set(spec.variants) - {"none"}
     assert prepared.total == len(prepared.first) + sum(
         len(prepared.plan.seeds(g, spec.tune.test_seeds)) for g in range(len(prepared.plan.points))
-    ) * len(spec.variants)
+    ) * len(spec.variants) * len(spec.tune.objectives)
 
 
 def test_a_key_a_variant_does_not_read_does_not_multiply_its_runs(

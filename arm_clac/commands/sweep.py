@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
         backend.close()
     summary = write_tables(prepared, store, rows)
     if not args.quiet:
-        print(format_summary(summary, group_keys(prepared.swept)))
+        print(format_summary(summary, [*group_keys(prepared.swept), "objective"]))
     print(f"wrote {out} ({len(rows)} runs, {executor.ran} run now)")
     failed = [r for r in rows if r["status"] == "failed"]
     for r in failed[:5]:
