@@ -125,3 +125,27 @@ def test_each_objective_picks_its_own_winner() -> None:
             curve = [float(r[f"best.{name}"]) for r in mine]
             assert curve[-1] == float(best[f"{objective[0]}.score"])
             assert all(b <= a for a, b in itertools.pairwise(curve))
+
+
+def test_a_sweep_written_before_objectives_is_reported(tmp_path: Path) -> None:
+    # The shipped tables cut to what a single-metric sweep wrote before `objectives`: the
+    # first objective's test rows, no `objective` column, `metric` in sweep.toml, and a
+    # tuning.csv without `chosen_by` or the curve.
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    sweep = _copy(tmp_path)
+    table = pq.read_table(sweep / "results.parquet").to_pylist()
+    kept = [r for r in table if r["objective"] in (None, "rms_tracking_error")]
+    old = [{k: v for k, v in r.items() if k != "objective"} for r in kept]
+    pq.write_table(pa.Table.from_pylist(old), sweep / "results.parquet")
+    text = (sweep / "sweep.toml").read_text()
+    start = text.index("objectives = [")
+    end = text.index("]\n", text.index("]", start) + 1) + 2
+    (sweep / "sweep.toml").write_text(text[:start] + 'metric = "rms_tracking_error"\n' + text[end:])
+    (sweep / "tuning.csv").unlink()
+    assert main(["report", str(sweep)]) == 0
+    page = (sweep / "report" / "report.md").read_text()
+    assert "Tuned for" not in page and "### rms_tracking_error\n" in page
+    assert page.count("| uniform | rms_tracking_error | 0 |") == 2  # both groups' settings
+    assert (sweep / "report" / "figures" / "group2_tuning.png").is_file()

@@ -62,6 +62,8 @@ def read_sweep(out: Path, partial: bool = False) -> SweepFolder:
     if results.is_file():
         rows = _parquet(results)
         tuning = _csv_rows(out / "tuning.csv") if tune else []
+        if tune is not None and not any("objective" in r for r in rows):
+            rows, tuning = _one_objective(spec, swept, rows)
         return SweepFolder(out, spec, swept, rows, tuning)
     if tune is not None and tune.sampler == "tpe":
         raise ConfigError(
@@ -105,6 +107,31 @@ def _from_runs(
     tests = test_runs(prepared, rows)
     missing = list({r.key: r for r in tests if not store.done(r.key)}.values())
     return _public(rows + rows_of(tests)), table, missing
+
+
+def _one_objective(
+    spec: SweepSpec, swept: list[str], rows: list[Row]
+) -> tuple[list[Row], list[Row]]:
+    """A table written before tuning objectives, read as its one ``metric``.
+
+    Its test rows get that objective's name; ``tuning.csv`` is made again from its tune
+    rows (with ``chosen_by`` and the tuning curve).
+    """
+    from arm_clac.sweep.spec import is_seed_key
+    from arm_clac.sweep.tune import objective_name
+
+    tune = spec.tune
+    assert tune is not None
+    name = objective_name(tune.objectives[0])
+    keys = [k for k in swept if not is_seed_key(k) and k not in tune.keys]
+    groups: dict[str, int] = {}
+    tune_rows = []
+    for r in rows:
+        if r.get("phase") == "tune":
+            ident = repr([r.get(k) for k in keys])
+            tune_rows.append({**r, "_group": groups.setdefault(ident, len(groups))})
+    named = [{**r, "objective": name if r.get("phase") == "test" else None} for r in rows]
+    return named, tuning_rows(tune_rows, swept, tune.objectives)
 
 
 def _public(rows: list[Row]) -> list[Row]:
