@@ -18,7 +18,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p = sub.add_parser(
         "report",
         help="a sweep's paired statistics, Pareto fronts and tuning curves as a page",
-        description=__doc__.splitlines()[0],
+        description="Write a sweep's verdicts as a page: Markdown with PNGs, and HTML.",
     )
     p.add_argument("sweep_dir", metavar="SWEEP_DIR", type=Path, help="a sweep's --out folder")
     p.add_argument("--out", type=Path, help="output folder (default: SWEEP_DIR/report)")
