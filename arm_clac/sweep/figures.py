@@ -2,8 +2,9 @@
 
 - ``figures/box_<metric>.png`` for the RMS tracking error and the final parameter error:
   one panel per setting (at most :data:`MAX_PANELS`; a setting: the values of the swept
-  keys that are neither seeds nor tuned), one box per variant over its runs with status
-  ``ok`` (in a tuning study the test runs only); log scale.
+  keys that are neither seeds nor tuned), titled with the whole setting (wrapped) and
+  naming the variants, one box per variant over its runs with status ``ok`` (in a tuning
+  study the test runs only); log scale.
 - ``figures/scatter.png``: every such run at (RMS tracking error, final ‖θ̃‖), one
   colour per variant (fixed per variant, :mod:`arm_clac.colors`), one marker per setting
   (markers repeat after ten settings).
@@ -14,6 +15,7 @@ Drawn with the Agg canvas directly, as :mod:`arm_clac.figures` does (no display 
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -38,21 +40,26 @@ LABEL_LENGTH = 100
 """Characters of a setting's label (longer ones are cut)."""
 
 
-def setting_label(row: Row, keys: Sequence[str]) -> str:
+def setting_label(row: Row, keys: Sequence[str], cut: bool = True) -> str:
     """``last.part=value, ...`` of a row's setting (``all`` when nothing is swept).
 
-    Arrays show as ``[…]`` and long values are cut: labels name a setting, the tables
-    hold the values.
+    Arrays show as ``[…]``; with ``cut`` (legends), keys are their last part and long
+    values and labels are cut: labels name a setting, the tables hold the values. Panel
+    titles (``cut=False``) have the whole keys and values (they are wrapped instead).
     """
     parts = []
     for key in keys:
         value = row.get(key)
         text = "[…]" if isinstance(value, list) or str(value).startswith("[") else str(value)
-        text = text if len(text) <= LABEL_VALUE else text[: LABEL_VALUE - 1] + "…"
-        parts.append(f"{key.rsplit('.', 1)[-1]}={text}")
+        if cut and len(text) > LABEL_VALUE:
+            text = text[: LABEL_VALUE - 1] + "…"
+        parts.append(f"{key.rsplit('.', 1)[-1] if cut else key}={text}")
     label = ", ".join(parts) or "all"
-    return label if len(label) <= LABEL_LENGTH else label[: LABEL_LENGTH - 1] + "…"
+    return label if not cut or len(label) <= LABEL_LENGTH else label[: LABEL_LENGTH - 1] + "…"
 
+
+TITLE_WIDTH = 110
+"""Characters per line of a panel's title (wrapped, never cut)."""
 
 MAX_PANELS = 24
 """Most settings drawn as box-plot panels (the tables hold them all)."""
@@ -75,7 +82,7 @@ def write_figures(
     panels = settings[:MAX_PANELS]
     for metric in BOX_METRICS:
         fig = Figure(
-            figsize=(max(6.0, 0.7 * len(variants)), 1.0 + 2.2 * len(panels)), layout="constrained"
+            figsize=(max(6.0, 0.7 * len(variants)), 1.0 + 3.0 * len(panels)), layout="constrained"
         )
         FigureCanvasAgg(fig)
         axes = fig.subplots(len(panels), 1, squeeze=False, sharex=True)[:, 0]
@@ -88,8 +95,11 @@ def write_figures(
                     for patch in box["boxes"]:
                         patch.set_facecolor(colors[v])
             ax.set_yscale("log")
-            ax.set_title(setting, fontsize=7)
-        axes[-1].set_xticks(range(len(variants)), variants, rotation=45, ha="right", fontsize=7)
+            title = setting_label(by_setting[setting][0], keys, cut=False)
+            ax.set_title(textwrap.fill(title, TITLE_WIDTH), fontsize=7)
+            # Every panel names its variants (not only the bottom one of the shared axis).
+            ax.set_xticks(range(len(variants)), variants, rotation=45, ha="right", fontsize=6)
+            ax.tick_params(axis="x", labelbottom=True)
         more = (
             f"; first {MAX_PANELS} of {len(settings)} settings"
             if len(settings) > MAX_PANELS
