@@ -317,4 +317,66 @@ def test_shipped_studies_are_valid(name: str) -> None:
     assert set(spec.tune.space) == set(spec.variants) - {"none"}
     assert prepared.total == len(prepared.first) + sum(
         len(prepared.plan.seeds(g, spec.tune.test_seeds)) for g in range(len(prepared.plan.points))
-    ) * len(spec.variants)
+    ) * len(spec.variants) * len(spec.tune.objectives)
+
+
+def test_a_key_a_variant_does_not_read_does_not_multiply_its_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = _write(
+        tmp_path,
+        "unread.toml",
+        'base = "case_a.toml"\nvariants = ["uniform", "spectral"]\n[set]\n'
+        '"simulation.duration" = 0.2\n[grid]\n'
+        '"estimator.uniform.forgetting_rate" = [1.0, 2.0, 5.0]\n',
+    )
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--quiet", "--jobs", "1"]) == 0
+    assert "(6 runs, 4 run now)" in capsys.readouterr().out  # spectral ran once, not 3 times
+    rows = _rows(out)
+    spectral = [r for r in rows if r["variant"] == "spectral"]
+    assert [r["estimator.uniform.forgetting_rate"] for r in spectral] == ["1.0", "2.0", "5.0"]
+    assert len({r["run"] for r in spectral}) == 1
+    assert len({r["run"] for r in rows if r["variant"] == "uniform"}) == 3
+    # The key is still checked: a value no variant could take is refused.
+    bad = _write(
+        tmp_path,
+        "bad.toml",
+        'base = "case_a.toml"\nvariants = ["spectral"]\n[grid]\n'
+        '"estimator.uniform.forgetting_rate" = [-1.0]\n',
+    )
+    assert main(["sweep", str(bad), "--out", str(tmp_path / "bad"), "--quiet"]) == 2
+    assert "forgetting_rate" in capsys.readouterr().err
+
+
+def test_objectives_break_ties_lexicographically() -> None:
+    from arm_clac.sweep.summary import winners
+
+    scores = {(0, "a", 0): (1.0, 0.5), (0, "a", 1): (1.0, 0.2), (0, "a", 2): (2.0, 0.1)}
+    assert winners(scores) == {(0, "a"): 1}
+    assert winners({(0, "a", 0): (1.0, 0.2), (0, "a", 1): (1.0, 0.2)}) == {(0, "a"): 0}
+
+
+@pytest.mark.parametrize(
+    ("tune", "message"),
+    [
+        ('objectives = ["rms_bogus"]', "unknown tune objective 'rms_bogus'"),
+        (
+            'objectives = [["rms_tracking_error", "rms_bogus"]]',
+            "unknown tune objective 'rms_bogus'",
+        ),
+        ("objectives = []", "tune.objectives must be a non-empty list"),
+        ('metric = "rms_tracking_error"\nobjectives = ["rms_tracking_error"]', "not both"),
+        ('objectives = ["rms_tracking_error", "rms_tracking_error"]', "must not repeat"),
+    ],
+)
+def test_a_bad_objective_is_one_line_and_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], tune: str, message: str
+) -> None:
+    text = TUNE.replace("[tune]\n", f"[tune]\n{tune}\n")
+    path = _write(tmp_path, "bad.toml", text)
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert not out.exists()

@@ -1,7 +1,9 @@
 """The runs of a sweep: one validated config per grid point, variant (and tuning trial).
 
 A run's config is the base with ``[set]``, the point's grid and zip values (and a tuning
-candidate and seed) applied as dotted overrides and ``variants`` set to its one variant;
+candidate and seed) applied as dotted overrides and ``variants`` set to its one variant,
+leaving out the keys the variant does not read (another memory's ``estimator.NAME.*``,
+another law's ``adaptive_law.NAME.*``: :func:`reads`), so that they do not multiply its runs;
 it is validated by :func:`~arm_clac.comparison.with_overrides` like any ``--set``.
 Unless the sweep sets ``output.recording`` or ``output.figures`` itself, a run writes
 neither. A run is identified by the SHA-256 of its resolved config's TOML text (the
@@ -14,7 +16,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import partial
 from typing import Any
 
@@ -29,6 +31,9 @@ OUTPUT_KEYS = ("output.recording", "output.figures")
 Point = dict[str, Any]
 """Dotted key → value of one grid (and zip) point."""
 
+Candidates = dict[tuple[int, str], list[Point]]
+"""(point, variant) → its tuning candidates, in trial order."""
+
 
 @dataclass(frozen=True)
 class PlannedRun:
@@ -42,6 +47,7 @@ class PlannedRun:
         phase: ``"sweep"``, or ``"tune"`` / ``"test"`` in a tuning study.
         trial: The tuning candidate's index (-1 outside tuning).
         group: Index of the grid point.
+        objective: The tuning objective whose winner this test run is (else empty).
     """
 
     key: str
@@ -51,6 +57,7 @@ class PlannedRun:
     phase: str = "sweep"
     trial: int = -1
     group: int = 0
+    objective: str = ""
 
 
 @dataclass
@@ -72,7 +79,10 @@ class Plan:
     def config(self, point: Mapping[str, Any], variant: str) -> ArmExperimentConfig:
         """The validated config of ``variant`` at ``point`` (dotted overrides)."""
         spec = self.spec
-        changes: dict[str, Any] = {**spec.fixed, **point, "variants": [variant]}
+        changes: dict[str, Any] = {
+            **{k: v for k, v in {**spec.fixed, **point}.items() if reads(variant, k)},
+            "variants": [variant],
+        }
         for key in OUTPUT_KEYS:
             changes.setdefault(key, False)
         auto = changes.get("tuning.auto", spec.base.tuning.auto)
@@ -105,46 +115,84 @@ class Plan:
         """Each variant's tuning candidates, valid at every point (see :mod:`.tune`)."""
         tune = self.spec.tune
         assert tune is not None
-
-        def accept(variant: str, candidate: Point) -> str | None:
-            for g, point in enumerate(self.points):
-                try:
-                    self.config(
-                        {**point, **candidate, **self.seeds(g, tune.tune_seeds)[0]}, variant
-                    )
-                except ConfigError as exc:
-                    return str(exc)
-            return None
-
         try:
-            return {v: tune.candidates(v, partial(accept, v)) for v in self.spec.variants}
+            return {v: tune.candidates(v, partial(self.refusal, v)) for v in self.spec.variants}
         except ConfigError as exc:
             raise ConfigError(f"{self.spec.name}: {exc}") from None
 
-    def tune_runs(self, candidates: Mapping[str, list[Point]]) -> list[PlannedRun]:
-        """Every point × variant × candidate × tune seed."""
+    def refusal(self, variant: str, candidate: Point) -> str | None:
+        """None if ``candidate`` is a valid config of ``variant`` at every point, else why not."""
         tune = self.spec.tune
         assert tune is not None
+        for g, point in enumerate(self.points):
+            try:
+                self.config({**point, **candidate, **self.seeds(g, tune.tune_seeds)[0]}, variant)
+            except ConfigError as exc:
+                return str(exc)
+        return None
+
+    def per_group(self, candidates: Mapping[str, list[Point]]) -> Candidates:
+        """The same candidates of each variant at every point (the random search)."""
+        return {(g, v): candidates[v] for g in range(len(self.points)) for v in self.spec.variants}
+
+    def trial_runs(
+        self, group: int, variant: str, trial: int, candidate: Point
+    ) -> list[PlannedRun]:
+        """One candidate's runs at one point: one per tune seed."""
+        tune = self.spec.tune
+        assert tune is not None
+        point = self.points[group]
         return [
-            self.run({**point, **candidate, **seed}, v, g, "tune", i)
-            for g, point in enumerate(self.points)
-            for v in self.spec.variants
-            for i, candidate in enumerate(candidates[v])
-            for seed in self.seeds(g, tune.tune_seeds)
+            self.run({**point, **candidate, **seed}, variant, group, "tune", trial)
+            for seed in self.seeds(group, tune.tune_seeds)
+        ]
+
+    def tune_runs(self, candidates: Candidates) -> list[PlannedRun]:
+        """Every point × variant × candidate × tune seed (point-major)."""
+        return [
+            run
+            for (g, v), found in candidates.items()
+            for i, candidate in enumerate(found)
+            for run in self.trial_runs(g, v, i, candidate)
         ]
 
     def test_runs(
-        self, candidates: Mapping[str, list[Point]], winners: Mapping[tuple[int, str], int]
+        self, candidates: Candidates, winners: Mapping[tuple[int, str], int], objective: str = ""
     ) -> list[PlannedRun]:
-        """Each point × variant at its winning candidate × test seed."""
+        """Each point × variant at its winning candidate (for ``objective``) × test seed."""
         tune = self.spec.tune
         assert tune is not None
         return [
-            self.run({**point, **candidates[v][winners[g, v]], **seed}, v, g, "test", winners[g, v])
+            replace(
+                self.run({**point, **candidates[g, v][w], **seed}, v, g, "test", w),
+                objective=objective,
+            )
             for g, point in enumerate(self.points)
             for v in self.spec.variants
+            for w in (winners[g, v],)
             for seed in self.seeds(g, tune.test_seeds)
         ]
+
+
+def reads(variant: str, key: str) -> bool:
+    """Whether ``variant`` reads ``key``: not another memory's or law's own table.
+
+    ``estimator.NAME.*`` of another memory and ``adaptive_law.NAME.*`` of another law are
+    left out of its config, so a grid over one memory's setting runs every other variant
+    once (its runs share one config and key).
+    """
+    from arm_clac.laws import LAWS
+    from arm_clac.memory import MEMORIES
+    from arm_clac.variants import parse_variant
+
+    section, _, rest = key.partition(".")
+    name = rest.partition(".")[0] if "." in rest else ""
+    memory, law = parse_variant(variant)
+    if section == "estimator" and name in MEMORIES:
+        return name == memory
+    if section == "adaptive_law" and name in LAWS:
+        return name == law
+    return True
 
 
 def grid_points(spec: SweepSpec) -> list[Point]:
@@ -166,6 +214,8 @@ def make_plan(spec: SweepSpec) -> Plan:
     plan = Plan(spec, grid_points(spec))
     try:
         for point in plan.points:
+            # Every key once, read or not (a variant's config leaves out what it ignores).
+            with_overrides(spec.base, **spec.fixed, **point, variants=[spec.variants[0]])
             for variant in spec.variants:
                 plan.config(point, variant)
             plan.seeded.append(_seedable(plan, point))

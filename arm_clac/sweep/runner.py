@@ -17,13 +17,15 @@ from arm_clac.errors import ConfigError
 from arm_clac.metrics import RunMetrics
 from arm_clac.sweep.backends import Backend
 from arm_clac.sweep.figures import write_figures
-from arm_clac.sweep.plan import Plan, PlannedRun, Point, make_plan
+from arm_clac.sweep.plan import Candidates, Plan, PlannedRun, make_plan
 from arm_clac.sweep.progress import SweepProgress
 from arm_clac.sweep.spec import SweepSpec
+from arm_clac.sweep.statistics import compared_metrics, statistics_rows, verdicts
 from arm_clac.sweep.store import SweepStore
 from arm_clac.sweep.summary import candidate_scores, summarize, tuning_rows, winners
 from arm_clac.sweep.table import Row, make_row, write_csv, write_parquet
 from arm_clac.sweep.task import RunOutcome
+from arm_clac.sweep.tune import objective_name
 
 RUN_EXTRAS = ("max_step_growth", "saturated_samples", "lre_residual_final", "steps")
 """Numeric per-run keys of an arm comparison besides :class:`RunMetrics`' fields."""
@@ -37,14 +39,15 @@ class Prepared:
         spec: The sweep file.
         plan: Its points.
         first: The runs of the first phase (all runs, or the tune runs).
-        candidates: Each variant's tuning candidates (empty without ``[tune]``).
+        candidates: Each point's and variant's tuning candidates (empty without
+            ``[tune]``; a TPE search fills them as it runs).
         total: How many runs the sweep makes (rows of the table).
     """
 
     spec: SweepSpec
     plan: Plan
     first: list[PlannedRun]
-    candidates: dict[str, list[Point]]
+    candidates: Candidates
     total: int
 
     @property
@@ -54,16 +57,20 @@ class Prepared:
         return [*self.spec.swept_keys, *([tune.seed_key] if tune else [])]
 
 
+METRIC_PREFIXES = ("scenario.", "phases.")
+"""Nested blocks of metrics.json whose scalars are results columns (and objectives)."""
+
+
 def check_metric(name: str) -> None:
-    """Refuse a ``tune.metric`` that no run reports."""
+    """Refuse a tuning objective's metric that no run reports."""
     numeric = [
         f.name for f in dataclasses.fields(RunMetrics) if f.type in ("float", "int", "float | None")
     ]
     allowed = [*numeric, *RUN_EXTRAS]
-    if name not in allowed and not name.startswith("scenario."):
+    if name not in allowed and not name.startswith(METRIC_PREFIXES):
         raise ConfigError(
-            f"unknown tune.metric {name!r}; choose one of: {', '.join(sorted(allowed))}, "
-            "or a scenario.* column"
+            f"unknown tune objective {name!r}; choose one of: {', '.join(sorted(allowed))}, "
+            "or a scenario.* or phases.* column (e.g. phases.kinds.dwell.rms_tracking_error)"
         )
 
 
@@ -74,15 +81,34 @@ def prepare_sweep(spec: SweepSpec) -> Prepared:
         runs = plan.sweep_runs()
         return Prepared(spec, plan, runs, {}, len(runs))
     try:
-        check_metric(spec.tune.metric)
+        for metric in spec.tune.metrics:
+            check_metric(metric)
     except ConfigError as exc:
         raise ConfigError(f"{spec.name}: {exc}") from None
-    candidates = plan.candidates()
+    tune, groups = spec.tune, range(len(plan.points))
+    seeds = sum(len(plan.seeds(g, tune.test_seeds)) for g in groups)
+    tests = seeds * len(spec.variants) * len(tune.objectives)
+    if tune.sampler == "tpe":  # candidates drawn as the search runs
+        trials = sum(tune.trials_for(v) for v in spec.variants)
+        tuning = trials * sum(len(plan.seeds(g, tune.tune_seeds)) for g in groups)
+        return Prepared(spec, plan, [], {}, tuning + tests)
+    candidates = plan.per_group(plan.candidates())
     first = plan.tune_runs(candidates)
-    tests = sum(len(plan.seeds(g, spec.tune.test_seeds)) for g in range(len(plan.points))) * len(
-        spec.variants
-    )
     return Prepared(spec, plan, first, candidates, len(first) + tests)
+
+
+def test_runs(prepared: Prepared, tune_rows: Sequence[Row]) -> list[PlannedRun]:
+    """The test runs of every objective's winners (rows: the tune runs, with ``_group``)."""
+    tune = prepared.spec.tune
+    assert tune is not None
+    metrics = list(tune.metrics)
+    scores = candidate_scores(tune_rows, metrics)
+    out = []
+    for objective in tune.objectives:
+        mine = {c: tuple(s[metrics.index(m)] for m in objective) for c, s in scores.items()}
+        chosen = winners(mine)
+        out += prepared.plan.test_runs(prepared.candidates, chosen, objective_name(objective))
+    return out
 
 
 class Executor:
@@ -98,7 +124,7 @@ class Executor:
     def execute(self, runs: Sequence[PlannedRun]) -> None:
         """Run every distinct config of ``runs`` not done yet (a repeated config runs once)."""
         unique = list({r.key: r for r in runs}.values())
-        todo = [r for r in unique if not self.store.done(r.key)]
+        todo = [r for r in unique if not self.store.done(r.key) and r.key not in self.failed]
         self.progress.skip(len(runs) - len(todo))
 
         def on_done(run: PlannedRun, outcome: RunOutcome) -> None:
@@ -115,32 +141,39 @@ class Executor:
         return self.failed[key] if key in self.failed else self.store.metrics(key)
 
 
-def run_sweep(prepared: Prepared, executor: Executor) -> list[Row]:
-    """Execute the sweep phase by phase; the rows of every run, in plan order."""
-    spec, plan = prepared.spec, prepared.plan
+def run_sweep(prepared: Prepared, executor: Executor, batch: int = 1) -> list[Row]:
+    """Execute the sweep phase by phase; the rows of every run, in plan order.
+
+    ``batch``: trials a TPE search asks at once per group and variant (``--jobs``).
+    """
+    spec = prepared.spec
     tuning = spec.tune is not None
     swept = prepared.swept
 
     def rows_of(runs: Sequence[PlannedRun]) -> list[Row]:
-        return [make_row(r, swept, executor.metrics(r.key), tuning) for r in runs]
+        rows = [make_row(r, swept, executor.metrics(r.key), tuning) for r in runs]
+        for row, run in zip(rows, runs, strict=True):
+            row["_group"] = run.group
+        return rows
 
-    executor.execute(prepared.first)
-    rows = rows_of(prepared.first)
+    def execute(runs: list[PlannedRun]) -> list[Row]:
+        executor.execute(runs)
+        return rows_of(runs)
+
+    if spec.tune is not None and spec.tune.sampler == "tpe":
+        from arm_clac.sweep.search import tpe_candidates
+
+        prepared.candidates = tpe_candidates(prepared.plan, execute, batch)
+        prepared.first = prepared.plan.tune_runs(prepared.candidates)
+    rows = execute(prepared.first)
     if spec.tune is None:
         return rows
-    for row, run in zip(rows, prepared.first, strict=True):
-        row["_group"] = run.group
-    chosen = winners(candidate_scores(rows, spec.tune.metric))
-    tests = plan.test_runs(prepared.candidates, chosen)
-    executor.execute(tests)
-    test_rows = rows_of(tests)
-    for row, run in zip(test_rows, tests, strict=True):
-        row["_group"] = run.group
-    return rows + test_rows
+    tests = test_runs(prepared, rows)
+    return rows + execute(tests)
 
 
 def write_tables(prepared: Prepared, store: SweepStore, rows: list[Row]) -> list[Row]:
-    """Write results (csv, parquet), summary, tuning table and figures; return the summary."""
+    """Write results, summary, statistics, tuning table and figures; return the summary."""
     spec = prepared.spec
     tune = spec.tune
     swept = prepared.swept
@@ -151,10 +184,18 @@ def write_tables(prepared: Prepared, store: SweepStore, rows: list[Row]) -> list
     store.write_with("summary.csv", lambda p: write_csv(p, summary))
     if tune is not None:
         tune_rows = [r for r in rows if r.get("phase") == "tune"]
-        table = tuning_rows(tune_rows, swept, tune.metric, candidate_scores(tune_rows, tune.metric))
+        table = tuning_rows(tune_rows, swept, tune.objectives)
         store.write_with("tuning.csv", lambda p: write_csv(p, table))
     tuned = tune.keys if tune is not None else ()
-    write_figures(store.out / "figures", public, swept, tuned, tune is not None)
+    tested = [r for r in public if tune is None or r.get("phase") == "test"]
+    metrics = compared_metrics(tested, tune.metrics if tune is not None else [])
+    grouped = [*swept, "objective"] if tune is not None else swept
+    found = verdicts(tested, grouped, tuned, metrics, tune.seed if tune is not None else 0)
+    store.write_with("statistics.csv", lambda p: write_csv(p, statistics_rows(found)))
+    # The box plots and the scatter show the first objective's winners.
+    first = objective_name(tune.objectives[0]) if tune is not None else None
+    drawn = [r for r in public if r.get("objective") in (None, first)]
+    write_figures(store.out / "figures", drawn, swept, tuned, tune is not None)
     return summary
 
 
