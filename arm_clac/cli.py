@@ -86,6 +86,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _run(args: argparse.Namespace) -> int:
     """Run the parsed subcommand; user mistakes become one line and exit status 2."""
     try:
+        if hasattr(args, "plugin"):  # before any config is read: it may name their components
+            from arm_clac.plugins import load_plugins
+
+            load_plugins(args.plugin, "--plugin")
         return int(args.func(args))
     except ArmClacError as exc:
         print(f"arm-clac {args.command}: error: {exc}", file=sys.stderr)

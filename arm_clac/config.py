@@ -119,6 +119,11 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], where: str = "") -> T:
     custom = getattr(cls, "from_table", None)
     if custom is not None:  # a table whose keys are not fixed (e.g. one sub-table per memory)
         return custom(data, where or cls.__name__)  # type: ignore[no-any-return]
+    return from_fields(cls, data, where)
+
+
+def from_fields(cls: type[T], data: Mapping[str, Any], where: str = "") -> T:
+    """:func:`from_mapping` by ``cls``'s fields alone (what a ``from_table`` may call)."""
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}  # type: ignore[arg-type]
     unknown = sorted(set(data) - set(fields))
@@ -230,7 +235,7 @@ def to_mapping(obj: Any) -> Any:
     if hasattr(obj, "to_table") and not isinstance(obj, type):
         return obj.to_table()
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return {f.name: to_mapping(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+        return fields_to_mapping(obj)
     if isinstance(obj, tuple | list):
         return [to_mapping(v) for v in obj]
     if isinstance(obj, Mapping):
@@ -238,6 +243,11 @@ def to_mapping(obj: Any) -> Any:
     if isinstance(obj, Path):
         return str(obj)
     return obj
+
+
+def fields_to_mapping(obj: Any) -> dict[str, Any]:
+    """:func:`to_mapping` of a dataclass by its fields alone (what a ``to_table`` may call)."""
+    return {f.name: to_mapping(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
 
 
 def dump_toml(data: Mapping[str, Any]) -> str:

@@ -47,7 +47,20 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
     )
     add_jobs_argument(p)
     add_live_arguments(p)
+    add_plugin_argument(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+
+
+def add_plugin_argument(p: argparse.ArgumentParser) -> None:
+    """``--plugin MODULE`` (repeatable): imported before the config is read (``plugins``)."""
+    p.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="import this module first (it registers memories, laws, references...; "
+        "repeatable; added to the config's plugins, so workers import it too)",
+    )
 
 
 def add_regression_argument(p: argparse.ArgumentParser) -> None:
@@ -72,6 +85,8 @@ def add_jobs_argument(p: argparse.ArgumentParser) -> None:
 def overrides(args: argparse.Namespace) -> dict[str, Any]:
     """Dotted-path config overrides from the common flags (one a command lacks: not given)."""
     changes: dict[str, Any] = {}
+    if getattr(args, "plugin", None):
+        changes["plugins"] = list(args.plugin)
     if args.duration is not None:
         if not args.duration > 0:
             raise ConfigError(f"--duration must be > 0 seconds, got {args.duration}")

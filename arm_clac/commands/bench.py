@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from arm_clac.commands._comparison import add_regression_argument, overrides
+from arm_clac.commands._comparison import add_plugin_argument, add_regression_argument, overrides
 from arm_clac.commands._experiment import name_list
 from arm_clac.comparison import load_config, with_overrides
 from arm_clac.errors import ConfigError
@@ -57,6 +57,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument(
         "--json", action="store_true", help="print one JSON object (a list for several N)"
     )
+    add_plugin_argument(p)
     p.set_defaults(func=run)
 
 
@@ -64,7 +65,8 @@ def run(args: argparse.Namespace) -> int:
     """Run the benchmark and print its table (or JSON)."""
     from arm_clac.bench import format_bench, run_bench  # compiled kernels: load on use
 
-    changes = overrides(args)  # --duration, --variants, --regressor, --regression, --update
+    changes = overrides(args)  # --duration, --variants, --regressor, --regression, --update,
+    # --plugin
     if args.joints is not None:
         changes["robot.joints"] = name_list("--joints", args.joints, "joint")
     if args.config is not None and args.robot is not None:

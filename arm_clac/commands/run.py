@@ -12,7 +12,11 @@ import importlib
 from pathlib import Path
 
 from arm_clac.commands import _experiment
-from arm_clac.commands._comparison import add_jobs_argument, add_regression_argument
+from arm_clac.commands._comparison import (
+    add_jobs_argument,
+    add_plugin_argument,
+    add_regression_argument,
+)
 from arm_clac.commands.live import add_live_arguments
 from arm_clac.config import load_toml
 from arm_clac.errors import ConfigError
@@ -38,6 +42,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     add_jobs_argument(p)
     add_live_arguments(p)
     add_regression_argument(p)
+    add_plugin_argument(p)
     p.set_defaults(func=run)
 
 
@@ -63,4 +68,6 @@ def run(args: argparse.Namespace) -> int:
     config = load_config(args.file)
     if args.regression is not None:
         config = with_overrides(config, **{"controller.regression": args.regression})
+    if args.plugin:
+        config = with_overrides(config, plugins=args.plugin)
     return execute(config, args, source=args.file)

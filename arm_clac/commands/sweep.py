@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from signal import Signals
 
-from arm_clac.commands._comparison import FAILED_RUNS
+from arm_clac.commands._comparison import FAILED_RUNS, add_plugin_argument
 from arm_clac.config import check_int_range
 from arm_clac.interrupts import Interrupted, signal_number
 from arm_clac.outputs import check_output_dir, default_run_dir
@@ -48,6 +48,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         "--resume", action="store_true", help="keep the runs already in --out, run the others"
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary table")
+    add_plugin_argument(p)
     p.set_defaults(func=run)
 
 
@@ -60,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
     check_int_range("--jobs", jobs, 1, 1024)
     check_backend(args.backend)
-    spec = load_sweep(args.file)
+    spec = load_sweep(args.file, args.plugin)
     prepared = prepare_sweep(spec)
     stem = args.file.stem.replace(".", "_")
     out = args.out if args.out is not None else default_run_dir(f"sweep_{stem}")

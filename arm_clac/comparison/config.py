@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -9,6 +10,8 @@ from typing import Any, Literal
 from arm_clac.config import (
     check_choice,
     check_positive,
+    fields_to_mapping,
+    from_fields,
     from_mapping,
     load_toml,
     set_dotted,
@@ -18,6 +21,7 @@ from arm_clac.controller import ControllerConfig
 from arm_clac.errors import ConfigError
 from arm_clac.laws import AdaptiveLawConfig
 from arm_clac.plant import SimulationConfig
+from arm_clac.plugins import check_plugin_list, load_plugins
 from arm_clac.reference import ReferenceConfig
 from arm_clac.robot.friction import DEFAULT_COULOMB_VELOCITY
 from arm_clac.scenarios import ScenarioConfig
@@ -122,6 +126,8 @@ class ArmExperimentConfig:
         scenario: Payload change, sensor noise, torque disturbance (:mod:`arm_clac.scenarios`);
             default none: the plain comparison.
         tuning: Derive gains and σ bounds from the arm (:mod:`arm_clac.tuning`).
+        plugins: Modules imported before the rest of the config is read, to register
+            the components it names (:mod:`arm_clac.plugins`).
     """
 
     experiment: str = "case_a"
@@ -137,8 +143,10 @@ class ArmExperimentConfig:
     output: OutputConfig = field(default_factory=OutputConfig)
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
     tuning: TuningConfig = field(default_factory=TuningConfig)
+    plugins: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        check_plugin_list(self.plugins, "plugins")
         if not self.variants:
             raise ConfigError("variants must name at least one LRE variant")
         for v in self.variants:
@@ -157,6 +165,20 @@ class ArmExperimentConfig:
                 f"experiment must be letters, digits, '_' or '-', got {self.experiment!r}"
             )
 
+    @classmethod
+    def from_table(cls, data: Mapping[str, Any], where: str) -> ArmExperimentConfig:
+        """Import the table's ``plugins`` first, then read its fields (they may name them)."""
+        key = "plugins" if where == cls.__name__ else f"{where}.plugins"
+        load_plugins(check_plugin_list(data.get("plugins", ()), key), key)
+        return from_fields(cls, data, "" if where == cls.__name__ else where)
+
+    def to_table(self) -> dict[str, Any]:
+        """The resolved config's table (``plugins`` only when there are some)."""
+        table = fields_to_mapping(self)
+        if not self.plugins:
+            del table["plugins"]
+        return table
+
 
 def load_config(path: str | Path) -> ArmExperimentConfig:
     """Parse and validate an arm-comparison TOML file (errors name the file and the key)."""
@@ -174,10 +196,14 @@ def load_config(path: str | Path) -> ArmExperimentConfig:
 def with_overrides(config: ArmExperimentConfig, **changes: Any) -> ArmExperimentConfig:
     """A copy of ``config`` with dotted-path overrides, e.g. ``{"simulation.duration": 5}``.
 
+    ``plugins`` is added to the config's list (``--plugin``), not replacing it.
+
     Each override is re-validated through :func:`~arm_clac.config.from_mapping`.
     """
     data = to_mapping(config)
     for dotted, value in changes.items():
+        if dotted == "plugins":  # added to the config's own, in order, each once
+            value = list(dict.fromkeys([*config.plugins, *check_plugin_list(value, "plugins")]))
         set_dotted(data, dotted, value, "override")
     return from_mapping(ArmExperimentConfig, _drop_none(data))
 

@@ -9,7 +9,9 @@ table is sorted by the plan afterwards, so it does not depend on that order).
 - ``ray``: ``ray.init(address=...)`` (``None``: a local Ray started for the sweep with
   ``jobs`` CPUs and no dashboard), one task of one CPU per run, no retries. The task
   receives the config text only; the worker loads the arm from the paths in it (on a
-  cluster, arm_clac and any user model file must exist on every node).
+  cluster, arm_clac and any user model file must exist on every node), and the folders
+  this process found the configs' plugins in (:func:`arm_clac.plugins.search_path`), which
+  it puts on its ``sys.path`` before reading the config.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from arm_clac.errors import ConfigError
+from arm_clac.plugins import search_path
 from arm_clac.sweep.plan import PlannedRun
 from arm_clac.sweep.task import RunOutcome, execute_run, failed, warm_up
 from arm_clac.workers import Failure, run_tasks
@@ -87,12 +90,13 @@ class RayBackend(Backend):
             where = f"--address {address}" if address else "a local Ray"
             message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise ConfigError(f"--backend ray: cannot start or reach {where}: {message}") from None
-        self.task = ray.remote(num_cpus=1, max_retries=0)(execute_run)
+        self.task: Any = ray.remote(num_cpus=1, max_retries=0)(execute_run)
 
     def run(self, runs: Sequence[PlannedRun], on_done: OnDone) -> None:
         """Submit every run; collect them as they finish (a crashed worker: failed run)."""
         ray = self.ray
-        pending = {self.task.remote(r.config_text): r for r in runs}
+        folders = search_path()  # where this process found the configs' plugins
+        pending = {self.task.remote(r.config_text, folders): r for r in runs}
         try:
             while pending:
                 ready, _ = ray.wait(list(pending), num_returns=1)

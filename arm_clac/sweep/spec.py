@@ -9,7 +9,9 @@ keys to change:
 - ``[grid]``: the cartesian product of lists, ``"estimator.uniform.forgetting_rate" = [1, 5]``;
 - ``[zip]``: lists of one length paired element by element (σ_min with σ_max);
 - ``variants``: the variants each point runs (default: the base's; ``"all"`` allowed);
-- ``[tune]``: a tuning study (:mod:`arm_clac.sweep.tune`).
+- ``[tune]``: a tuning study (:mod:`arm_clac.sweep.tune`);
+- ``plugins``: modules imported before the base is read, added to its ``plugins``
+  (:mod:`arm_clac.plugins`), so that every run's config carries them to its worker.
 
 Keys may be written quoted (``"simulation.duration"``) or as nested tables; both mean the
 same dotted key. Every key and value is checked against the config schema when the plan
@@ -18,19 +20,20 @@ is built (:mod:`arm_clac.sweep.plan`), before anything runs or is written.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from arm_clac.comparison import ArmExperimentConfig, load_config
+from arm_clac.comparison import ArmExperimentConfig, load_config, with_overrides
 from arm_clac.config import from_mapping, load_toml
 from arm_clac.errors import ConfigError
 from arm_clac.paths import experiment
+from arm_clac.plugins import check_plugin_list, load_plugins
 from arm_clac.sweep.tune import TuneSpec, parse_tune
 from arm_clac.variants import all_variants, check_variant
 
-TOP_KEYS = ("base", "grid", "set", "tune", "variants", "zip")
+TOP_KEYS = ("base", "grid", "plugins", "set", "tune", "variants", "zip")
 """The keys a sweep file may have."""
 
 SEED_SUFFIX = "seed"
@@ -93,14 +96,18 @@ def flatten(table: Mapping[str, Any], prefix: str = "", lists: bool = False) -> 
     return out
 
 
-def load_sweep(path: Path) -> SweepSpec:
+def load_sweep(path: Path, plugins: Sequence[str] = ()) -> SweepSpec:
     """Read and validate a sweep file (everything but the configs of its runs).
+
+    ``plugins``: modules (``--plugin``) added to the file's ``plugins``.
 
     Raises:
         ConfigError: one line naming the file and the offending key.
     """
     data = load_toml(path)
     try:
+        if plugins:
+            data["plugins"] = [*data.get("plugins", ()), *plugins]
         return parse_sweep(data, path)
     except ConfigError as exc:
         raise ConfigError(f"{path.name}: {exc}") from None
@@ -113,7 +120,11 @@ def parse_sweep(data: Mapping[str, Any], path: Path) -> SweepSpec:
         raise ConfigError(f"unknown key '{unknown[0]}'; allowed keys: {', '.join(TOP_KEYS)}")
     if "base" not in data:
         raise ConfigError("'base' is missing: name an experiment (e.g. \"case_a.toml\") or a file")
+    plugins = check_plugin_list(data.get("plugins", ()), "plugins")
+    load_plugins(plugins, "plugins")
     base = _base(data["base"], path)
+    if plugins:
+        base = with_overrides(base, plugins=plugins)
     variants = _variants(data.get("variants"), base)
     fixed = _table(data, "set", lists=False)
     grid = _axes(data, "grid")

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import tempfile
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,12 +44,18 @@ def failed(reason: str) -> RunOutcome:
     return RunOutcome(RunMetrics.failed(reason).to_dict())
 
 
-def execute_run(config_text: str) -> RunOutcome:
-    """Run one resolved single-variant config; return its metrics and files."""
+def execute_run(config_text: str, plugin_path: Sequence[str] = ()) -> RunOutcome:
+    """Run one resolved single-variant config; return its metrics and files.
+
+    ``plugin_path``: folders to put on ``sys.path`` before the config's ``plugins`` are
+    imported (a Ray worker's; a forked one has the driver's already).
+    """
     from arm_clac.comparison import ArmExperimentConfig, run_comparison
     from arm_clac.config import from_mapping
+    from arm_clac.plugins import extend_path
 
     try:
+        extend_path(plugin_path)
         config = from_mapping(ArmExperimentConfig, tomllib.loads(config_text))
         with tempfile.TemporaryDirectory(prefix="arm_clac_sweep_") as tmp:
             out = Path(tmp) / "run"
