@@ -270,6 +270,8 @@ def run_closed_loop(
             m, d, site, tool_body = switched_plant(m, d, switch, sim, site, tool_body)
             qpos, qvel, qacc, qfrc, warn, xanchor, tool, tool_row = plant_arrays(d, site, tool_body)
             theta_now = np.array(switch.theta_true, dtype=float)
+            if law.follows_plant:  # the oracle knows the new plant at once
+                theta[:] = theta_now
         if k - chunk_start >= REFERENCE_CHUNK:
             chunk_start = k
             chunk = reference(times(k, k + REFERENCE_CHUNK))

@@ -172,6 +172,7 @@ def build_estimator(
     law: AdaptiveLawConfig,
     theta_hat0: np.ndarray | None = None,
     n_outputs: int = 1,
+    theta_true: np.ndarray | None = None,
 ) -> tuple[Memory, Law]:
     """The memory and the law of ``variant`` for ``n_params`` parameters.
 
@@ -183,6 +184,8 @@ def build_estimator(
         law: The law's settings (``[adaptive_law]``).
         theta_hat0: (p,) initial estimate (default 0).
         n_outputs: m, the columns of the regressor Φ (p, m) the memory is stepped with.
+        theta_true: (p,) the plant's θ, which a bound's θ̂(0) may need
+            (:meth:`~arm_clac.laws.Law.initial_estimate`; ``oracle`` requires it).
     """
     memory_name, law_name = parse_variant(variant)
     memory = MEMORIES[memory_name](
@@ -197,4 +200,5 @@ def build_estimator(
     if not law_cls.frozen_basis and estimator.eigen_period > 1:
         raise ConfigError(refusal(f"the {law_name} law", estimator.eigen_period))
     law_settings = law if isinstance(law, law_cls.Config) else law_cls.Config()
+    theta_hat0 = law_cls.initial_estimate(theta_hat0, theta_true)
     return memory, law_cls(n_params, dt, law_settings, theta_hat0)

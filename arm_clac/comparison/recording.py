@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from arm_clac.comparison.config import ArmExperimentConfig
 from arm_clac.comparison.run import run_signal_specs
 from arm_clac.comparison.setup import ArmSetup
@@ -85,9 +87,9 @@ def run_shapes(
     n_overview = len(overview_plots())
     shapes = []
     for variant in config.variants:
-        memory, _ = build_estimator(
+        memory, _ = build_estimator(  # the memory's signals only: any θ serves the bounds
             variant, len(param_names), dt, config.estimator, config.adaptive_law,
-            n_outputs=len(joint_names),
+            n_outputs=len(joint_names), theta_true=np.zeros(len(param_names)),
         )  # fmt: skip
         specs = run_signal_specs(joint_names, param_names, memory, plan, carries)
         shapes.append(

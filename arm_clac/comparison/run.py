@@ -96,8 +96,9 @@ def run_variant(
     dt = cfg.simulation.dt
     p = len(setup.theta_true)
     memory, law = build_estimator(
-        variant, p, dt, cfg.estimator, cfg.adaptive_law, setup.theta_hat0, setup.robot.nv
-    )
+        variant, p, dt, cfg.estimator, cfg.adaptive_law, setup.theta_hat0, setup.robot.nv,
+        setup.theta_true,
+    )  # fmt: skip
     plan = setup.scenario
     reference = setup.reference()
     controller = CompositeLearningController(

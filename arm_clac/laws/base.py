@@ -59,6 +59,8 @@ class Law:
         step_kernel: ``step(theta, params, lre_state, lre_params, tracking)``.
         frozen_basis: Whether the law can use a memory's frozen eigenbasis and Rayleigh
             quotients between decompositions (``estimator.eigen_period > 1``).
+        follows_plant: θ̂ is set to the plant's true θ whenever the plant switches (the
+            ``oracle`` bound, :mod:`arm_clac.laws.bounds`).
         theta_hat: (p,) the estimate, updated in place (same array for the law's lifetime).
         params: ``[p, dt, *own_params()]``.
     """
@@ -69,6 +71,7 @@ class Law:
     default_memory: ClassVar[str | None] = None
     step_kernel: ClassVar[Callable[..., None] | None] = None
     frozen_basis: ClassVar[bool] = True
+    follows_plant: ClassVar[bool] = False
 
     def __init__(
         self,
@@ -95,6 +98,13 @@ class Law:
             self.theta_hat[:] = theta0
         own = [float(x) for x in self.own_params()]
         self.params = np.array([n_params, self.dt, *own])
+
+    @classmethod
+    def initial_estimate(
+        cls, theta_hat0: np.ndarray | None, theta_true: np.ndarray | None
+    ) -> np.ndarray | None:
+        """θ̂(0) of a run whose plant has ``theta_true``: ``theta_hat0`` (a bound's own)."""
+        return theta_hat0
 
     @classmethod
     def check(cls, config: Any, dt: float) -> None:
