@@ -135,10 +135,14 @@ def _solo_laws() -> list[str]:
 
 
 def all_variants() -> list[str]:
-    """The paper's three memories, every other registered memory, then the solo laws."""
+    """The paper's three memories, every other registered memory, then the solo laws.
+
+    The estimators only: the bounds (laws that do not learn, ``pd``, ``oracle``) are named
+    explicitly.
+    """
     paper = [name for name in ("none", "uniform", "spectral") if name in MEMORIES]
     memories = paper + [name for name in MEMORIES if name not in paper]
-    return memories + [law for law in _solo_laws() if law not in MEMORIES]
+    return memories + [law for law in _solo_laws() if law not in MEMORIES and LAWS[law].learns]
 
 
 def check_variant(

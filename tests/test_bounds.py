@@ -15,7 +15,6 @@ import pytest
 
 from arm_clac.cli import main
 from arm_clac.comparison import load_config, prepare, run_variant, with_overrides
-from arm_clac.errors import ConfigError
 from arm_clac.paths import experiment
 from arm_clac.variants import all_variants, parse_variant
 
@@ -66,8 +65,7 @@ def test_pd_ignores_the_initial_estimate_and_the_oracle_follows_a_switch() -> No
     assert not np.array_equal(oracle["theta_true"][0], oracle["theta_true"][-1])
 
 
-def test_the_bounds_are_variants_alone() -> None:
-    assert {"pd", "oracle"} <= set(all_variants())
+def test_the_bounds_are_named_not_in_all() -> None:
+    assert not {"pd", "oracle"} & set(all_variants())  # --variants all: the estimators
     assert parse_variant("pd") == ("none", "pd")
-    with pytest.raises(ConfigError, match=r"'spectral\+oracle': oracle is a bound"):
-        parse_variant("spectral+oracle")
+    assert parse_variant("spectral+oracle") == ("spectral", "oracle")

@@ -35,7 +35,8 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--variants",
         help="comma-separated LRE variants, MEMORY or MEMORY+LAW (e.g. none,uniform,spectral), "
-        "or all (every registered memory, then every other law)",
+        "or all (every registered memory, then every other law; the bounds pd and oracle "
+        "are named)",
     )
     p.add_argument("--regressor", help="parameterisation: paper, base or standard")
     add_regression_argument(p)

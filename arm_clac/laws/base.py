@@ -59,6 +59,7 @@ class Law:
         step_kernel: ``step(theta, params, lre_state, lre_params, tracking)``.
         frozen_basis: Whether the law can use a memory's frozen eigenbasis and Rayleigh
             quotients between decompositions (``estimator.eigen_period > 1``).
+        learns: False for a bound, whose θ̂ never moves (left out of ``--variants all``).
         follows_plant: θ̂ is set to the plant's true θ whenever the plant switches (the
             ``oracle`` bound, :mod:`arm_clac.laws.bounds`).
         theta_hat: (p,) the estimate, updated in place (same array for the law's lifetime).
@@ -71,6 +72,7 @@ class Law:
     default_memory: ClassVar[str | None] = None
     step_kernel: ClassVar[Callable[..., None] | None] = None
     frozen_basis: ClassVar[bool] = True
+    learns: ClassVar[bool] = True
     follows_plant: ClassVar[bool] = False
 
     def __init__(

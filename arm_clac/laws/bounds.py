@@ -6,12 +6,15 @@ Both keep the controller's feedback and certainty-equivalence structure,
     pd:      θ̂ ≡ 0          τ = −k_q e_f                 (feedback only: learns nothing)
     oracle:  θ̂ ≡ θ          τ = −k_q e_f + Y θ           (knows the plant's true θ)
 
-so an estimator's tracking lies between them when it helps at all: the oracle's
-``M ė_f + C e_f + k_q e_f = 0`` (θ̃ = 0) is the best this feedback can do, PD's
-``… = −Y θ`` what it does with nothing learnt. ``initial.theta_hat0`` does not apply to
-them; the oracle follows the plant's θ when a scenario or task switches it (payload on,
-payload off). They run with the ``none`` memory (``pd`` = ``none+pd``; paired with no other
-memory), whose W is still recorded, so excitation metrics are those of the task.
+with the oracle's closed loop ``M ė_f + C e_f + k_q e_f = 0`` (θ̃ = 0) and PD's
+``… = −Y θ`` (nothing learnt). The oracle bounds what θ̂ can learn, not necessarily the
+tracking of an adaptive law: the law's tracking term ``−γ Yᵀ e_f`` is extra feedback on
+``e_f`` that the oracle lacks (README "Bounds": on Case A spectral tracks better).
+``initial.theta_hat0`` does not apply to them; the oracle follows the plant's θ when a
+scenario or task switches it (payload on, payload off). They run with the ``none`` memory
+(``pd`` = ``none+pd``), whose W is still recorded, so the excitation metrics are the
+task's; paired with another memory (``spectral+oracle``) they record that memory's W, θ̂
+unchanged. They are not estimators: ``--variants all`` leaves them out.
 """
 
 from __future__ import annotations
@@ -24,7 +27,6 @@ from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
 from arm_clac.laws.base import Law, register_law
 from arm_clac.laws.composite import AdaptiveLawConfig
-from arm_clac.memory import Memory
 
 
 @kernel
@@ -44,15 +46,7 @@ class FixedEstimate(Law):
     Config = AdaptiveLawConfig
     default_memory = "none"
     step_kernel = hold
-
-    @classmethod
-    def check_memory(cls, memory: type[Memory]) -> None:
-        """Only the ``none`` memory: a bound does not depend on a memory."""
-        if memory.name != cls.default_memory:
-            raise ConfigError(
-                f"variant '{memory.name}+{cls.name}': {cls.name} is a bound that learns "
-                f"nothing; name it alone ({cls.name!r})"
-            )
+    learns = False
 
 
 @register_law
