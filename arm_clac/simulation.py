@@ -140,6 +140,49 @@ def allocate_records(
     return TraceBuffer(sim.dt, n_samples, specs), np.full((n_samples, n_anchors + 1, 3), np.nan)
 
 
+def sample_times(dt: float, first: int, stop: int, n_steps: int) -> np.ndarray:
+    """Times [s] of samples ``first..min(stop, n_steps + 1) − 1``: each ``round(k·dt, 12)``."""
+    return np.array([round(i * dt, 12) for i in range(first, min(stop, n_steps + 1))])
+
+
+def hold_torque(
+    m: mujoco.MjModel,
+    d: mujoco.MjData,
+    tau: np.ndarray,
+    disturbance: np.ndarray | None,
+    qvel_index: np.ndarray,
+    qdd: np.ndarray,
+    applied: np.ndarray,
+    qacc: np.ndarray,
+    qfrc: np.ndarray,
+    forward_first: bool,
+    substeps: int,
+    read: bool,
+) -> None:
+    """The plant over one control period: τ_k held (``ctrl``) for ``substeps`` MuJoCo steps.
+
+    ``disturbance``: d_k [N·m], held as ``qfrc_applied``. With ``forward_first`` (RK4 or
+    several substeps) one ``mj_forward`` at ``(q_k, q̇_k, τ_k)`` first gives q̈_k and the
+    applied torque (into ``qdd``, ``applied``); otherwise they are ``qacc``/``qfrc`` after
+    ``mj_step``, copied only with ``read`` (else the learning step reads them itself).
+    MuJoCo clamps ``ctrl`` to the actuators' ``ctrlrange`` (the effort limits).
+    """
+    d.ctrl[:] = tau
+    if disturbance is not None:
+        d.qfrc_applied[qvel_index] = disturbance
+    if forward_first:  # q̈ and the applied τ at (q_k, q̇_k, τ_k), before the substeps
+        mujoco.mj_forward(m, d)
+        qdd[:] = qacc[qvel_index]
+        applied[:] = qfrc[qvel_index]
+        for _ in range(substeps):
+            mujoco.mj_step(m, d)
+    else:
+        mujoco.mj_step(m, d)
+        if read:
+            qdd[:] = qacc[qvel_index]
+            applied[:] = qfrc[qvel_index]
+
+
 def run_closed_loop(
     model: mujoco.MjModel,
     qpos_index: np.ndarray,
@@ -233,11 +276,10 @@ def run_closed_loop(
     read_learn = read and not forward_first  # else q̈ and the applied τ are read here
     reference = controller.reference.evaluate_many
 
-    def times(first: int, stop: int) -> np.ndarray:  # each sample time is round(k·dt, 12)
-        return np.array([round(i * sim.dt, 12) for i in range(first, min(stop, n_steps + 1))])
+    def times(first: int, stop: int) -> np.ndarray:
+        return sample_times(sim.dt, first, stop, n_steps)
 
     chunk_start, chunk = 0, reference(times(0, REFERENCE_CHUNK))
-    step = mujoco.mj_step
 
     def plant_arrays(d: mujoco.MjData, site: int, tool_body: int) -> tuple[Any, ...]:
         tool, row = (d.site_xpos, site) if site >= 0 else (d.xpos, tool_body)
@@ -300,21 +342,9 @@ def run_closed_loop(
                 round(k * sim.dt, 12), f"‖τ‖ beyond {bounds.torque_bound:g} or not finite"
             )
             break
-        # -- plant: hold τ_k for one control period ------------------------------------------
-        d.ctrl[:] = tau
-        if rec_dist is not None:
-            d.qfrc_applied[vidx] = rec_dist[k]
-        if forward_first:  # q̈ and the applied τ at (q_k, q̇_k, τ_k), before the substeps
-            mujoco.mj_forward(m, d)
-            qdd[:] = qacc[vidx]
-            applied[:] = qfrc[vidx]
-            for _ in range(sim.substeps):
-                step(m, d)
-        else:
-            step(m, d)
-            if noise is not None:
-                qdd[:] = qacc[vidx]
-                applied[:] = qfrc[vidx]
+        dist = rec_dist[k] if rec_dist is not None else None
+        hold_torque(m, d, tau, dist, vidx, qdd, applied, qacc, qfrc, forward_first, sim.substeps,
+                    noise is not None)  # fmt: skip
         if noise is not None and not momentum:
             noise.measure_acceleration(k, qdd)
         terms = learn_terms(q, qd, qdd if not read_learn else qacc[vidx], terms)

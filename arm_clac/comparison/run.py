@@ -79,6 +79,18 @@ def task_switches(setup: ArmSetup, reference: Task) -> tuple[PlantSwitch, ...]:
     return tuple(out)
 
 
+def run_hooks(
+    setup: ArmSetup, reference: Task
+) -> tuple[ScenarioHooks | None, tuple[PlantSwitch, ...], dict[str, float]]:
+    """A run's scenario hooks (fresh sources), its task's plant switches and its events."""
+    plan = setup.scenario
+    hooks = plan.hooks() if plan else None
+    carry = task_switches(setup, reference)
+    if carry:
+        hooks = replace(hooks or ScenarioHooks(), task_switches=carry)
+    return hooks, carry, {**reference.events, **(plan.events() if plan else {})}
+
+
 def run_variant(
     setup: ArmSetup,
     variant: str,
@@ -105,11 +117,7 @@ def run_variant(
         setup.regressor, reference, memory, law, cfg.controller, dt
     )
     robot = setup.robot
-    hooks = plan.hooks() if plan else None
-    carry = task_switches(setup, reference)
-    if carry:
-        hooks = replace(hooks or ScenarioHooks(), task_switches=carry)
-    events = {**reference.events, **(plan.events() if plan else {})}
+    hooks, carry, events = run_hooks(setup, reference)
     stream = LiveStream(live, variant, events) if live is not None else None
     result = run_closed_loop(
         robot.mj_model,
