@@ -2,10 +2,10 @@
 
 ``arm_clac.env.load(config, *, seed=None)`` gives the :class:`ArmEnv` of an arm comparison
 config: a shipped name (``"case_a"``), a TOML path, or an
-:class:`~arm_clac.comparison.ArmExperimentConfig`. ``seed`` replaces ``reference.seed``
-(and the noise scenario's seed, when there is one). The environment follows dm_control's
-conventions (``dm_env.specs``, ``TimeStep``, a ``physics`` attribute); what it observes,
-rewards and ends on is in :mod:`arm_clac.env.environment`.
+:class:`~arm_clac.comparison.ArmExperimentConfig`. ``seed`` replaces ``reference.seed`` (of
+a seeded kind) and the noise scenario's seed, when there is one. The environment follows
+dm_control's conventions (``dm_env.specs``, ``TimeStep``, a ``physics`` attribute); what it
+observes, rewards and ends on is in :mod:`arm_clac.env.environment`.
 
 A controller is an object with ``reset(env)`` and ``step(timestep) -> τ``;
 :func:`drive` runs one episode with it, handing it the LAST step too (its τ unused) so that
@@ -25,6 +25,7 @@ from arm_clac.comparison import ArmExperimentConfig, load_config, prepare, with_
 from arm_clac.env.environment import ArmEnv
 from arm_clac.errors import ConfigError
 from arm_clac.paths import experiment
+from arm_clac.reference import REFERENCES
 
 __all__ = ["ArmEnv", "Controller", "drive", "load"]
 
@@ -52,7 +53,9 @@ def load(config: str | Path | ArmExperimentConfig, *, seed: int | None = None) -
             path = experiment(name if name.endswith(".toml") else f"{name}.toml")
         config = load_config(path)
     if seed is not None:
-        changes: dict[str, Any] = {"reference.seed": seed}
+        changes: dict[str, Any] = {}
+        if REFERENCES[config.reference.kind].seeded:
+            changes["reference.seed"] = seed
         if config.scenario.noise is not None:
             changes["scenario.noise.seed"] = seed
         config = with_overrides(config, **changes)

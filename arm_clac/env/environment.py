@@ -84,7 +84,9 @@ class ArmEnv(dm_env.Environment):
         self._record: EnvRecord | None = None
         self._done = True
         self.theta = setup.theta_true
-        self.physics: PhysicsView = PhysicsView(robot.mj_model, mujoco.MjData(robot.mj_model))
+        self._torque2 = self._bounds.torque_bound**2
+        self._velocity2 = self._bounds.velocity_bound**2
+        self._use(PhysicsView(robot.mj_model, mujoco.MjData(robot.mj_model)))
 
     # -- dm_env ----------------------------------------------------------------------------
 
@@ -98,7 +100,7 @@ class ArmEnv(dm_env.Environment):
         self._disturbance = hooks.disturbance if hooks else None
         self._carries = bool(carry)
         m, d = start_plant(s.robot.mj_model, self._qidx, self._vidx, s.q0, s.qd0, self._sim)
-        self.physics = PhysicsView(m, d)
+        self._use(PhysicsView(m, d))
         self._site, self._body = m.nsite - 1, m.nbody - 1
         self.theta = s.theta_true
         n, p = len(self._vidx), len(self.param_names)
@@ -120,28 +122,26 @@ class ArmEnv(dm_env.Environment):
         if tau.shape != self._limits.shape:
             raise ValueError(f"action must have shape {self._limits.shape}, got {tau.shape}")
         rec.tau[k] = tau
-        if not float(tau @ tau) <= self._bounds.torque_bound**2:  # NaN fails too
+        if not float(tau @ tau) <= self._torque2:  # NaN fails too
             return self._stop(f"‖τ‖ beyond {self._bounds.torque_bound:g} or not finite", k)
         m, d = self.physics.model, self.physics.data
+        _, qvel, qacc, qfrc, warn = self._arrays
         dist = self._disturbance.at(k) if self._disturbance is not None else None
-        hold_torque(m, d, tau, dist, self._vidx, self._qdd, self._applied, d.qacc,
-                    d.qfrc_actuator, self._forward_first, self._sim.substeps, True)  # fmt: skip
+        hold_torque(m, d, tau, dist, self._vidx, self._qdd, self._applied, qacc, qfrc,
+                    self._forward_first, self._sim.substeps, True)  # fmt: skip
         if self._noise is not None and self._momentum is False:  # as the loop: q̈ is measured
             self._noise.measure_acceleration(k, self._qdd)
         self._k = k = k + 1
-        if any(d.warning[code].number for code in BAD_WARNINGS):
+        if warn[BAD_WARNINGS].any() or not math.isfinite(float(self._qdd @ self._qdd)):
             return self._stop("MuJoCo instability warning (bad qacc/qpos/qvel)", k)
-        if not math.isfinite(float(np.dot(self._qdd, self._qdd))):
-            return self._stop("MuJoCo instability warning (bad qacc/qpos/qvel)", k)
-        qd = d.qvel
-        if not float(qd @ qd) <= self._bounds.velocity_bound**2:
+        if not float(qvel @ qvel) <= self._velocity2:
             return self._stop(f"‖q̇‖ beyond {self._bounds.velocity_bound:g}", k)
         switch = self._switches.get(k)
         if switch is not None:
             m, d, self._site, self._body = switched_plant(
                 m, d, switch, self._sim, self._site, self._body
             )
-            self.physics = PhysicsView(m, d)
+            self._use(PhysicsView(m, d))
             self.theta = np.array(switch.theta_true, dtype=float)
         observation = self._observe()
         reward = -float(rec.error[k] @ rec.error[k]) * self.dt
@@ -188,21 +188,29 @@ class ArmEnv(dm_env.Environment):
 
     # -- inside ----------------------------------------------------------------------------
 
+    def _use(self, physics: PhysicsView) -> None:
+        """Step ``physics`` from now on (its arrays fetched once: MuJoCo's are views)."""
+        self.physics = physics
+        d = physics.data
+        self._arrays = (d.qpos, d.qvel, d.qacc, d.qfrc_actuator, d.warning.number)
+
     def _observe(self, record: bool = True) -> OrderedDict[str, Any]:
-        rec, k, d = self._record, self._k, self.physics.data
+        rec, k = self._record, self._k
         assert rec is not None
         if k - self._chunk_start >= REFERENCE_CHUNK:  # the loop's chunks, the same times
             self._chunk_start = k
             times = sample_times(self.dt, k, k + REFERENCE_CHUNK, self._sim.n_steps)
             self._chunk = self._reference.evaluate_many(times)
-        row = k - self._chunk_start
-        q_r, qd_r, qdd_r = (a[row].copy() for a in self._chunk)
-        q, qd = d.qpos[self._qidx].copy(), d.qvel[self._vidx].copy()
+        row, chunk = k - self._chunk_start, self._chunk
+        q_r, qd_r, qdd_r = chunk[0][row].copy(), chunk[1][row].copy(), chunk[2][row].copy()
+        qpos, qvel = self._arrays[:2]
+        q, qd = qpos[self._qidx], qvel[self._vidx]  # fancy indexing: copies
         if record:
             rec.sample(k, q - q_r)
-        out: OrderedDict[str, Any] = OrderedDict(time=np.asarray(rec.time[k]))
-        out.update(q=q, qd=qd, q_ref=q_r, qd_ref=qd_r, qdd_ref=qdd_r)
-        out.update(qdd=self._qdd.copy(), tau_applied=self._applied.copy())
+        out: OrderedDict[str, Any] = OrderedDict(
+            time=np.asarray(rec.time[k]), q=q, qd=qd, q_ref=q_r, qd_ref=qd_r, qdd_ref=qdd_r,
+            qdd=self._qdd.copy(), tau_applied=self._applied.copy(),
+        )  # fmt: skip
         if self._noisy:
             qm, qdm = q.copy(), qd.copy()
             if self._noise is not None and record:
