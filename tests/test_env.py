@@ -3,7 +3,7 @@
 The built-in composite controller driven step by step through the environment calls the
 loop's own compiled period on the same plant step, so its metrics equal the compiled run's
 up to the one computation that differs: the env takes λ(W) from ``numpy.linalg.eigvalsh``
-of the reported W, the loop from the memory's own ``eigh`` (round-off, ~1e-14 relative
+of the reported W, the loop from the memory's own ``eigh`` (round-off, 6e-14 relative
 measured). 1e-9 relative is the issue's bound. Episodes are short (0.05–1 s simulated).
 """
 

@@ -7,7 +7,8 @@ import json
 
 from arm_clac.commands._comparison import add_plugin_argument, add_regression_argument, overrides
 from arm_clac.commands._experiment import name_list
-from arm_clac.comparison import load_config, with_overrides
+from arm_clac.comparison import ArmExperimentConfig, load_config, with_overrides
+from arm_clac.config import check_int_range
 from arm_clac.errors import ConfigError
 from arm_clac.paths import experiment
 
@@ -57,6 +58,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument(
         "--json", action="store_true", help="print one JSON object (a list for several N)"
     )
+    p.add_argument(
+        "--controller",
+        metavar="MODULE:CLASS",
+        help="time this controller through arm_clac.env instead (RTF, the env's overhead "
+        "per step; arm_clac.env.external:ZeroTorque is the trivial one)",
+    )
     add_plugin_argument(p)
     p.set_defaults(func=run)
 
@@ -80,6 +87,8 @@ def run(args: argparse.Namespace) -> int:
 
         base = default_config(args.robot)
     config = with_overrides(base, **changes)
+    if args.controller is not None:
+        return bench_controller(config, args)
     periods = [config.estimator.eigen_period]
     if args.eigen_period is not None:
         periods = [
@@ -96,6 +105,17 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(objects[0] if len(objects) == 1 else objects, indent=2))
     else:
         print("\n\n".join(format_bench(r) for r in results))
+    return 0
+
+
+def bench_controller(config: ArmExperimentConfig, args: argparse.Namespace) -> int:
+    """``--controller``: an external controller's speed through the env."""
+    from arm_clac.env import load
+    from arm_clac.env.external import time_controller
+
+    check_int_range("--repeat", args.repeat, 1)
+    timing = time_controller(load(config), args.controller, args.repeat)
+    print(json.dumps(timing.to_dict(), indent=2) if args.json else timing.format())
     return 0
 
 

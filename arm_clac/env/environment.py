@@ -163,6 +163,10 @@ class ArmEnv(dm_env.Environment):
         n = len(self._vidx)
         return specs.BoundedArray((n,), float, -self._limits, self._limits, "tau")
 
+    def control_timestep(self) -> float:
+        """``dt`` [s], under dm_control's name for it."""
+        return self.dt
+
     # -- what a model-based controller needs -----------------------------------------------
 
     def regressor(self, q: np.ndarray, qd: np.ndarray, v: np.ndarray, vd: np.ndarray) -> np.ndarray:
