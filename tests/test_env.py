@@ -9,8 +9,11 @@ measured). 1e-9 relative is the issue's bound. Episodes are short (0.05–1 s si
 
 from __future__ import annotations
 
+import importlib.util
+import json
 import math
 import unittest
+from pathlib import Path
 from typing import ClassVar
 
 import dm_env
@@ -19,11 +22,13 @@ import pytest
 from dm_env import test_utils
 
 from arm_clac import env as arm_env
+from arm_clac.cli import main
 from arm_clac.commands.compare import default_config
 from arm_clac.comparison import load_config, prepare, run_variant, with_overrides
 from arm_clac.env.composite import CompositeController
 from arm_clac.paths import experiment
 
+ROOT = Path(__file__).resolve().parent.parent
 RELATIVE = 1e-9
 METRICS = (
     "rms_tracking_error", "rms_tracking_error_last_half", "eigenvalue_max",
@@ -148,4 +153,47 @@ for _name, _config in _configs():
         {"config": _config},
     )  # fmt: skip
     globals()[_cls.__name__] = _cls
+
+
+def test_the_slotine_li_example_runs_against_the_env_alone() -> None:
+    path = ROOT / "examples" / "slotine_li.py"
+    assert len(path.read_text().splitlines()) <= 80
+    spec = importlib.util.spec_from_file_location("slotine_li_example", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    env = arm_env.load(_case_a(0.5))
+    arm_env.drive(env, module.SlotineLi())
+    metrics = env.metrics()
+    assert metrics.status == "ok"
+    # It reported a θ̂ that moved: the parameter error is no longer ‖θ‖ (θ̂(0) = 0).
+    assert metrics.parameter_error_final < float(np.linalg.norm(env.theta)) - 1e-3
+
+
+def test_bench_times_an_external_controller(capsys: pytest.CaptureFixture[str]) -> None:
+    flags = ["--duration", "0.05", "--repeat", "1", "--json"]
+    assert main(["bench", "--controller", "arm_clac.env.external:ZeroTorque", *flags]) == 0
+    timing = json.loads(capsys.readouterr().out)
+    assert timing["steps"] == 50 and timing["real_time_factor"] > 0.0
+    assert set(timing) >= {"env_overhead_us", "bare_step_us", "controller_us"}
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ("no_such_module:X", "controller 'no_such_module:X': cannot import 'no_such_module'"),
+        ("arm_clac.env.external:Nope",
+         "controller 'arm_clac.env.external:Nope': module 'arm_clac.env.external' has no "
+         "class 'Nope'"),
+        ("ZeroTorque", "controller 'ZeroTorque' must be module:Class"),
+    ],
+)  # fmt: skip
+def test_a_bad_controller_is_one_line(
+    spec: str, message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["bench", "--controller", spec, "--duration", "0.05"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"arm-clac bench: error: {message}") and err.count("\n") == 1
+
+
 del _cls, _name, _config
