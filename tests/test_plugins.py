@@ -204,3 +204,31 @@ def test_a_broken_entry_point_is_one_line(
         "(my_memories.missing): cannot import: ModuleNotFoundError"
     )
     assert err.count("\n") == 1
+
+
+REGRESSOR_PLUGIN = '''
+from arm_clac.regressor import REGRESSORS, PaperRegressor
+
+
+class PaperAgain(PaperRegressor):
+    """The paper's parameterisation under another name."""
+
+
+REGRESSORS["paper_again"] = PaperAgain
+'''
+
+
+def test_a_plugin_registers_a_regressor(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    folder = tmp_path / "user"
+    (folder / "my_memories").mkdir(parents=True)
+    (folder / "my_memories" / "regressor.py").write_text(REGRESSOR_PLUGIN)
+    monkeypatch.chdir(folder)
+    from arm_clac.regressor import REGRESSORS
+
+    try:
+        flags = ["--plugin", "my_memories.regressor", "--regressor", "paper_again"]
+        assert main(["case-a", "--variants", "spectral", "--duration", DURATION, "--quiet",
+                     "--out", str(tmp_path / "out"), *flags]) == 0  # fmt: skip
+    finally:
+        REGRESSORS.pop("paper_again", None)
+    assert _metrics(tmp_path / "out")["spectral"]["status"] == "ok"

@@ -23,13 +23,16 @@ from arm_clac.laws import AdaptiveLawConfig
 from arm_clac.plant import SimulationConfig
 from arm_clac.plugins import check_plugin_list, load_plugins
 from arm_clac.reference import ReferenceConfig
+from arm_clac.regressor import REGRESSORS
 from arm_clac.robot.friction import DEFAULT_COULOMB_VELOCITY
 from arm_clac.scenarios import ScenarioConfig
 from arm_clac.simulation import DivergenceConfig
 from arm_clac.tuning import TuningConfig
 from arm_clac.variants import EstimatorConfig, check_variant
 
-RegressorKind = Literal["paper", "base", "standard"]
+RegressorKind = str
+"""A key of :data:`arm_clac.regressor.REGRESSORS`: ``paper``, ``base``, ``standard`` or a
+plugin's (``REGRESSORS["mine"] = MyRegressor``)."""
 
 
 @dataclass(frozen=True)
@@ -39,7 +42,8 @@ class RobotConfig:
     Attributes:
         model: MJCF or URDF path, or the name of a shipped asset (``two_link_arm.xml``).
         regressor: ``paper`` (the paper's 7 parameters, two-link arm only), ``base``
-            (identifiable combinations) or ``standard`` (10 per body + friction).
+            (identifiable combinations), ``standard`` (10 per body + friction), or a
+            plugin's key of :data:`arm_clac.regressor.REGRESSORS`.
         joints: Joints to control; None: every non-mimic joint (the rest are locked).
         locked_posture: Position [rad or m] of locked joints by name; others at the
             file's home keyframe, else 0 (or mid-range when 0 is outside the range).
@@ -60,9 +64,10 @@ class RobotConfig:
     def __post_init__(self) -> None:
         check_choice("robot.friction", self.friction, ("model", "ignore"))
         check_positive("robot.coulomb_velocity", self.coulomb_velocity)
-        if self.regressor not in ("paper", "base", "standard"):
+        if self.regressor not in REGRESSORS:
             raise ConfigError(
-                f"unknown robot.regressor {self.regressor!r}; choose one of: base, paper, standard"
+                f"unknown robot.regressor {self.regressor!r}; choose one of: "
+                f"{', '.join(sorted(REGRESSORS))}"
             )
 
 
