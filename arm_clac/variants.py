@@ -135,10 +135,14 @@ def _solo_laws() -> list[str]:
 
 
 def all_variants() -> list[str]:
-    """The paper's three memories, every other registered memory, then the solo laws."""
+    """The paper's three memories, every other registered memory, then the solo laws.
+
+    The estimators only: the bounds (laws that do not learn, ``pd``, ``oracle``) are named
+    explicitly.
+    """
     paper = [name for name in ("none", "uniform", "spectral") if name in MEMORIES]
     memories = paper + [name for name in MEMORIES if name not in paper]
-    return memories + [law for law in _solo_laws() if law not in MEMORIES]
+    return memories + [law for law in _solo_laws() if law not in MEMORIES and LAWS[law].learns]
 
 
 def check_variant(
@@ -172,6 +176,7 @@ def build_estimator(
     law: AdaptiveLawConfig,
     theta_hat0: np.ndarray | None = None,
     n_outputs: int = 1,
+    theta_true: np.ndarray | None = None,
 ) -> tuple[Memory, Law]:
     """The memory and the law of ``variant`` for ``n_params`` parameters.
 
@@ -183,6 +188,8 @@ def build_estimator(
         law: The law's settings (``[adaptive_law]``).
         theta_hat0: (p,) initial estimate (default 0).
         n_outputs: m, the columns of the regressor Φ (p, m) the memory is stepped with.
+        theta_true: (p,) the plant's θ, which a bound's θ̂(0) may need
+            (:meth:`~arm_clac.laws.Law.initial_estimate`; ``oracle`` requires it).
     """
     memory_name, law_name = parse_variant(variant)
     memory = MEMORIES[memory_name](
@@ -197,4 +204,5 @@ def build_estimator(
     if not law_cls.frozen_basis and estimator.eigen_period > 1:
         raise ConfigError(refusal(f"the {law_name} law", estimator.eigen_period))
     law_settings = law if isinstance(law, law_cls.Config) else law_cls.Config()
+    theta_hat0 = law_cls.initial_estimate(theta_hat0, theta_true)
     return memory, law_cls(n_params, dt, law_settings, theta_hat0)

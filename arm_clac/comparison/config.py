@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -9,6 +10,8 @@ from typing import Any, Literal
 from arm_clac.config import (
     check_choice,
     check_positive,
+    fields_to_mapping,
+    from_fields,
     from_mapping,
     load_toml,
     set_dotted,
@@ -18,14 +21,18 @@ from arm_clac.controller import ControllerConfig
 from arm_clac.errors import ConfigError
 from arm_clac.laws import AdaptiveLawConfig
 from arm_clac.plant import SimulationConfig
+from arm_clac.plugins import check_plugin_list, load_plugins
 from arm_clac.reference import ReferenceConfig
+from arm_clac.regressor import REGRESSORS
 from arm_clac.robot.friction import DEFAULT_COULOMB_VELOCITY
 from arm_clac.scenarios import ScenarioConfig
 from arm_clac.simulation import DivergenceConfig
 from arm_clac.tuning import TuningConfig
 from arm_clac.variants import EstimatorConfig, check_variant
 
-RegressorKind = Literal["paper", "base", "standard"]
+RegressorKind = str
+"""A key of :data:`arm_clac.regressor.REGRESSORS`: ``paper``, ``base``, ``standard`` or a
+plugin's (``REGRESSORS["mine"] = MyRegressor``)."""
 
 
 @dataclass(frozen=True)
@@ -35,7 +42,8 @@ class RobotConfig:
     Attributes:
         model: MJCF or URDF path, or the name of a shipped asset (``two_link_arm.xml``).
         regressor: ``paper`` (the paper's 7 parameters, two-link arm only), ``base``
-            (identifiable combinations) or ``standard`` (10 per body + friction).
+            (identifiable combinations), ``standard`` (10 per body + friction), or a
+            plugin's key of :data:`arm_clac.regressor.REGRESSORS`.
         joints: Joints to control; None: every non-mimic joint (the rest are locked).
         locked_posture: Position [rad or m] of locked joints by name; others at the
             file's home keyframe, else 0 (or mid-range when 0 is outside the range).
@@ -56,9 +64,10 @@ class RobotConfig:
     def __post_init__(self) -> None:
         check_choice("robot.friction", self.friction, ("model", "ignore"))
         check_positive("robot.coulomb_velocity", self.coulomb_velocity)
-        if self.regressor not in ("paper", "base", "standard"):
+        if self.regressor not in REGRESSORS:
             raise ConfigError(
-                f"unknown robot.regressor {self.regressor!r}; choose one of: base, paper, standard"
+                f"unknown robot.regressor {self.regressor!r}; choose one of: "
+                f"{', '.join(sorted(REGRESSORS))}"
             )
 
 
@@ -122,6 +131,8 @@ class ArmExperimentConfig:
         scenario: Payload change, sensor noise, torque disturbance (:mod:`arm_clac.scenarios`);
             default none: the plain comparison.
         tuning: Derive gains and σ bounds from the arm (:mod:`arm_clac.tuning`).
+        plugins: Modules imported before the rest of the config is read, to register
+            the components it names (:mod:`arm_clac.plugins`).
     """
 
     experiment: str = "case_a"
@@ -137,8 +148,10 @@ class ArmExperimentConfig:
     output: OutputConfig = field(default_factory=OutputConfig)
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
     tuning: TuningConfig = field(default_factory=TuningConfig)
+    plugins: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        check_plugin_list(self.plugins, "plugins")
         if not self.variants:
             raise ConfigError("variants must name at least one LRE variant")
         for v in self.variants:
@@ -157,6 +170,20 @@ class ArmExperimentConfig:
                 f"experiment must be letters, digits, '_' or '-', got {self.experiment!r}"
             )
 
+    @classmethod
+    def from_table(cls, data: Mapping[str, Any], where: str) -> ArmExperimentConfig:
+        """Import the table's ``plugins`` first, then read its fields (they may name them)."""
+        key = "plugins" if where == cls.__name__ else f"{where}.plugins"
+        load_plugins(check_plugin_list(data.get("plugins", ()), key), key)
+        return from_fields(cls, data, "" if where == cls.__name__ else where)
+
+    def to_table(self) -> dict[str, Any]:
+        """The resolved config's table (``plugins`` only when there are some)."""
+        table = fields_to_mapping(self)
+        if not self.plugins:
+            del table["plugins"]
+        return table
+
 
 def load_config(path: str | Path) -> ArmExperimentConfig:
     """Parse and validate an arm-comparison TOML file (errors name the file and the key)."""
@@ -174,10 +201,14 @@ def load_config(path: str | Path) -> ArmExperimentConfig:
 def with_overrides(config: ArmExperimentConfig, **changes: Any) -> ArmExperimentConfig:
     """A copy of ``config`` with dotted-path overrides, e.g. ``{"simulation.duration": 5}``.
 
+    ``plugins`` is added to the config's list (``--plugin``), not replacing it.
+
     Each override is re-validated through :func:`~arm_clac.config.from_mapping`.
     """
     data = to_mapping(config)
     for dotted, value in changes.items():
+        if dotted == "plugins":  # added to the config's own, in order, each once
+            value = list(dict.fromkeys([*config.plugins, *check_plugin_list(value, "plugins")]))
         set_dotted(data, dotted, value, "override")
     return from_mapping(ArmExperimentConfig, _drop_none(data))
 

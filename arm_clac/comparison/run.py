@@ -79,6 +79,18 @@ def task_switches(setup: ArmSetup, reference: Task) -> tuple[PlantSwitch, ...]:
     return tuple(out)
 
 
+def run_hooks(
+    setup: ArmSetup, reference: Task
+) -> tuple[ScenarioHooks | None, tuple[PlantSwitch, ...], dict[str, float]]:
+    """A run's scenario hooks (fresh sources), its task's plant switches and its events."""
+    plan = setup.scenario
+    hooks = plan.hooks() if plan else None
+    carry = task_switches(setup, reference)
+    if carry:
+        hooks = replace(hooks or ScenarioHooks(), task_switches=carry)
+    return hooks, carry, {**reference.events, **(plan.events() if plan else {})}
+
+
 def run_variant(
     setup: ArmSetup,
     variant: str,
@@ -96,19 +108,16 @@ def run_variant(
     dt = cfg.simulation.dt
     p = len(setup.theta_true)
     memory, law = build_estimator(
-        variant, p, dt, cfg.estimator, cfg.adaptive_law, setup.theta_hat0, setup.robot.nv
-    )
+        variant, p, dt, cfg.estimator, cfg.adaptive_law, setup.theta_hat0, setup.robot.nv,
+        setup.theta_true,
+    )  # fmt: skip
     plan = setup.scenario
     reference = setup.reference()
     controller = CompositeLearningController(
         setup.regressor, reference, memory, law, cfg.controller, dt
     )
     robot = setup.robot
-    hooks = plan.hooks() if plan else None
-    carry = task_switches(setup, reference)
-    if carry:
-        hooks = replace(hooks or ScenarioHooks(), task_switches=carry)
-    events = {**reference.events, **(plan.events() if plan else {})}
+    hooks, carry, events = run_hooks(setup, reference)
     stream = LiveStream(live, variant, events) if live is not None else None
     result = run_closed_loop(
         robot.mj_model,
