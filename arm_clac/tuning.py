@@ -160,7 +160,7 @@ def arm_info(robot: RobotModel, dt: float, duration: float) -> ArmInfo:
         keys[name] = np.array(m.key_qpos[k][qidx], dtype=float)
     mjcf = robot.path is not None and robot.path.suffix.lower() == ".xml"
     return ArmInfo(
-        tuple(robot.joint_names), joint_limits(robot), dt, duration, robot.home, keys, mjcf
+        tuple(robot.joint_names), joint_limits(robot), dt, duration, robot.home, keys, mjcf, robot
     )
 
 

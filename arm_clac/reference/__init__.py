@@ -9,6 +9,7 @@ kind is one module: its ``Config`` and a builder registered with
 from __future__ import annotations
 
 from arm_clac.reference import (
+    excitation,
     file,
     intermittent,
     paper,
@@ -49,6 +50,7 @@ __all__ = [
     "SinusoidsConfig",
     "Task",
     "bounds",
+    "excitation",
     "file",
     "intermittent",
     "paper",

@@ -86,6 +86,8 @@ class ArmInfo:
         home: The file's home keyframe at the controlled joints, or None.
         keyframes: MJCF keyframe name → (n,) positions of the controlled joints.
         mjcf: True when the arm was loaded from an MJCF file.
+        dynamics: The loaded robot (an :class:`arm_clac.robot.RobotModel`), for a kind that
+            designs its path from the arm's dynamics (``excitation``); None: not given.
     """
 
     joint_names: tuple[str, ...]
@@ -95,6 +97,7 @@ class ArmInfo:
     home: np.ndarray | None = None
     keyframes: Mapping[str, np.ndarray] = field(default_factory=dict)
     mjcf: bool = False
+    dynamics: Any = None
 
     @property
     def n(self) -> int:

@@ -47,7 +47,7 @@ class ReferenceConfig:
 
     Attributes:
         kind: A registered kind (``paper``, ``sinusoids``, ``point_to_point``,
-            ``pick_and_place``, ``intermittent``, ``file``).
+            ``pick_and_place``, ``intermittent``, ``file``, ``excitation``).
         seed: Seed of every draw of the reference (frequencies, waypoints, durations).
         moving_joints: Joints that follow the reference; the others hold ``q_r(0)``.
             None: all.

@@ -167,25 +167,13 @@ def sinusoid_excitation(
         ConfigError: a centre outside the bounds, or a joint with no room to move.
     """
     n = len(limits.low)
-    low, high = np.asarray(limits.low, float), np.asarray(limits.high, float)
-    c = 0.5 * (low + high) if centre is None else np.asarray(centre, dtype=float)
-    if c.shape != (n,):
-        raise ConfigError(f"reference.sinusoids.centre must have {n} entries, got {c.size}")
-    room = np.minimum(c - low, high - c)
-    if np.any(room <= 0):
-        j = int(np.argmax(room <= 0))
-        raise ConfigError(
-            f"reference.sinusoids.centre[{j}] = {c[j]:g} leaves no room inside "
-            f"[{low[j]:g}, {high[j]:g}]"
-        )
+    c, position = excursion(limits, centre, margin, max_amplitude, "reference.sinusoids.centre")
     rng = np.random.default_rng(seed)
     ratio = rng.uniform(1.0, frequency_ratio, size=(n, harmonics))
     ratio[:, 0] = 1.0  # the lowest harmonic of every joint at ω_0
     phase = rng.uniform(0.0, 2.0 * math.pi, size=(n, harmonics))
     omega = base_frequency * ratio
     weight = 1.0 / ratio
-    position = (1.0 - margin) * room
-    position = np.where(limits.prismatic, position, np.minimum(position, max_amplitude))
     vel = np.asarray(limits.velocity, float)
     vel = velocity_fraction * np.where(np.isfinite(vel) & (vel > 0), vel, default_velocity)
     scale = np.minimum.reduce(
@@ -198,3 +186,35 @@ def sinusoid_excitation(
     return SinusoidReference(
         centre=c, amplitude=scale[:, None] * weight, frequency=omega, phase=phase
     )
+
+
+def excursion(
+    limits: JointLimits,
+    centre: tuple[float, ...] | np.ndarray | None,
+    margin: float,
+    max_amplitude: float,
+    where: str,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The centre posture ``c`` (n,) and the largest excursion ``|q − c|`` (n,) about it.
+
+    ``c``: ``centre``, else the middle of ``[low, high]``; the excursion
+    ``(1 − margin)·min(c − low, high − c)``, at most ``max_amplitude`` on revolute joints
+    [rad or m].
+
+    Raises:
+        ConfigError: ``centre`` (the key ``where``) of the wrong length, or leaving a joint
+            no room inside its range.
+    """
+    n = len(limits.low)
+    low, high = np.asarray(limits.low, float), np.asarray(limits.high, float)
+    c = 0.5 * (low + high) if centre is None else np.asarray(centre, dtype=float)
+    if c.shape != (n,):
+        raise ConfigError(f"{where} must have {n} entries, got {c.size}")
+    room = np.minimum(c - low, high - c)
+    if np.any(room <= 0):
+        j = int(np.argmax(room <= 0))
+        raise ConfigError(
+            f"{where}[{j}] = {c[j]:g} leaves no room inside [{low[j]:g}, {high[j]:g}]"
+        )
+    position = (1.0 - margin) * room
+    return c, np.where(limits.prismatic, position, np.minimum(position, max_amplitude))
