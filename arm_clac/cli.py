@@ -32,6 +32,7 @@ COMMANDS: tuple[str, ...] = (
     "case-b",
     "case-c",
     "compare",
+    "excite",
     "inspect",
     "run",
     "sweep",

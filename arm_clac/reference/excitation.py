@@ -260,10 +260,15 @@ def _key(
     return h.hexdigest()[:32]
 
 
-def _cache_file(key: str) -> Path:
+def cache_folder() -> Path:
+    """Folder of the cached designs: ``excitation/`` in :func:`arm_clac.jit.cache_dir`."""
     from arm_clac.jit import cache_dir
 
-    return cache_dir() / "excitation" / f"{key}.json"
+    return cache_dir() / "excitation"
+
+
+def _cache_file(key: str) -> Path:
+    return cache_folder() / f"{key}.json"
 
 
 def _read(file: Path, n: int, harmonics: int) -> tuple[FourierSeries, float] | None:

@@ -8,7 +8,7 @@ with ``Y`` the base parameterisation (``Y θ = M q̈ + C q̇ + D q̇ + g``) and 
 ``s_1 ≥ … ≥ s_p``:
 
 * ``cond`` (Gautier & Khalil 1992): ``κ(W) = s_1/s_p``, minimised (as ``log κ``);
-* ``logdet``: ``log det(WᵀW/N) = 2 Σ log s_i − p log N``, maximised.
+* ``logdet``: ``log det(WᵀW/N) = 2 Σ log s_i − p log N`` (N states), maximised.
 
 The optimiser works on the raw coefficients ``(a, b)`` of every joint (n·2H numbers); each
 is mapped to a series inside the bounds by construction
@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from arm_clac.reference.base import Reference
 from arm_clac.reference.fourier import FourierSeries, Room, bounded_series, period_grid
 
 CRITERIA = ("cond", "logdet")
@@ -60,19 +61,26 @@ class Design:
     evaluations: int
 
 
-def stacked(regressor: Regressor, path: FourierSeries, times: np.ndarray) -> np.ndarray:
+def stacked(regressor: Regressor, path: Reference, times: np.ndarray) -> np.ndarray:
     """W (N·n × p): ``Y`` of ``path`` at each of ``times``, rows stacked in time order."""
     q, qd, qdd = path.evaluate_many(times)
     return np.concatenate([regressor(q[k], qd[k], qdd[k]) for k in range(len(times))], axis=0)
 
 
-def criterion_value(w: np.ndarray, criterion: str) -> float:
-    """``κ(W)`` (``cond``; ``inf`` when rank deficient) or ``log det(WᵀW/N)`` (``logdet``)."""
-    s = np.linalg.svd(w, compute_uv=False)
-    if criterion == "cond":
-        return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+def criterion_value(w: np.ndarray, criterion: str, samples: int) -> float:
+    """``κ(W)`` (``cond``; ``inf`` when rank deficient) or ``log det(WᵀW/N)`` (``logdet``).
+
+    ``samples``: N, the states stacked in ``w``.
+    """
+    cond, logdet = _criteria(np.linalg.svd(w, compute_uv=False), samples)
+    return cond if criterion == "cond" else logdet
+
+
+def _criteria(s: np.ndarray, samples: int) -> tuple[float, float]:
+    """``(κ, log det(WᵀW/N))`` of the singular values ``s`` (descending) of W."""
+    cond = float(s[0] / s[-1]) if s[-1] > 0 else math.inf
     with np.errstate(divide="ignore"):
-        return float(2.0 * np.sum(np.log(s)) - len(s) * math.log(w.shape[0] / len(s)))
+        return cond, float(2.0 * np.sum(np.log(s)) - len(s) * math.log(samples))
 
 
 def design(
@@ -109,7 +117,7 @@ def design(
         return bounded_series(centre, ab[0], ab[1], period, room, grid)
 
     def cost(x: np.ndarray) -> float:
-        value = criterion_value(stacked(regressor, series_of(x), grid), criterion)
+        value = criterion_value(stacked(regressor, series_of(x), grid), criterion, len(grid))
         c = math.log(value) if criterion == "cond" else -value
         c = c if math.isfinite(c) else 1e300
         count[0] += 1
@@ -135,3 +143,37 @@ def _value(cost: float, criterion: str) -> float:
     if cost >= 1e300:
         return math.inf if criterion == "cond" else -math.inf
     return math.exp(cost) if criterion == "cond" else -cost
+
+
+@dataclass(frozen=True)
+class Summary:
+    """How well a stacked base regressor W (N·n × p) excites θ.
+
+    Attributes:
+        rank: Singular values above ``s_1 · max(N·n, p) · ε_machine`` (NumPy's rule).
+        condition: ``κ(W) = s_1/s_p`` (``inf`` when rank deficient).
+        logdet: ``log det(WᵀW/N)`` (N: the samples, ``-inf`` when rank deficient).
+        independence: (p,) per parameter, the sine of the angle between its column
+            ``w_i`` and the span of the others, ``1/sqrt(‖w_i‖² [(WᵀW)⁻¹]_ii)`` ∈ [0, 1]:
+            1 is orthogonal to the others, near 0 nearly a combination of them (its
+            estimate is then poorly determined by this trajectory).
+    """
+
+    rank: int
+    condition: float
+    logdet: float
+    independence: np.ndarray
+
+
+def summary(w: np.ndarray, samples: int) -> Summary:
+    """The :class:`Summary` of ``w`` stacked over ``samples`` states."""
+    _, s, vt = np.linalg.svd(w, full_matrices=False)
+    p = len(s)
+    rank = int(np.sum(s > s[0] * max(w.shape) * np.finfo(float).eps))
+    cond, logdet = _criteria(s, samples)
+    with np.errstate(divide="ignore"):
+        # diag((WᵀW)⁻¹) = Σ_k v_ik² / s_k²  (0 where s_k = 0: no information at all)
+        inv_diag = np.sum((vt.T / np.where(s > 0, s, np.inf)) ** 2, axis=1)
+        norms = np.linalg.norm(w, axis=0)
+        independence = np.where((rank == p) & (norms > 0), 1.0 / np.sqrt(norms**2 * inv_diag), 0.0)
+    return Summary(rank, cond, logdet, independence)
