@@ -135,6 +135,7 @@ def test_shipped_task_experiment_validates_and_runs(name: str, tmp_path: Path) -
     text = text.replace("duration = 20.0", f"duration = {duration}")
     text = text.replace("duration = 10.0 ", f"duration = {duration} ")
     text = text.replace('path = "data/', f'path = "{experiment(name).parent / "data"}/')
+    text = text.replace("evaluations = 2000 ", "evaluations = 20 ")  # an excitation: seconds
     cfg = tmp_path / name
     cfg.write_text(text + "\n[output]\nrecording = false\nfigures = false\n")
     out = tmp_path / "out"

@@ -20,7 +20,8 @@ max_acceleration``.
 **Cache.** A design is stored in ``<cache dir>/excitation/<key>.json``
 (:func:`arm_clac.jit.cache_dir`: ``$ARM_CLAC_CACHE_DIR`` …), keyed by a hash of the arm file's
 content, the loaded dynamics (Pinocchio's inertias and joint placements, which a locked
-posture changes), the joints, the bounds, dt, the settings, the seed and the package version.
+posture changes), the joints, the bounds, dt, the settings, the seed, the package version
+and the source of the design's modules.
 Phases: one ``move``.
 """
 
@@ -49,6 +50,15 @@ from arm_clac.reference.task import Task
 
 if TYPE_CHECKING:
     from arm_clac.reference.config import ReferenceConfig
+
+DESIGN_SOURCES = hashlib.sha256(
+    b"".join(
+        (Path(__file__).parent / name).read_bytes()
+        for name in ("fourier.py", "excitation_design.py", "excitation.py")
+    )
+).hexdigest()
+"""Hash of the modules that compute a design (part of the cache key: a changed search is
+never answered from the cache of the old one). Read once, at import."""
 
 MIN_PERIOD_STEPS = 10
 """The period must span at least this many control periods dt."""
@@ -255,6 +265,7 @@ def _key(
         "settings": asdict(settings),
         "seed": common.seed,
         "version": __version__,
+        "sources": DESIGN_SOURCES,
     }
     h.update(json.dumps(data, sort_keys=True).encode())
     return h.hexdigest()[:32]
