@@ -130,9 +130,10 @@ def run(args: argparse.Namespace) -> int:
     for label, path in (("excitation", result.series), ("sinusoids", sinusoids)):
         rows[label] = summary(stacked(regressor.full, path, times), len(times))
     p = regressor.n_params
+    short = " (less than one period: the design is for whole periods)"
     print(
         f"stacked base regressor W over {args.duration:g} s at dt = {args.dt:g} s "
-        f"(p = {p}; sinusoids under the same bounds):"
+        f"(p = {p}; sinusoids under the same bounds){short if args.duration < args.period else ''}:"
     )
     print(f"  {'':<11} {'cond W':>10} {'log det(WᵀW/N)':>15} {'rank':>8}")
     for label, s in rows.items():

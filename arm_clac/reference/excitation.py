@@ -196,6 +196,7 @@ def designed(
     from arm_clac.regressor import make_regressor  # Pinocchio and the compiled kernels
 
     regressor = make_regressor(arm.dynamics, "base")
+    line = _StderrProgress(settings.criterion) if progress is None else None
     result = design(
         regressor.full,
         centre,
@@ -205,8 +206,10 @@ def designed(
         seed=common.seed,
         criterion=settings.criterion,
         evaluations=settings.evaluations,
-        progress=progress if progress is not None else _StderrProgress(settings.criterion),
+        progress=progress if line is None else line,
     )
+    if line is not None:
+        line.close()
     fine = period_grid(settings.period, CHECK_REFINE * math.ceil(settings.period / arm.dt))
     s = result.series
     series = bounded_series(centre, s.sine, s.cosine, settings.period, bound, fine)
@@ -222,18 +225,24 @@ class _StderrProgress:
         self.criterion = criterion
         self.enabled = sys.stderr.isatty()
         self.last = 0.0
+        self.shown = False
 
     def __call__(self, done: int, budget: int, best: float) -> None:
         now = time.monotonic()
         if not self.enabled or (now - self.last < 0.2 and done < budget):
             return
         self.last = now
-        end = "\n" if done >= budget else ""
         sys.stderr.write(
-            f"\rexcitation design: {done}/{budget} evaluations, best {self.criterion} "
-            f"{best:.4g}   {end}"
+            f"\rexcitation design: {done}/{budget} evaluations, best {self.criterion} {best:.4g}   "
         )
         sys.stderr.flush()
+        self.shown = True
+
+    def close(self) -> None:
+        """End the line (when one was shown)."""
+        if self.shown:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
 
 
 def _key(
