@@ -111,8 +111,11 @@ def test_second_design_is_a_cache_hit_and_settings_change_the_key(
     assert len(list(cache.glob("*.json"))) == 2
 
 
-def test_design_beats_the_sinusoids_under_the_same_bounds(robot: RobotModel) -> None:
-    settings = ExcitationConfig(period=2.0, harmonics=3, evaluations=150)
+@pytest.mark.parametrize("criterion", ["cond", "logdet"])
+def test_design_beats_the_sinusoids_under_the_same_bounds(
+    robot: RobotModel, criterion: str
+) -> None:
+    settings = ExcitationConfig(period=2.0, harmonics=3, evaluations=150, criterion=criterion)
     arm = arm_info(robot, DT, 2.0)
     result = designed(settings, _config(settings), arm)
     centre = tuple(float(x) for x in result.series.centre)
@@ -120,12 +123,15 @@ def test_design_beats_the_sinusoids_under_the_same_bounds(robot: RobotModel) -> 
         kind="sinusoids", kinds={"sinusoids": SinusoidsConfig(centre=centre)}
     ).build(arm)
     regressor = make_regressor(robot, "base")
-    times = np.arange(2000) * DT
+    times = np.arange(20000) * DT  # 20 s: the sinusoids' slowest harmonic is 0.6 rad/s
     ours = summary(stacked(regressor.full, result.series, times), len(times))
     theirs = summary(stacked(regressor.full, sinusoids, times), len(times))
     assert ours.rank == theirs.rank == regressor.n_params
-    assert ours.condition < theirs.condition / 2  # measured ≈ 6× on 20 s (README)
-    assert ours.logdet > theirs.logdet
+    # Each criterion improves on the sinusoids' in both measures. Measured on this short
+    # design: cond W 35.2 (cond) and 30.5 (logdet) against 147.6; log det 9.1 and 13.0
+    # against 3.5. Half the sinusoids' cond leaves room for a search that ends elsewhere.
+    assert ours.condition < theirs.condition / 2
+    assert ours.logdet > theirs.logdet + 3
     assert np.all((ours.independence > 0) & (ours.independence <= 1 + 1e-12))
 
 
