@@ -44,6 +44,8 @@ class RobotConfig:
             plant (noted in ``model_notes``).
         coulomb_velocity: Smoothing speed v_s [rad/s or m/s] of the Coulomb column
             ``f_c tanh(q̇/v_s)``.
+        self_collision: Simulate contacts between the arm's own geoms; False (default,
+            the arm-only benchmark): contacts off, noted in ``model_notes``.
     """
 
     model: str = "two_link_arm.xml"
@@ -52,6 +54,7 @@ class RobotConfig:
     locked_posture: dict[str, float] | None = None
     friction: Literal["model", "ignore"] = "model"
     coulomb_velocity: float = DEFAULT_COULOMB_VELOCITY
+    self_collision: bool = False
 
     def __post_init__(self) -> None:
         check_choice("robot.friction", self.friction, ("model", "ignore"))

@@ -101,6 +101,7 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
         locked_posture=config.robot.locked_posture,
         friction=config.robot.friction,
         coulomb_velocity=config.robot.coulomb_velocity,
+        self_collision=config.robot.self_collision,
     )
     sinusoids = config.reference.settings("sinusoids")
     uses = config.reference.kind in ("sinusoids", "intermittent")

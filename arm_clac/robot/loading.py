@@ -14,7 +14,11 @@ What the plant is:
   and the joint's ``actuatorfrcrange`` (MJCF) or ``<limit effort>`` (URDF, mapped to it
   by MuJoCo), all written into the joint's ``actuatorfrcrange`` and reported in
   ``effort_limits``; tendon, site and muscle actuators on controlled joints are refused;
-* contacts disabled (``mjDSBL_CONTACT``); joint limits the file states are kept;
+* contacts disabled (``mjDSBL_CONTACT``, noted in :attr:`RobotModel.notes` when the arm
+  has geoms that could collide), unless ``self_collision``; joint limits the file states
+  are kept;
+* URDF inertias MuJoCo refuses (not positive definite, triangle inequality) repaired in
+  both engines, one note each (:mod:`arm_clac.robot.inertia`);
 * viscous friction is joint damping; armature is rotor inertia (copied into Pinocchio's
   ``model.armature``); an MJCF's dry friction (``frictionloss``) is kept, for the
   regressor's Coulomb column (:mod:`arm_clac.robot.friction`), unless
@@ -45,6 +49,7 @@ import pinocchio as pin
 
 from arm_clac.errors import ModelError
 from arm_clac.robot.actuators import actuator_limits, apply_limits, tendon_joints
+from arm_clac.robot.contacts import contact_notes
 from arm_clac.robot.crosscheck import (
     DEFAULT_CHECK_STATES,
     DEFAULT_TOLERANCE,
@@ -54,7 +59,8 @@ from arm_clac.robot.crosscheck import (
     unsupported_joint,
 )
 from arm_clac.robot.friction import DEFAULT_COULOMB_VELOCITY
-from arm_clac.robot.locking import lock_joints
+from arm_clac.robot.inertia import moved_links, repair_urdf_inertias
+from arm_clac.robot.locking import lock_joints, mjcf_mimic_joints, urdf_mimic_joints
 from arm_clac.robot.locking import locked_posture as posture_of
 from arm_clac.robot.model import RobotModel, _mj_gravity
 
@@ -79,6 +85,7 @@ def load_robot(
     n_check: int = DEFAULT_CHECK_STATES,
     friction: str = "model",
     coulomb_velocity: float = DEFAULT_COULOMB_VELOCITY,
+    self_collision: bool = False,
 ) -> RobotModel:
     """Load an MJCF or URDF arm into MuJoCo and Pinocchio and check that they agree.
 
@@ -111,6 +118,9 @@ def load_robot(
         friction: ``"model"``: an MJCF's ``frictionloss`` stays in the plant (and the
             regressor gets a Coulomb column); ``"ignore"``: it is dropped, with a note.
         coulomb_velocity: Smoothing speed v_s [rad/s or m/s] of the Coulomb column.
+        self_collision: Simulate contacts between the arm's own geoms (MuJoCo's default
+            filter: never between a body and its parent); False (default): contacts off,
+            with a note when the arm has geoms that could collide.
 
     Returns:
         The checked robot model.
@@ -126,8 +136,10 @@ def load_robot(
     if friction not in FRICTION_CHOICES:
         raise ModelError(f"friction must be one of {', '.join(FRICTION_CHOICES)}, got {friction!r}")
     kind, root = _file_kind(p)
+    repairs = repair_urdf_inertias(root) if kind == "URDF" else []
+    text = ET.tostring(root, encoding="unicode") if repairs else None  # both engines read it
     try:
-        spec = mujoco.MjSpec.from_file(str(p))
+        spec = mujoco.MjSpec.from_file(str(p)) if text is None else mujoco.MjSpec.from_string(text)
     except Exception as exc:  # MuJoCo raises ValueError; keep any parser failure one line
         raise ModelError(f"{p}: MuJoCo cannot parse the {kind}: {_one_line(exc)}") from None
     if not [j for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE]:
@@ -154,9 +166,12 @@ def load_robot(
             )
             joint.frictionloss = 0.0
     try:
-        pin_model = (
-            pin.buildModelFromUrdf(str(p)) if kind == "URDF" else pin.buildModelFromMJCF(str(p))
-        )
+        if text is not None:
+            pin_model = pin.buildModelFromXML(text)
+        elif kind == "URDF":
+            pin_model = pin.buildModelFromUrdf(str(p))
+        else:
+            pin_model = pin.buildModelFromMJCF(str(p))
     except Exception as exc:  # Pinocchio raises ValueError/RuntimeError
         raise ModelError(f"{p}: Pinocchio cannot load the {kind}: {_one_line(exc)}") from None
 
@@ -165,9 +180,11 @@ def load_robot(
         raise ModelError(f"{p}: the model has no movable joint")
     for i in range(1, pin_model.njoints):
         _joint_kind(pin_model, i, str(p))
-    mimic = _urdf_mimic_joints(root) if kind == "URDF" else _mjcf_mimic_joints(spec)
+    mimic = urdf_mimic_joints(root) if kind == "URDF" else mjcf_mimic_joints(spec)
     selected = _select_joints(joints, movable, mimic, p)
     locked = [name for name in movable if name not in selected]
+    moved = moved_links(root, selected) if repairs else set()
+    notes += [repair.note(repair.link in moved) for repair in repairs]
     try:
         probe = _compile(spec, kind, p)  # the file as it is: actuators, tendons, keyframes
     except ModelError:
@@ -208,6 +225,7 @@ def load_robot(
         n_check=n_check,
         coulomb_velocity=coulomb_velocity,
     )
+    notes += contact_notes(mj_model, self_collision)
     return dataclasses.replace(
         robot,
         locked_joints=tuple(posture),
@@ -318,25 +336,6 @@ def _compile(spec: mujoco.MjSpec, kind: str, p: Path) -> mujoco.MjModel:
                 "below a joint an <inertial> with mass > 0"
             ) from None
         raise ModelError(f"{p}: MuJoCo cannot compile the {kind}: {text}") from None
-
-
-def _urdf_mimic_joints(root: ET.Element) -> dict[str, str]:
-    """``{mimic joint: the joint it follows}`` from a URDF's ``<mimic>`` elements."""
-    out = {}
-    for joint in root.iter("joint"):
-        m = joint.find("mimic")
-        if m is not None and joint.get("name"):
-            out[str(joint.get("name"))] = str(m.get("joint", ""))
-    return out
-
-
-def _mjcf_mimic_joints(spec: mujoco.MjSpec) -> dict[str, str]:
-    """``{joint1: joint2}`` of an MJCF's joint equalities (joint1 follows joint2)."""
-    return {
-        e.name1: e.name2
-        for e in spec.equalities
-        if e.type == mujoco.mjtEq.mjEQ_JOINT and e.name1 and e.name2
-    }
 
 
 def _select_joints(

@@ -7,6 +7,7 @@ joint's position put it, and removed from Pinocchio's model by ``buildReducedMod
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -128,3 +129,22 @@ def _place_locked_body(
         body.quat = quat
         body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
     spec.delete(joint)
+
+
+def urdf_mimic_joints(root: ET.Element) -> dict[str, str]:
+    """``{mimic joint: the joint it follows}`` from a URDF's ``<mimic>`` elements."""
+    out = {}
+    for joint in root.iter("joint"):
+        m = joint.find("mimic")
+        if m is not None and joint.get("name"):
+            out[str(joint.get("name"))] = str(m.get("joint", ""))
+    return out
+
+
+def mjcf_mimic_joints(spec: mujoco.MjSpec) -> dict[str, str]:
+    """``{joint1: joint2}`` of an MJCF's joint equalities (joint1 follows joint2)."""
+    return {
+        e.name1: e.name2
+        for e in spec.equalities
+        if e.type == mujoco.mjtEq.mjEQ_JOINT and e.name1 and e.name2
+    }

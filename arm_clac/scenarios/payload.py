@@ -183,6 +183,8 @@ def load_composed_robot(robot: RobotModel, payload: PayloadConfig) -> RobotModel
             tolerance=robot.tolerance,
             friction="model" if robot.frictionloss.any() else "ignore",
             coulomb_velocity=robot.coulomb_velocity,
+            self_collision=not robot.mj_model.opt.disableflags
+            & int(mujoco.mjtDisableBit.mjDSBL_CONTACT),
         )
     if loaded.joint_names != robot.joint_names:
         raise ModelError(
