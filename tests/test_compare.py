@@ -217,9 +217,10 @@ def test_bad_input_is_one_line_and_exit_2(
     assert not out.exists()
 
 
-def test_effort_limit_too_low_for_the_reference_is_refused(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_effort_limit_too_low_for_the_reference_scales_it(tmp_path: Path) -> None:
+    """A shoulder limited to 1 N·m (the default sinusoids need 15.5): the centre moves to
+    where gravity needs less and the motion is scaled; the run says so and saturates less
+    than the limit allows (the feed-forward keeps 10 % of it for the feedback)."""
     text = (
         asset(ARM)
         .read_text()
@@ -230,9 +231,10 @@ def test_effort_limit_too_low_for_the_reference_is_refused(
     )
     path = tmp_path / "weak.urdf"
     path.write_text(text)
-    assert main(["compare", str(path), "--out", str(tmp_path / "o"), "--quiet"]) == 2
-    err = capsys.readouterr().err
-    assert "joint 'shoulder', beyond its effort limit 1" in err
+    metrics = _compare(tmp_path / "o", str(path), "--variants", "spectral", "--duration", "2")
+    notes = metrics["reference_notes"]
+    assert len(notes) == 2 and "centre moved" in notes[0] and "scaled by" in notes[1]
+    assert metrics["runs"]["spectral"]["status"] == "ok"
 
 
 # -- public arms (optional extra) ---------------------------------------------------------

@@ -110,6 +110,7 @@ def write_outputs(
                 zip(setup.robot.locked_joints, setup.robot.locked_posture, strict=True)
             ),
             "model_notes": list(setup.robot.notes),
+            "reference_notes": list(setup.reference_notes),
             **_plant_limits(setup.robot),
             "tuning": None if setup.tuning is None else setup.tuning.as_dict(),
             **({"scenario": setup.scenario.summary()} if setup.scenario else {}),

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from arm_clac.comparison.config import ArmExperimentConfig
+from arm_clac.comparison.effort import fit_effort
 from arm_clac.errors import ConfigError
 from arm_clac.memory import SpectralConfig
 from arm_clac.paths import resolve_model_path
@@ -37,6 +38,8 @@ class ArmSetup:
         scenario: The scenario plan, when a scenario is active.
         carried: The plant with the task's payload attached (``pick_and_place``), else None.
         theta_carried: (p,) its true θ, else None.
+        reference_notes: How the derived reference was fitted to the arm (effort scaling,
+            :mod:`arm_clac.comparison.effort`), one sentence each.
     """
 
     config: ArmExperimentConfig
@@ -49,6 +52,7 @@ class ArmSetup:
     scenario: ScenarioPlan | None = None
     carried: RobotModel | None = None
     theta_carried: np.ndarray | None = None
+    reference_notes: tuple[str, ...] = ()
 
     @property
     def theta_true(self) -> np.ndarray:
@@ -109,6 +113,8 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
         centre = tuple(float(x) for x in robot.home)  # the file's home keyframe, resolved
         resolved = config.reference.with_settings("sinusoids", replace(sinusoids, centre=centre))
         config = replace(config, reference=resolved)
+    fit = fit_effort(robot, config)
+    config = fit.config
     regressor = make_regressor(robot, config.robot.regressor)
     n, p = len(robot.joint_names), regressor.n_params
     sim = config.simulation
@@ -143,6 +149,7 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
         else None,
         carried=carried,
         theta_carried=theta_carried,
+        reference_notes=tuple(fit.notes()),
     )
 
 
