@@ -49,8 +49,33 @@ def experiment(name: str) -> Path:
     return path
 
 
+PUBLIC_PREFIX = "example-robot-data:"
+"""``example-robot-data:REL``: the file REL of the optional example-robot-data package's
+``robots`` folder (``pip install ".[robots]"``), e.g. ``…:ur_description/urdf/ur5_robot.urdf``."""
+
+
+def public_robots() -> Path:
+    """The ``robots`` folder of the installed example-robot-data package.
+
+    Raises:
+        ConfigError: the package (the ``robots`` extra) is not installed.
+    """
+    import importlib.metadata
+
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        raise ConfigError(
+            f"{PUBLIC_PREFIX} models need the example-robot-data package: "
+            "pip install 'arm-clac[robots]'"
+        ) from None
+    return Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
+
+
 def resolve_model_path(model: str | Path) -> Path:
-    """Resolve a user's model argument: an existing file, else a shipped asset name."""
+    """Resolve a user's model argument: a file, ``example-robot-data:REL`` or a shipped asset."""
+    if str(model).startswith(PUBLIC_PREFIX):
+        return public_robots() / str(model)[len(PUBLIC_PREFIX) :]
     p = Path(model)
     if p.is_file():
         return p

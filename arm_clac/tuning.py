@@ -19,6 +19,11 @@ deterministic (no randomness, no wall clock):
    ``≈ 31`` on its elbow). Sampled at ``dt`` with the torque held, the fastest mode
    ``ė_f = −M⁻¹K_q e_f`` is stable while ``dt λ_max(M⁻¹K_q) < 2``; ``ω_c`` is lowered
    until ``dt · max_t λ_max(M⁻¹K_q) ≤ feedback_margin`` (default 0.2, well inside).
+   A per-joint floor ``k_q,i ≥ max_t |τ_r,i| / filtered_error`` (off by default) is
+   applied before that check: measured on a UR10 (10 s, spectral), floors for 0.5 and
+   0.1 rad/s raised the shoulder's gain, the coupled check then lowered ω_c to 1.2 and
+   6.2 rad/s, and the last-half RMS error went from 0.74 to 1.23 and 0.77 rad (the error
+   is on the wrist, whose gains the check does not let rise).
 
 3. **σ_max, σ_min and k_θ.** Without forgetting ``W`` gains ``Φ_fΦ_fᵀ dt`` per step; the
    probe's mean Gram matrix ``Ḡ = (1/T) Σ Φ_fΦ_fᵀ dt`` says how fast. σ_max is what the
@@ -31,9 +36,26 @@ deterministic (no randomness, no wall clock):
    leaves (−1, 1) once ``dt γ k_θ λ`` passes 2; the spectral variant keeps
    ``λ_max(W) ≤ σ_max``, so ``k_θ = composite_margin / (dt γ σ_max)`` puts it at
    ``dt γ k_θ σ_max = composite_margin`` (default 0.5, the paper's own value:
-   0.001 · 5 · 10 · 10). γ is kept from the config. The rank threshold is
-   ``ε = 0.002 σ_min`` and the periodic variant's cap ``η = σ_max`` (the paper's ratios,
-   0.01/5 and 10/10).
+   0.001 · 5 · 10 · 10); the product γ k_θ, which sets how fast θ̂ follows the LRE, does
+   not depend on γ. The rank threshold is ``ε = 0.002 σ_min`` and the periodic
+   variant's cap ``η = σ_max`` (the paper's ratios, 0.01/5 and 10/10).
+
+4. **γ, the gain of the tracking term.** With ``θ̃' = −γ Yᵀ e_f`` and
+   ``M ė_f = −K_q e_f + Y θ̃`` the pair (e_f, θ̃) oscillates at
+   ``ω_θ = sqrt(γ λ_max(Yᵀ M⁻¹ Y))`` [rad/s] (the energy ``½ e_fᵀ M e_f + θ̃ᵀθ̃ / 2γ``
+   is exchanged between the two), and the explicit θ̂ update takes ``dt ω_θ`` per step.
+   ``γ = (tracking_margin / dt)² / Λ`` with ``Λ = max_t λ_max(Yᵀ M⁻¹ Y)`` along the probe
+   puts it at ``dt ω_θ = tracking_margin`` (default 0.05, the paper's own Case A value:
+   0.052). A fixed γ does not: the paper's 5 gives ``dt ω_θ`` = 0.05 on its arm but 1.1
+   on a UR10 and 5.1 on an SO-100 (whose wrist has ``M_ii`` = 2e-5 kg·m²), which
+   diverge in 0.03 s and 5 ms. Λ scales like 1/mass, so γ scales like the parameters'
+   mass (all masses × 100: γ × 100, k_q × 100, k_θ / 100, σ bounds unchanged).
+
+The predicted margins (:attr:`Tuning.margins`) are the three explicit steps: the plant's
+``dt λ_max(M⁻¹K_q)``, the tracking term's ``dt ω_θ`` and the composite term's
+``dt γ k_θ σ_max``, each stable below 2. When no setting keeps them (the feedback margin
+would need ω_c below :data:`MIN_BANDWIDTH_RATIO` of the configured one, or Λ is not
+finite), :func:`tune` refuses in one line saying which.
 
 The probe also checks the reference against the file's effort limits: a feed-forward
 torque beyond a limit cannot be applied (MuJoCo clamps it, which breaks ``τ = Y θ``) and
@@ -56,13 +78,19 @@ from arm_clac.reference import ArmInfo, JointLimits, Reference
 from arm_clac.regressor import Regressor
 from arm_clac.robot import RobotModel
 
+STABILITY_LIMIT = 2.0
+"""An explicit step ``x⁺ = (1 − h) x`` is stable while ``h < 2``."""
+
+MIN_BANDWIDTH_RATIO = 0.01
+"""Smallest ω_c / configured ω_c the feedback margin may ask for before :func:`tune` refuses."""
+
 
 @dataclass(frozen=True)
 class TuningConfig:
     """Whether and how gains and σ_min/σ_max are derived from the arm (:func:`tune`).
 
     Attributes:
-        auto: Derive ``controller.k_q`` (per joint), ``adaptive_law.k_theta`` and
+        auto: Derive ``controller.k_q`` (per joint), ``adaptive_law.gamma``, ``k_theta`` and
             ``estimator.rank_threshold``, ``estimator.spectral.sigma_min/sigma_max`` and
             ``estimator.periodic.eta`` with :func:`tune`;
             the configured values of those keys are then replaced (the resolved config
@@ -74,6 +102,11 @@ class TuningConfig:
         sigma_ratio: σ_min/σ_max, in (0, 1).
         composite_margin: ``dt γ k_θ σ_max`` (stability limit 2).
         probe_duration: Length of the open-loop probe of the reference [s].
+        tracking_margin: ``dt ω_θ`` of the tracking term, from which γ is derived
+            (stability limit 2).
+        filtered_error: The per-joint floor of k_q: ``k_q,i ≥ max_t |τ_r,i| / filtered_error``
+            [rad/s], the e_f at which the feedback alone holds the whole feed-forward
+            torque of joint i; ``inf`` (default): no floor (module docstring, step 2).
     """
 
     auto: bool = False
@@ -83,14 +116,21 @@ class TuningConfig:
     sigma_ratio: float = 0.5
     composite_margin: float = 0.5
     probe_duration: float = 10.0
+    tracking_margin: float = 0.05
+    filtered_error: float = math.inf
 
     def __post_init__(self) -> None:
-        for name in ("bandwidth", "feedback_margin", "window", "composite_margin"):
+        names = ("bandwidth", "feedback_margin", "window", "composite_margin", "tracking_margin")
+        for name in names:
             check_positive(f"tuning.{name}", getattr(self, name))
         check_positive("tuning.probe_duration", self.probe_duration)
+        if not self.filtered_error > 0:  # inf allowed: no floor
+            raise ConfigError(
+                f"tuning.filtered_error must be > 0 (inf: no floor), got {self.filtered_error!r}"
+            )
         if not 0.0 < self.sigma_ratio < 1.0:
             raise ConfigError(f"tuning.sigma_ratio must be in (0, 1), got {self.sigma_ratio!r}")
-        for name in ("feedback_margin", "composite_margin"):
+        for name in ("feedback_margin", "composite_margin", "tracking_margin"):
             if getattr(self, name) >= 2.0:
                 raise ConfigError(
                     f"tuning.{name} must be < 2 (the explicit stability limit), got "
@@ -115,6 +155,10 @@ class Tuning:
         gram_max: ``λ_max(Ḡ)`` [units of W per s].
         gram_min: ``λ_min(Ḡ)`` [units of W per s].
         peak_torque: (n,) ``max_t |Y θ|`` along the reference [N·m or N].
+        gamma: γ of the tracking term (step 4).
+        tracking_eigenvalue: ``Λ = max_t λ_max(Yᵀ M⁻¹ Y)`` [1/(s² · unit of γ)].
+        tracking_step: ``dt ω_θ = dt sqrt(γ Λ)``.
+        composite_step: ``dt γ k_θ σ_max``.
     """
 
     k_q: tuple[float, ...]
@@ -129,10 +173,25 @@ class Tuning:
     gram_max: float
     gram_min: float
     peak_torque: tuple[float, ...]
+    gamma: float = math.nan
+    tracking_eigenvalue: float = math.nan
+    tracking_step: float = math.nan
+    composite_step: float = math.nan
+
+    @property
+    def margins(self) -> dict[str, float]:
+        """The predicted explicit steps of the run (class docstring)."""
+        return {
+            "feedback_step": self.fastest_mode,
+            "tracking_step": self.tracking_step,
+            "composite_step": self.composite_step,
+            "stability_limit": STABILITY_LIMIT,
+        }
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready mapping (for ``metrics.json``)."""
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in self.__dict__.items()}
+        out = {k: list(v) if isinstance(v, tuple) else v for k, v in self.__dict__.items()}
+        return {**out, "margins": self.margins}
 
 
 def joint_limits(robot: RobotModel) -> JointLimits:
@@ -197,7 +256,6 @@ def tune(
     *,
     dt: float,
     filter_bandwidth: float,
-    gamma: float,
 ) -> Tuning:
     """Derive gains and σ bounds for ``robot`` following ``reference`` (module docstring).
 
@@ -208,14 +266,13 @@ def tune(
         config: Tuning settings.
         dt: Control period [s].
         filter_bandwidth: ``a`` of the regression filter ``a/(s+a)`` [rad/s].
-        gamma: γ of the adaptive law.
 
     Returns:
         The derived values.
 
     Raises:
-        ConfigError: the reference needs more torque than an effort limit allows, or
-            excites nothing.
+        ConfigError: the reference needs more torque than an effort limit allows, excites
+            nothing, or no setting keeps the predicted margins (module docstring).
     """
     n = robot.nv
     steps = max(1, round(config.probe_duration / dt))
@@ -224,24 +281,40 @@ def tune(
     mass_diag = np.zeros(n)
     masses = []
     data = robot.pin_model.createData()
-    for q in reference.evaluate_many(np.arange(0, steps, crba_every) * dt)[0]:
+    tracking_eig = 0.0
+    probe = reference.evaluate_many(np.arange(0, steps, crba_every) * dt)
+    for q, qd, qdd in zip(*probe, strict=True):
         m = pin.crba(robot.pin_model, data, robot.pin_configuration(q))
         m = np.triu(m) + np.triu(m, 1).T
         masses.append(m)
         np.maximum(mass_diag, np.diag(m), out=mass_diag)
+        tracking_eig = max(tracking_eig, tracking_eigenvalue(m, regressor.full(q, qd, qdd)))
     gram /= steps  # Ḡ = (1/T) Σ Φ_f Φ_fᵀ dt with T = steps · dt
     _check_effort(robot, peak)
 
     bandwidth = config.bandwidth
-    k_q = bandwidth * mass_diag
+    k_q = np.maximum(bandwidth * mass_diag, peak / config.filtered_error)  # per-joint floor
     fastest = dt * max(
         float(np.max(np.linalg.eigvals(np.linalg.solve(m, np.diag(k_q))).real)) for m in masses
     )
     if fastest > config.feedback_margin:
         shrink = config.feedback_margin / fastest
+        if shrink < MIN_BANDWIDTH_RATIO:
+            raise ConfigError(
+                f"no stable setting: the plant step dt·λ_max(M⁻¹K_q) = {fastest:.3g} at "
+                f"ω_c = {bandwidth:g} rad/s needs ω_c ≤ {bandwidth * shrink:.3g} (below "
+                f"{MIN_BANDWIDTH_RATIO:g} × tuning.bandwidth: M(q) is too ill-conditioned "
+                "for simulation.dt); lower simulation.dt"
+            )
         bandwidth *= shrink
         k_q = k_q * shrink
         fastest *= shrink
+    if not (tracking_eig > 0 and math.isfinite(tracking_eig)):
+        raise ConfigError(
+            f"no stable setting: λ_max(Yᵀ M⁻¹ Y) along the reference is {tracking_eig!r}, "
+            "so no γ bounds the tracking term's step"
+        )
+    gamma = (config.tracking_margin / dt) ** 2 / tracking_eig
 
     eig = np.linalg.eigvalsh(0.5 * (gram + gram.T))
     gram_max, gram_min = float(eig[-1]), float(max(eig[0], 0.0))
@@ -263,7 +336,17 @@ def tune(
         gram_max=gram_max,
         gram_min=gram_min,
         peak_torque=tuple(float(v) for v in peak),
+        gamma=float(gamma),
+        tracking_eigenvalue=float(tracking_eig),
+        tracking_step=float(dt * math.sqrt(gamma * tracking_eig)),
+        composite_step=float(dt * gamma * k_theta * sigma_max),
     )
+
+
+def tracking_eigenvalue(mass: np.ndarray, y: np.ndarray) -> float:
+    """``λ_max(Yᵀ M⁻¹ Y)`` = ``λ_max(X Xᵀ)`` with ``X = L⁻¹ Y``, ``M = L Lᵀ`` (n × n, not p × p)."""
+    x = np.linalg.solve(np.linalg.cholesky(mass), y)
+    return float(np.linalg.eigvalsh(x @ x.T)[-1])
 
 
 def _check_effort(robot: RobotModel, peak: np.ndarray) -> None:

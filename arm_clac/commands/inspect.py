@@ -22,6 +22,7 @@ import numpy as np
 
 from arm_clac.commands._experiment import name_list
 from arm_clac.commands.compare import DEFAULT_DURATION, default_config
+from arm_clac.comparison import prepare
 from arm_clac.comparison.config import with_overrides
 from arm_clac.comparison.recording import recording_rate
 from arm_clac.config import check_positive
@@ -168,7 +169,23 @@ def inspect_model(
         "recording": recording_estimate(
             model, robot.joint_names, tuple(regressors["base"].param_names), duration
         ),
+        "tuning": derived_settings(model, robot.joint_names, friction),
     }
+
+
+def derived_settings(model: str, joints: Sequence[str], friction: str) -> dict[str, Any]:
+    """What ``arm-clac compare MODEL`` derives (``tuning.auto``): gains, σ bounds, margins.
+
+    ``{"refused": message}`` when no stable setting exists (or the reference cannot fit).
+    """
+    changes = {"robot.joints": list(joints), "robot.friction": friction}
+    try:
+        setup = prepare(with_overrides(default_config(model), **changes))
+    except ConfigError as exc:
+        return {"refused": str(exc)}
+    tuning = setup.tuning
+    assert tuning is not None  # default_config sets tuning.auto
+    return {**tuning.as_dict(), "reference_notes": list(setup.reference_notes)}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -218,12 +235,33 @@ def run(args: argparse.Namespace) -> int:
     for kind, us in report["regressor_us_by_kind"].items():
         full = report["regressor_full_us_by_kind"][kind]
         print(f"  {kind:<26} {us:10.2f}   {full:10.2f}")
+    _print_tuning(report["tuning"])
     rec = report["recording"]
     print(
         f"record  compare --duration {rec['duration']:g} ({','.join(rec['variants'])}): "
         + rec["summary"].removeprefix("recording: ")
     )
     return 0
+
+
+def _print_tuning(tuning: dict[str, Any]) -> None:
+    """The settings compare derives and their predicted explicit steps (stable below 2)."""
+    if "refused" in tuning:
+        print(f"tuning  refused: {tuning['refused']}")
+        return
+    m = tuning["margins"]
+    print(
+        f"tuning  γ = {tuning['gamma']:.3g}, k_θ = {tuning['k_theta']:.3g}, σ = "
+        f"[{tuning['sigma_min']:.3g}, {tuning['sigma_max']:.3g}], ω_c = {tuning['bandwidth']:.3g}"
+        " rad/s, k_q = " + ", ".join(f"{k:.3g}" for k in tuning["k_q"])
+    )
+    print(
+        f"margins explicit steps: plant {m['feedback_step']:.3g}, tracking "
+        f"{m['tracking_step']:.3g}, composite {m['composite_step']:.3g} (stable below "
+        f"{m['stability_limit']:g})"
+    )
+    for note in tuning["reference_notes"]:
+        print(f"note    {note}")
 
 
 def _print_friction(mismatch: dict[str, Any] | None) -> None:

@@ -128,7 +128,6 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
             config.tuning,
             dt=config.simulation.dt,
             filter_bandwidth=config.controller.a,
-            gamma=config.adaptive_law.gamma,
         )
         config = _apply_tuning(config, tuning)
     if isinstance(config.controller.k_q, tuple) and len(config.controller.k_q) != n:
@@ -180,7 +179,7 @@ def _apply_tuning(config: ArmExperimentConfig, tuning: Tuning) -> ArmExperimentC
     return replace(
         config,
         controller=replace(config.controller, k_q=tuning.k_q),
-        adaptive_law=replace(config.adaptive_law, k_theta=tuning.k_theta),
+        adaptive_law=replace(config.adaptive_law, gamma=tuning.gamma, k_theta=tuning.k_theta),
         estimator=config.estimator.replace(
             rank_threshold=tuning.rank_threshold,
             spectral=SpectralConfig(sigma_min=tuning.sigma_min, sigma_max=tuning.sigma_max),

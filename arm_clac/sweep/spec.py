@@ -38,6 +38,7 @@ SEED_SUFFIX = "seed"
 
 TUNED_BY_AUTO = (
     "controller.k_q",
+    "adaptive_law.gamma",
     "adaptive_law.k_theta",
     "estimator.rank_threshold",
     "estimator.spectral.sigma_min",

@@ -1,0 +1,76 @@
+"""The derived gains on a scaled copy of an arm (``arm_clac.tuning``, step 4 and the rules).
+
+The copy is the shipped three-link URDF with every mass-like number × 100: masses,
+inertias, joint damping and effort limits (so the reference fits the limits as before and
+the plant is the same arm in other units of mass). Then ``M``, ``Y θ``, ``D`` and the
+torques scale by 100 while the regressor ``Y`` and so ``Φ_f``, W and the σ bounds do not:
+the rules must give γ × 100, k_q × 100, k_θ / 100 and the same σ bounds, ε and margins,
+and the closed loop is the same loop in other units (tracking within 2×, the acceptance
+bound; in exact arithmetic it is identical).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from arm_clac.commands.compare import default_config
+from arm_clac.comparison import prepare, run_variant, with_overrides
+from arm_clac.comparison.setup import ArmSetup
+from arm_clac.paths import resolve_model_path
+
+SCALE = 100.0
+MASS_LIKE = re.compile(r'((?:value|i[xyz]{2}|effort|damping)=")([-0-9.e+]+)(")')
+
+RTOL = 1e-6
+"""The derived numbers are the same arithmetic on numbers × 100: round-off (1e-15) plus
+the eigen-solvers' relative accuracy (1e-12) on matrices whose scale moved by 100; 1e-6
+is far above that and far below any change of a rule (a factor ≥ 1.1)."""
+
+
+def _setup(model: Path | str) -> ArmSetup:
+    return prepare(with_overrides(default_config(str(model)), **{"simulation.duration": 4.0}))
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory: pytest.TempPathFactory) -> tuple[ArmSetup, ArmSetup]:
+    text = resolve_model_path("three_link_arm.urdf").read_text()
+    heavy, count = MASS_LIKE.subn(lambda m: f"{m[1]}{float(m[2]) * SCALE!r}{m[3]}", text)
+    assert count > 20  # every mass, inertia entry, effort and damping of the file
+    path = tmp_path_factory.mktemp("heavy") / "heavy.urdf"
+    path.write_text(heavy)
+    return _setup("three_link_arm.urdf"), _setup(path)
+
+
+def test_settings_scale_as_stated(pair: tuple[ArmSetup, ArmSetup]) -> None:
+    light, heavy = (s.tuning for s in pair)
+    assert light is not None and heavy is not None
+    np.testing.assert_allclose(heavy.gamma, SCALE * light.gamma, rtol=RTOL)
+    np.testing.assert_allclose(heavy.k_q, np.multiply(SCALE, light.k_q), rtol=RTOL)
+    np.testing.assert_allclose(heavy.k_theta, light.k_theta / SCALE, rtol=RTOL)
+    for name in ("sigma_min", "sigma_max", "rank_threshold", "bandwidth"):
+        np.testing.assert_allclose(getattr(heavy, name), getattr(light, name), rtol=RTOL)
+    for name, value in light.margins.items():
+        np.testing.assert_allclose(heavy.margins[name], value, rtol=RTOL)
+    assert light.margins["tracking_step"] == pytest.approx(0.05, rel=RTOL)  # the rule's target
+    assert all(
+        v < light.margins["stability_limit"]
+        for k, v in light.margins.items()
+        if k != "stability_limit"
+    )
+
+
+def test_tracking_is_the_same_loop(pair: tuple[ArmSetup, ArmSetup]) -> None:
+    light, heavy = (run_variant(s, "spectral").metrics for s in pair)
+    assert light.status == heavy.status == "ok"
+    ratio = heavy.rms_tracking_error_last_half / light.rms_tracking_error_last_half
+    assert 0.5 <= ratio <= 2.0, ratio
+
+
+def test_gamma_follows_the_arm_not_the_config(pair: tuple[ArmSetup, ArmSetup]) -> None:
+    light = pair[0]
+    assert light.tuning is not None
+    assert light.config.adaptive_law.gamma == light.tuning.gamma != 5.0  # the paper's γ replaced
