@@ -99,3 +99,23 @@ def test_unrepairable_load_error_still_one_line(tmp_path: Path) -> None:
     with pytest.raises(ModelError) as info:
         load_robot(path)
     assert "\n" not in str(info.value)
+
+
+def _public(rel: str) -> str:
+    import importlib.metadata
+
+    try:
+        importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        pytest.skip("example-robot-data is not installed (optional extra: pip install '.[robots]')")
+    path = resolve_model_path(f"example-robot-data:{rel}")
+    if not path.is_file():
+        pytest.skip(f"example-robot-data installed but {path} is missing")
+    return str(path)
+
+
+def test_tiago_arm_loads_with_its_repair_notes() -> None:
+    path = _public("tiago_description/robots/tiago_no_hand.urdf")
+    robot = load_robot(path, joints=[f"arm_{i}_joint" for i in range(1, 8)])
+    repaired = [n for n in robot.notes if "repaired" in n]
+    assert len(repaired) == 2 and all("antenna" in n and "outside" in n for n in repaired)

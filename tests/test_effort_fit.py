@@ -90,3 +90,18 @@ def test_paper_reference_is_never_scaled() -> None:
     config = with_overrides(default_config("two_link_arm.xml"), **{"reference.kind": "paper"})
     fit = fit_effort(robot, config)
     assert fit.scale == 1.0 and fit.config is config
+
+
+def test_talos_left_arm_fits_its_limits() -> None:
+    """The issue's refusal (26.4 N·m needed at arm_left_2_joint, limit 22.3): now it fits."""
+    import importlib.metadata
+
+    try:
+        importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        pytest.skip("example-robot-data is not installed (optional extra: pip install '.[robots]')")
+    model = "example-robot-data:talos_data/robots/talos_left_arm.urdf"
+    robot = load_robot(resolve_model_path(model))
+    fit = fit_effort(robot, default_config(model))
+    assert fit.ratio_unscaled > 1.0 and fit.ratio <= EFFORT_FILL
+    assert fit.centre is not None and fit.notes()
