@@ -93,3 +93,17 @@ def test_a_crossing_pair_ties_with_a_small_sample() -> None:
     (verdict,) = verdicts(rows, ["reference.seed"], [], ["m"])
     assert verdict.best is None and verdict.ties == ("b",)
     assert verdict.rows[1].p >= 0.05
+
+
+def test_a_metric_below_zero_is_not_compared() -> None:
+    # A change (Δ‖θ̃_e‖ over the still phases is < 0 when the estimate improves) has no
+    # meaningful ratio: the sweep's statistics leave it out, and `report --metric` refuses it.
+    from arm_clac.sweep.statistics import compared_metrics, signed
+
+    rows = [
+        {"status": "ok", "variant": v, "reference.seed": s, "change": c, "rms_tracking_error": e}
+        for v, s, c, e in [("a", 0, -0.1, 1.0), ("a", 1, 0.2, 2.0), ("b", 0, 0.3, 3.0)]
+    ]
+    assert signed(rows, "change") == -0.1
+    assert signed(rows, "rms_tracking_error") is None
+    assert compared_metrics(rows, ["change"]) == ["rms_tracking_error"]

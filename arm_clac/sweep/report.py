@@ -28,7 +28,14 @@ from arm_clac.sweep.folder import SweepFolder
 from arm_clac.sweep.page import Block, Heading, Image, Table, Text, markdown, to_html
 from arm_clac.sweep.report_figures import Point, pareto_figure, tuning_figure
 from arm_clac.sweep.spec import is_seed_key
-from arm_clac.sweep.statistics import RATIO_CAP, Verdict, compared_metrics, standing, verdicts
+from arm_clac.sweep.statistics import (
+    RATIO_CAP,
+    Verdict,
+    compared_metrics,
+    signed,
+    standing,
+    verdicts,
+)
 from arm_clac.sweep.summary import metric_names
 from arm_clac.sweep.table import Row, cell, number
 from arm_clac.sweep.tune import TuneSpec, objective_name
@@ -69,12 +76,18 @@ def group_title(setting: dict[str, Any]) -> str:
 
 
 def check_metrics(names: Sequence[str], rows: Sequence[Row], swept: Sequence[str]) -> None:
-    """Refuse a ``--metric`` that no run of the sweep reports."""
+    """Refuse a ``--metric`` that no run of the sweep reports, or that some run reports < 0."""
     known = sorted(metric_names(rows, swept))
     for name in names:
         if name not in known:
             raise ConfigError(f"unknown --metric {name!r}; this sweep's runs report: "
                               f"{', '.join(known)}")  # fmt: skip
+        low = signed(rows, name)
+        if low is not None:
+            raise ConfigError(
+                f"--metric {name!r} takes values below 0 (down to {low:.3g}): the paired "
+                "statistics compare ratios, which need values >= 0"
+            )
 
 
 def ranked_table(verdict: Verdict) -> Table:

@@ -21,6 +21,9 @@ failed:
 
 ``b`` is declared **best** only when the interval of every other variant lies above 1;
 otherwise the variants whose interval contains 1 (or has none) tie with it.
+
+Ratios need values ≥ 0: a metric that some run reports below 0 (a change, such as
+``phases.still.excited_parameter_error_change_max``) is not compared (:func:`signed`).
 """
 
 from __future__ import annotations
@@ -112,9 +115,20 @@ class Verdict:
 
 
 def compared_metrics(rows: Sequence[Row], objectives: Sequence[str]) -> list[str]:
-    """The objectives, then :data:`STAT_METRICS`, that some run of ``rows`` reports."""
+    """The objectives, then :data:`STAT_METRICS`, that some run of ``rows`` reports (≥ 0)."""
     names = dict.fromkeys([*objectives, *STAT_METRICS])
-    return [m for m in names if any(not math.isnan(number(r.get(m))) for r in rows)]
+    return [
+        m
+        for m in names
+        if any(not math.isnan(number(r.get(m))) for r in rows) and signed(rows, m) is None
+    ]
+
+
+def signed(rows: Sequence[Row], metric: str) -> float | None:
+    """The lowest value below 0 that an ``ok`` run of ``rows`` reports for ``metric``, or None."""
+    values = [number(r.get(metric)) for r in rows if r["status"] == "ok"]
+    low = min((v for v in values if v < 0.0), default=None)
+    return low
 
 
 def run_value(row: Row, metric: str) -> float | None:
