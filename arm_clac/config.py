@@ -135,7 +135,7 @@ def from_fields(cls: type[T], data: Mapping[str, Any], where: str = "") -> T:
     kwargs = {}
     for key, value in data.items():
         path = f"{where}.{key}" if where else key
-        default = _default(fields[key])
+        default = field_default(fields[key])
         if dataclasses.is_dataclass(default) and isinstance(value, Mapping):
             # A partial table keeps the other keys of this field's own default (e.g. Case B's
             # law gains), not those of the nested class.
@@ -147,7 +147,7 @@ def from_fields(cls: type[T], data: Mapping[str, Any], where: str = "") -> T:
         raise ConfigError(f"{where or cls.__name__}: {exc}") from None
 
 
-def _default(f: dataclasses.Field[Any]) -> Any:
+def field_default(f: dataclasses.Field[Any]) -> Any:
     """The default value of a dataclass field (None when it has none)."""
     if f.default is not dataclasses.MISSING:
         return f.default
