@@ -236,7 +236,6 @@ def _array_tables(cls: type, name: str, opened: OpenTables) -> Iterator[Table]:
         yield dataclasses.replace(table, array=table.name == name) if table.name == name else table
 
 
-
 def table_section(table: Table, level: str = "###") -> list[str]:
     """One table as a Markdown heading, its summary and a row per key."""
     title = f"[[{table.name}]]" if table.array else f"[{table.name}]" if table.name else "top level"
