@@ -1,6 +1,6 @@
 """The bounds ``pd`` (θ̂ ≡ 0) and ``oracle`` (θ̂ ≡ θ): variants like any other.
 
-Case A at 3 s (the ordering of the 20 s table of the README already holds there: PD's
+Case A at 3 s (the ordering of the 20 s table of docs/concepts/bounds.md already holds there: PD's
 error does not shrink, the estimators' do within the first seconds). The oracle's θ̂ is
 the plant's θ exactly (a copy, so its parameter error is 0.0, not round-off), and it
 follows a payload switch at once.

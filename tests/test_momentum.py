@@ -178,7 +178,8 @@ def test_lre_holds_in_the_momentum_form_up_to_the_plant_step() -> None:
     """Z = Wθ: O(dt²) with RK4 (the trapezoid of the filters), O(dt) with implicitfast.
 
     ``uniform`` memory (β = 5/s), 3 s of Case A; the acceleration form is exact to
-    round-off, the momentum form's residual is the discretisation's (README figures).
+    round-off, the momentum form's residual is the discretisation's
+    (docs/concepts/regression-forms.md).
     """
     common: dict[str, Any] = {"variants": ["uniform"], "simulation.duration": 3.0}
     residual = {}

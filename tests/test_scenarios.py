@@ -51,10 +51,10 @@ from arm_clac.scenarios import (
 SIGMA_MAX = 10.0
 NOISE_TRACKING_FACTOR = 1.1
 """Spectral's RMS tracking error with the shipped noise is within this multiple of its
-noise-free value (measured: see README "Scenarios")."""
+noise-free value (measured: see docs/results/scenarios.md)."""
 DISTURBANCE_TRACKING_FACTOR = 2.5
 """Each non-diverged variant's RMS tracking error with the shipped disturbance is within
-this multiple of its disturbance-free value (measured: see README "Scenarios")."""
+this multiple of its disturbance-free value (measured: see docs/results/scenarios.md)."""
 ZERO_PAYLOAD_ATOL = 1e-9
 """[rad] A zero payload changes the trajectory by at most round-off of the composed model."""
 QUIET = {"output.recording": False, "output.figures": False}

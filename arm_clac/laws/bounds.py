@@ -9,7 +9,7 @@ Both keep the controller's feedback and certainty-equivalence structure,
 with the oracle's closed loop ``M ė_f + C e_f + k_q e_f = 0`` (θ̃ = 0) and PD's
 ``… = −Y θ`` (nothing learnt). The oracle bounds what θ̂ can learn, not necessarily the
 tracking of an adaptive law: the law's tracking term ``−γ Yᵀ e_f`` is extra feedback on
-``e_f`` that the oracle lacks (README "Bounds": on Case A spectral tracks better).
+``e_f`` that the oracle lacks (docs/concepts/bounds.md: on Case A spectral tracks better).
 ``initial.theta_hat0`` does not apply to them; the oracle follows the plant's θ when a
 scenario or task switches it (payload on, payload off). They run with the ``none`` memory
 (``pd`` = ``none+pd``), whose W is still recorded, so the excitation metrics are the

@@ -31,8 +31,8 @@ where S filters ``Y_p,0 … Y_p,k−1`` (``S_0 = Y_p,0``), F_N filters
 ``Φ_f,0 = 0 = τ_f,0``, so the filters have no initial transient of their own, and
 ``τ_f,k − Φ_f,kᵀ θ`` is the filtered O(dt²) trapezoid residual — plus, on a simulated
 plant, the plant integrator's own step error (O(dt) for MuJoCo's Euler-type integrators;
-measured in the README). The memory sees sample k one period later than in the
-acceleration form (which has q̈_k, hence sample k + 1, at the end of period k).
+measured in docs/concepts/regression-forms.md). The memory sees sample k one period
+later than in the acceleration form (which has q̈_k, hence sample k + 1, at the end of period k).
 
 **Regressors.** ``Y_p = R(q, 0, q̇) − R(q, 0, 0)`` (= ``R_0(q, 0, q̇)`` on a zero-gravity
 copy) and ``Y_g = R(q, 0, 0)`` are Pinocchio's ``computeJointTorqueRegressor``. Pinocchio
