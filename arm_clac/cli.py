@@ -65,10 +65,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``arm-clac`` console script (and ``python -m arm_clac``)."""
+def entry() -> NoReturn:
+    """The ``arm-clac`` console script (and ``python -m arm_clac``): :func:`main`, then exit.
+
+    The process ends after the command, so the signal handling stays in place through the
+    interpreter's exit: a Ctrl-C landing then is swallowed, not an uncaught interrupt.
+    """
+    raise SystemExit(main(at_exit=True))
+
+
+def main(argv: Sequence[str] | None = None, *, at_exit: bool = False) -> int:
+    """Run the command line ``argv`` (default ``sys.argv[1:]``); its exit status.
+
+    ``at_exit``: the process ends right after (see :func:`entry`); callers in a longer-lived
+    process (tests, scripts) leave it false, so their own signal handlers come back.
+    """
     command: str | None = None  # known once the arguments are parsed
-    with stop_on_signals() as signals:
+    with stop_on_signals(at_exit=at_exit) as signals:
         try:
             # Rerun's own log lines (e.g. a file sink's I/O error) would add to our one-line
             # errors; its failures surface as exceptions, reported once. RUST_LOG=warn shows
@@ -113,4 +126,4 @@ def _stopped(command: str | None, signum: int) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

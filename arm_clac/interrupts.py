@@ -11,6 +11,14 @@ start those so, to keep Ctrl-C in the terminal from reaching them) keeps ignorin
 so do its workers, which take the parent's SIGINT disposition at fork; SIGTERM always
 stops it. This module imports only the standard library, so the entry point installs the
 handling before anything heavy loads.
+
+Only the first stop signal interrupts: later ones (Ctrl-C pressed again and again) are
+recorded and swallowed, so they cannot break the clean-up it started. At the end of a
+process (``at_exit=True``, the console script's mode) both signals are ignored after the
+block rather than restored: one that lands while the interpreter exits (its atexit
+handlers join the workers; its finalisation resets Python-level handlers to the default)
+would otherwise escape as an uncaught ``KeyboardInterrupt`` or kill the process (exit
+status −2 and a traceback, not 130 and one line). SIGKILL still ends it at once.
 """
 
 from __future__ import annotations
@@ -35,22 +43,36 @@ STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
 
 @dataclass
 class SignalLog:
-    """What :func:`stop_on_signals` saw. Attributes: received: the last signal, or None."""
+    """What :func:`stop_on_signals` saw.
+
+    Attributes:
+        received: the first stop signal, or None.
+        swallowed: how many stop signals arrived after it (or after the block ended).
+        closing: the block has ended; signals no longer interrupt.
+    """
 
     received: int | None = None
+    swallowed: int = 0
+    closing: bool = False
 
 
 @contextmanager
-def stop_on_signals() -> Iterator[SignalLog]:
+def stop_on_signals(*, at_exit: bool = False) -> Iterator[SignalLog]:
     """Within the block, SIGTERM raises :class:`Interrupted`, SIGINT :class:`KeyboardInterrupt`.
 
-    SIGINT stays ignored if it is ignored on entry. The log records each signal handled,
-    so a caller can tell an exception that a signal caused (e.g. an ``ImportError`` raised
-    from a :class:`KeyboardInterrupt` in a native module's initialisation). Main thread only.
+    Only the first of them raises; later ones are counted in ``swallowed``. SIGINT stays
+    ignored if it is ignored on entry. The log records the signal handled, so a caller can
+    tell an exception that a signal caused (e.g. an ``ImportError`` raised from a
+    :class:`KeyboardInterrupt` in a native module's initialisation). On leaving the block
+    the previous handlers come back, unless ``at_exit`` (the process ends after the block):
+    then both signals are ignored. Main thread only.
     """
     log = SignalLog()
 
     def handler(signum: int, frame: object) -> None:
+        if log.received is not None or log.closing:
+            log.swallowed += 1
+            return
         log.received = signum
         if signum == signal.SIGINT:
             raise KeyboardInterrupt
@@ -63,8 +85,12 @@ def stop_on_signals() -> Iterator[SignalLog]:
     try:
         yield log
     finally:
+        log.closing = True
         for s, before in previous.items():
-            signal.signal(s, before if before is not None else signal.SIG_DFL)
+            if at_exit:  # ignored, not a Python handler: the interpreter's exit resets those
+                signal.signal(s, signal.SIG_IGN)
+            else:
+                signal.signal(s, before if before is not None else signal.SIG_DFL)
 
 
 def raise_if_interrupted(code: int | None) -> None:

@@ -206,6 +206,37 @@ def test_a_signal_while_the_command_starts_is_one_line_and_writes_nothing(
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize(
+    ("library", "gap"),
+    [("numba/_helperlib", 0.0005), ("pinocchio_pywrap", 0.002), ("workers", 0.001)],
+    ids=["while-importing", "after-importing", "while-running"],
+)
+def test_ctrl_c_pressed_again_and_again_is_still_one_line_and_status_130(
+    tmp_path: Path, library: str, gap: float
+) -> None:
+    """A burst of SIGINTs to the group (an impatient user): the first stops the command, the
+    later ones land in its clean-up and in the interpreter's exit. Before, one landing after
+    the handlers were restored escaped as an uncaught KeyboardInterrupt: status -2 (killed
+    by SIGINT) or a traceback instead of 130 and one line."""
+    out = _earlier_output(tmp_path)
+    proc = _start(out, 1500.0, "--overwrite")
+    if library == "workers":
+        _wait_for_workers(proc, 2)
+        time.sleep(0.5)
+    else:
+        _signal_once_loaded(proc, library, signal.SIGINT)
+    for _ in range(200):
+        try:
+            os.killpg(proc.pid, signal.SIGINT)
+        except ProcessLookupError:  # it has exited
+            break
+        time.sleep(gap)
+    stderr = _stopped(proc)
+    assert proc.returncode == 130, stderr
+    _one_stop_line(stderr, signal.SIGINT)
+    _assert_untouched(out)
+
+
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
 def test_a_worker_ended_by_a_signal_interrupts_the_command(tmp_path: Path, signum: int) -> None:
     """One worker ends by SIGINT (exit 130) or SIGTERM: the command was interrupted, no run
