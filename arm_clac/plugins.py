@@ -76,7 +76,7 @@ def load_entry_points() -> None:
         except Exception as exc:  # a broken plugin package: one line naming it
             raise ConfigError(
                 f"entry point {point.name!r} of {ENTRY_POINT_GROUP} ({point.value}): "
-                f"cannot import: {_first_line(exc)}"
+                f"cannot import: {first_line(exc)}"
             ) from None
 
 
@@ -96,10 +96,11 @@ def _import(name: str, message: str) -> object:
     try:
         return importlib.import_module(name)
     except Exception as exc:  # ImportError, or the module raised: one line naming it
-        raise ConfigError(f"{message}: {_first_line(exc)}") from None
+        raise ConfigError(f"{message}: {first_line(exc)}") from None
 
 
-def _first_line(exc: BaseException) -> str:
+def first_line(exc: BaseException) -> str:
+    """``Type: the first line of its message`` (a one-line error naming what was raised)."""
     text = str(exc).strip().splitlines()
     return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
 

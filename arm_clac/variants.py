@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from arm_clac.config import check_choice, check_positive, from_mapping, to_mapping
+from arm_clac.controllers import controller_class, is_controller
 from arm_clac.errors import ConfigError
 from arm_clac.laws import DEFAULT_LAW, LAWS, AdaptiveLawConfig, Law, check_law
 from arm_clac.memory import MEMORIES, Memory, check_memory
@@ -154,7 +155,12 @@ def check_variant(
     """Refuse an unknown variant or a law paired with a memory it cannot use.
 
     With ``dt``, also settings its memory (``estimator``) or its law (``law``) cannot use.
+    An external controller (``module:Class`` or a registered name,
+    :mod:`arm_clac.controllers`) is resolved: its module imported, its class checked.
     """
+    if is_controller(name):
+        controller_class(name)
+        return
     memory, law_name = parse_variant(name)
     law_cls = LAWS[law_name]
     if estimator is not None and estimator.eigen_period > 1:

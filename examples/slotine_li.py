@@ -6,6 +6,8 @@
 Compare it with the built-in spectral controller on Case A (20 s, ~1 min)::
 
     python examples/slotine_li.py [CONFIG] [--duration SECONDS]
+    arm-clac case-a --plugin examples.slotine_li --variants slotine_li,spectral
+    arm-clac case-a --variants examples.slotine_li:SlotineLi,spectral
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import dm_env
 import numpy as np
 
 from arm_clac import env as arm_env
+from arm_clac.controllers import register_controller
 from arm_clac.env.composite import CompositeController
 
 
@@ -41,6 +44,9 @@ class SlotineLi:
         self.env.report(self.theta_hat)  # θ̂ of this sample (it keeps no W)
         self.theta_hat = self.theta_hat - self.env.dt * self.gamma * (y.T @ ef)
         return tau
+
+
+register_controller("slotine_li", SlotineLi)  # a variant of the CLI through --plugin
 
 
 def main() -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -225,6 +225,7 @@ def run_comparison(
     jobs: int = 1,
     source: str | Path | None = None,
     live: str | None = None,
+    controllers: Mapping[str, object] | None = None,
 ) -> tuple[dict[str, Any], str]:
     """Run every variant of ``config`` and write the outputs into the folder ``out``.
 
@@ -241,6 +242,8 @@ def run_comparison(
             :func:`prepare` (those that need the arm, e.g. a ``k_q`` of the wrong length).
         live: A Rerun viewer's gRPC URL: every run streams its samples there while it runs
             (:class:`~arm_clac.recorder.live.LiveStream`, one recording for all runs).
+        controllers: Variant name → a controller instance to run under that name
+            (:func:`arm_clac.env.compare`).
 
     Returns:
         The metrics object written to ``metrics.json`` and the summary table.
@@ -260,7 +263,9 @@ def run_comparison(
             target = LiveTarget(
                 live, f"arm_clac_{config.experiment}", str(uuid.uuid4()), runs, rate.rate
             )
-        results = run_variants(setup, jobs=jobs, progress=progress, live=target)
+        results = run_variants(
+            setup, jobs=jobs, progress=progress, live=target, controllers=controllers
+        )
         data = write_outputs(stage, setup, results, jobs=jobs, rate=rate)
     note = rate.note()  # once written: a stopped run says only that nothing was
     if note is not None and (config.output.recording or live is not None):

@@ -17,6 +17,7 @@ import numpy as np
 from arm_clac.comparison.config import ArmExperimentConfig
 from arm_clac.comparison.run import run_signal_specs
 from arm_clac.comparison.setup import ArmSetup
+from arm_clac.controllers import is_controller
 from arm_clac.recorder.budget import AUTO_BUDGET, RunShape, auto_stride, estimate_bytes
 from arm_clac.recorder.decimation import stride
 from arm_clac.recorder.overview import OverviewPlot, error_plots, excitation_plots
@@ -87,10 +88,10 @@ def run_shapes(
     n_overview = len(overview_plots())
     shapes = []
     for variant in config.variants:
-        memory, _ = build_estimator(  # the memory's signals only: any θ serves the bounds
-            variant, len(param_names), dt, config.estimator, config.adaptive_law,
-            n_outputs=len(joint_names), theta_true=np.zeros(len(param_names)),
-        )  # fmt: skip
+        memory = None if is_controller(variant) else build_estimator(  # its signals only:
+            variant, len(param_names), dt, config.estimator, config.adaptive_law,  # any θ
+            n_outputs=len(joint_names), theta_true=np.zeros(len(param_names)),  # serves
+        )[0]  # fmt: skip
         specs = run_signal_specs(joint_names, param_names, memory, plan, carries)
         shapes.append(
             RunShape(

@@ -5,13 +5,15 @@ from __future__ import annotations
 import math
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
 from arm_clac.comparison.setup import ArmSetup
 from arm_clac.controller import CompositeLearningController
+from arm_clac.controllers import is_controller
 from arm_clac.memory import Memory
 from arm_clac.metrics import RunMetrics, summarize_run
 from arm_clac.recorder.live import LiveStream, LiveTarget
@@ -20,7 +22,7 @@ from arm_clac.scenarios import ScenarioHooks, ScenarioPlan
 from arm_clac.scenarios.payload import PlantSwitch
 from arm_clac.simulation import ClosedLoopResult, arm_signal_specs, run_closed_loop
 from arm_clac.task_metrics import phase_metrics, with_phase_lane
-from arm_clac.trace import SignalSpec
+from arm_clac.trace import SignalSpec, Trace
 from arm_clac.variants import build_estimator
 from arm_clac.workers import Failure, can_fork, run_tasks
 
@@ -46,17 +48,18 @@ class FailedVariant:
 def run_signal_specs(
     joint_names: tuple[str, ...],
     param_names: tuple[str, ...],
-    memory: Memory,
+    memory: Memory | None,
     plan: ScenarioPlan | None,
     carries: bool = False,
 ) -> list[SignalSpec]:
     """The signals a variant's run records: the arm's, its memory's, its scenario's.
 
     With ``carries`` (a task attaches and releases a payload), also the plant's true θ.
+    ``memory`` None: an external controller's run (no memory signals).
     """
     return (
         arm_signal_specs(joint_names, param_names)
-        + [spec for spec, _ in memory.signals()]
+        + ([spec for spec, _ in memory.signals()] if memory is not None else [])
         + (plan.signal_specs(joint_names, param_names) if plan else [])
         + ([SignalSpec("theta_true", param_names, "", "true θ of the plant")] if carries else [])
     )
@@ -89,6 +92,27 @@ def run_hooks(
     if carry:
         hooks = replace(hooks or ScenarioHooks(), task_switches=carry)
     return hooks, carry, {**reference.events, **(plan.events() if plan else {})}
+
+
+def run_any(
+    setup: ArmSetup,
+    variant: str,
+    progress: Callable[[float], None] | None = None,
+    learn_first: bool = False,
+    live: LiveTarget | None = None,
+    controller: object | None = None,
+) -> VariantResult | FailedVariant:
+    """:func:`run_variant`, or an external controller's run through the env.
+
+    An external controller (:mod:`arm_clac.controllers`; ``controller``: an instance to
+    run under that name) runs through :func:`arm_clac.env.variant.run_external` (not
+    streamed to ``live``); one that raises or returns a bad τ is a :class:`FailedVariant`.
+    """
+    if controller is not None or is_controller(variant):
+        from arm_clac.env.variant import run_external  # the env builds on this module
+
+        return run_external(setup, variant, controller, progress)
+    return run_variant(setup, variant, progress, learn_first, live)
 
 
 def run_variant(
@@ -140,16 +164,44 @@ def run_variant(
     if stream is not None:
         stream.close()
     trace = result.trace
-    div = result.divergence
     theta_final = trace["theta_true"][-1] if "theta_true" in trace.signals else setup.theta_true
+    return variant_result(
+        setup, variant, reference, result, np.array(memory.W), {
+            "max_step_growth": controller.max_step_growth,
+            # ‖Z − W θ‖ of the final LRE: round-off when every sample was exact.
+            "lre_residual_final": float(np.linalg.norm(memory.Z - memory.W @ theta_final)),
+        },
+    )  # fmt: skip
+
+
+def final_theta(setup: ArmSetup, trace: Trace) -> np.ndarray:
+    """(p,) the plant's θ at the end of a run: recorded (a carried payload), else the plan's."""
+    if "theta_true" in trace.signals and setup.carried is not None:
+        return np.asarray(trace["theta_true"][-1])
+    return setup.theta_true if setup.scenario is None else setup.scenario.theta_after
+
+
+def variant_result(
+    setup: ArmSetup,
+    variant: str,
+    reference: Task,
+    result: ClosedLoopResult,
+    w_final: np.ndarray,
+    extra: dict[str, Any],
+) -> VariantResult:
+    """A run's metrics from its trace (built-in or external controller alike).
+
+    ``w_final``: (p, p) W at the last sample; ``extra``: the controller's own keys, after
+    ``variant``, ``loop``, ``loop_reason``, ``steps`` and ``saturated_samples`` (the steps
+    where some recorded |τ_i| exceeded its effort limit).
+    """
+    cfg, trace, div, plan = setup.config, result.trace, result.divergence, setup.scenario
     metrics = summarize_run(
         time=trace.time,
         tracking_error=trace["error"],
         eigenvalues=trace["eigenvalues"],
-        excitation_matrix_final=np.array(memory.W),
-        theta_true=theta_final
-        if carry
-        else (setup.theta_true if plan is None else plan.theta_after),
+        excitation_matrix_final=w_final,
+        theta_true=final_theta(setup, trace),
         theta_hat_final=trace["theta_hat"][-1],
         threshold=cfg.estimator.rank_threshold,
         wall_time=result.wall_time,
@@ -159,13 +211,11 @@ def run_variant(
             "variant": variant,
             "loop": result.loop,
             "loop_reason": result.loop_reason,
-            "max_step_growth": controller.max_step_growth,
             "steps": len(trace) - 1,
             "saturated_samples": int(
-                np.sum(np.any(np.abs(trace["tau"]) > robot.effort_limits, axis=1))
+                np.sum(np.any(np.abs(trace["tau"]) > setup.robot.effort_limits, axis=1))
             ),
-            # ‖Z − W θ‖ of the final LRE: round-off when every sample was exact.
-            "lre_residual_final": float(np.linalg.norm(memory.Z - memory.W @ theta_final)),
+            **extra,
         },
     )
     if plan is not None:
@@ -208,9 +258,17 @@ def default_jobs(n_variants: int) -> int:
 
 
 def run_variants(
-    setup: ArmSetup, *, jobs: int = 1, progress: bool = False, live: LiveTarget | None = None
+    setup: ArmSetup,
+    *,
+    jobs: int = 1,
+    progress: bool = False,
+    live: LiveTarget | None = None,
+    controllers: Mapping[str, object] | None = None,
 ) -> dict[str, VariantResult | FailedVariant]:
     """Run every variant of ``setup``, in ``jobs`` worker processes when ``jobs > 1``.
+
+    ``controllers``: variant name → a controller instance to run under that name
+    (:func:`arm_clac.env.compare`).
 
     Each variant is a pure function of the setup, so the results do not depend on
     ``jobs`` (only the wall-clock fields do: parallel runs share the machine). Each variant
@@ -220,13 +278,15 @@ def run_variants(
     ``fork`` the variants run one after the other.
     """
     variants = setup.config.variants
+    own = dict(controllers or {})
     if jobs <= 1 or len(variants) <= 1 or not can_fork():
         done: dict[str, VariantResult | FailedVariant] = {
-            v: run_variant(setup, v, Progress(v, progress), live=live) for v in variants
+            v: run_any(setup, v, Progress(v, progress), live=live, controller=own.get(v))
+            for v in variants
         }
         return done
 
-    def report(variant: str, outcome: VariantResult | Failure) -> None:
+    def report(variant: str, outcome: VariantResult | FailedVariant | Failure) -> None:
         if progress and sys.stderr.isatty():
             status = outcome.reason if isinstance(outcome, Failure) else outcome.metrics.status
             sys.stderr.write(f"{variant:<12} done ({status})\n")
@@ -234,7 +294,7 @@ def run_variants(
     # The first tasks of the workers compile in opposite orders (see run_closed_loop).
     odd = {v: i % 2 == 1 for i, v in enumerate(variants)}
     outcomes = run_tasks(
-        lambda v: run_variant(setup, v, None, odd[v], live), variants, jobs, report
+        lambda v: run_any(setup, v, None, odd[v], live, own.get(v)), variants, jobs, report
     )
     return {
         v: FailedVariant(v, RunMetrics.failed(o.reason)) if isinstance(o, Failure) else o

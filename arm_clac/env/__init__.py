@@ -12,6 +12,12 @@ A controller is an object with ``reset(env)`` and ``step(timestep) -> τ``;
 it can report the estimate of the final sample (``env.report(theta_hat, W)``).
 :class:`~arm_clac.env.composite.CompositeController` is the built-in controller, run
 through the environment with the loop's own compiled period.
+
+:func:`compare` runs several controllers (instances, classes or variant names) on one
+config and writes one comparison (metrics.json, the ``.rrd``, the figures) with the writer
+of ``arm-clac compare`` (:mod:`arm_clac.env.comparison`); a controller named
+``module:Class`` or registered (:func:`arm_clac.controllers.register_controller`) is a
+variant of ``case-a``, ``compare``, ``run`` and ``sweep`` (:mod:`arm_clac.env.variant`).
 """
 
 from __future__ import annotations
@@ -22,12 +28,13 @@ from typing import Any, Protocol
 import dm_env
 
 from arm_clac.comparison import ArmExperimentConfig, load_config, prepare, with_overrides
+from arm_clac.env.comparison import compare
 from arm_clac.env.environment import ArmEnv
 from arm_clac.errors import ConfigError
 from arm_clac.paths import experiment
 from arm_clac.reference import REFERENCES
 
-__all__ = ["ArmEnv", "Controller", "drive", "load"]
+__all__ = ["ArmEnv", "Controller", "compare", "drive", "load"]
 
 
 class Controller(Protocol):
@@ -42,6 +49,17 @@ class Controller(Protocol):
 
 def load(config: str | Path | ArmExperimentConfig, *, seed: int | None = None) -> ArmEnv:
     """The environment of an arm comparison config (validated; the arm loaded).
+
+    Raises:
+        ConfigError: an unknown name, a bad file or value (one line naming it).
+    """
+    return ArmEnv(prepare(config_of(config, seed)))
+
+
+def config_of(
+    config: str | Path | ArmExperimentConfig, seed: int | None = None
+) -> ArmExperimentConfig:
+    """The validated config of a shipped name, a TOML path or a config, with ``seed`` set.
 
     Raises:
         ConfigError: an unknown name, a bad file or value (one line naming it).
@@ -61,7 +79,7 @@ def load(config: str | Path | ArmExperimentConfig, *, seed: int | None = None) -
         config = with_overrides(config, **changes)
     if not isinstance(config, ArmExperimentConfig):  # pragma: no cover - typed above
         raise ConfigError("config must be a name, a path or an ArmExperimentConfig")
-    return ArmEnv(prepare(config))
+    return config
 
 
 def drive(env: ArmEnv, controller: Controller) -> dm_env.TimeStep:

@@ -65,6 +65,11 @@ class ArmEnv(dm_env.Environment):
         param_names: The p parameter names.
         joint_names: The n controlled joints.
         setup: The loaded comparison (config, robot, regressor).
+        reference: The episode's reference (a :class:`~arm_clac.reference.Task`; after
+            ``reset()``).
+        events: Its named instants [s] (task and scenario events; after ``reset()``).
+        carries: Whether its task attaches and releases a payload (after ``reset()``).
+        record: What the episode has recorded so far (:class:`EnvRecord`; after ``reset()``).
     """
 
     def __init__(self, setup: ArmSetup, name: str = "env") -> None:
@@ -93,12 +98,12 @@ class ArmEnv(dm_env.Environment):
     def reset(self) -> dm_env.TimeStep:
         """A fresh plant at ``(q0, q̇0)``, fresh scenario sources; the FIRST step at t = 0."""
         s = self.setup
-        self._reference = s.reference()
-        hooks, carry, _ = run_hooks(s, self._reference)
+        self.reference = self._reference = s.reference()
+        hooks, carry, self.events = run_hooks(s, self._reference)
         self._switches = {w.step: w for w in hooks.plant_switches} if hooks else {}
         self._noise = hooks.sensor_noise if hooks else None
         self._disturbance = hooks.disturbance if hooks else None
-        self._carries = bool(carry)
+        self.carries = bool(carry)
         m, d = start_plant(s.robot.mj_model, self._qidx, self._vidx, s.q0, s.qd0, self._sim)
         self._use(PhysicsView(m, d))
         self._site, self._body = m.nsite - 1, m.nbody - 1
@@ -189,6 +194,26 @@ class ArmEnv(dm_env.Environment):
             self._k, self.theta, self.setup.config.estimator.rank_threshold, self._limits,
             time.perf_counter() - self._start, self.name,
         )  # fmt: skip
+
+    @property
+    def record(self) -> EnvRecord:
+        """The episode's record: e, τ, the reported θ̂ and W (read it)."""
+        assert self._record is not None, "reset() first"
+        return self._record
+
+    @property
+    def sample(self) -> int:
+        """k, the index of the current observation's sample (t_k = k dt)."""
+        return self._k
+
+    def disturbance(self) -> np.ndarray | None:
+        """d_k [N·m] of the current step, with a disturbance scenario (else None)."""
+        return self._disturbance.at(self._k) if self._disturbance is not None else None
+
+    def tool(self) -> tuple[np.ndarray, int]:
+        """The drawn tool point's array and row: the last site's, else the last body's."""
+        d = self.physics.data
+        return (d.site_xpos, self._site) if self._site >= 0 else (d.xpos, self._body)
 
     # -- inside ----------------------------------------------------------------------------
 

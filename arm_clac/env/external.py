@@ -2,15 +2,14 @@
 
 A controller class has ``reset(env)`` and ``step(timestep) -> τ``
 (:class:`arm_clac.env.Controller`) and a constructor without arguments.
-:func:`load_controller` imports it (the current folder first on ``sys.path``, as plugins);
-a module that does not import or a missing class is a
-:class:`~arm_clac.errors.ConfigError` naming it. :func:`time_controller` measures what
-``arm-clac bench --controller`` reports.
+:func:`load_controller` imports it (:mod:`arm_clac.controllers`: the current folder first
+on ``sys.path``, as plugins; a registered short name also serves); a module that does not
+import or a missing class is a :class:`~arm_clac.errors.ConfigError` naming it.
+:func:`time_controller` measures what ``arm-clac bench --controller`` reports.
 """
 
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -19,9 +18,8 @@ import dm_env
 import mujoco
 import numpy as np
 
+from arm_clac.controllers import controller_class
 from arm_clac.env.environment import ArmEnv
-from arm_clac.errors import ConfigError
-from arm_clac.plugins import load_plugins
 
 
 class ZeroTorque:
@@ -37,22 +35,13 @@ class ZeroTorque:
 
 
 def load_controller(spec: str) -> type:
-    """The class named by ``spec`` = ``module:Class``.
+    """The class named by ``spec``: ``module:Class`` or a registered name.
 
     Raises:
-        ConfigError: not ``module:Class``, a module that does not import, a missing class.
+        ConfigError: not ``module:Class``, a module that does not import, a missing class
+            (:func:`arm_clac.controllers.controller_class`).
     """
-    module, colon, name = spec.partition(":")
-    if not colon or not module or not name.isidentifier():
-        raise ConfigError(f"controller {spec!r} must be module:Class (e.g. my_pkg.ctrl:SlotineLi)")
-    load_plugins([module], f"controller {spec!r}")
-    found = getattr(sys.modules[module], name, None)
-    if not isinstance(found, type):
-        raise ConfigError(f"controller {spec!r}: module {module!r} has no class {name!r}")
-    for method in ("reset", "step"):
-        if not callable(getattr(found, method, None)):
-            raise ConfigError(f"controller {spec!r}: class {name!r} has no {method}() method")
-    return found
+    return controller_class(spec)
 
 
 @dataclass(frozen=True)

@@ -181,13 +181,14 @@ def reads(variant: str, key: str) -> bool:
     left out of its config, so a grid over one memory's setting runs every other variant
     once (its runs share one config and key).
     """
+    from arm_clac.controllers import is_controller
     from arm_clac.laws import LAWS
     from arm_clac.memory import MEMORIES
     from arm_clac.variants import parse_variant
 
     section, _, rest = key.partition(".")
     name = rest.partition(".")[0] if "." in rest else ""
-    memory, law = parse_variant(variant)
+    memory, law = ("", "") if is_controller(variant) else parse_variant(variant)
     if section == "estimator" and name in MEMORIES:
         return name == memory
     if section == "adaptive_law" and name in LAWS:
