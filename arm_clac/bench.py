@@ -48,6 +48,8 @@ import pinocchio as pin
 from arm_clac.comparison import ArmExperimentConfig, prepare, run_variant, with_overrides
 from arm_clac.comparison.recording import setup_rate
 from arm_clac.config import check_int_range, check_positive
+from arm_clac.controllers import is_controller
+from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
 from arm_clac.metrics import write_metrics
 from arm_clac.recorder import ArmGeometry, write_recording
@@ -246,6 +248,12 @@ def run_bench(config: ArmExperimentConfig, repeat: int) -> BenchResult:
     """Measure the bare loop and every variant of ``config`` ``repeat`` times each."""
     check_int_range("--repeat", repeat, 1, 100)
     check_positive("--duration", config.simulation.duration)
+    for variant in config.variants:
+        if is_controller(variant):
+            raise ConfigError(
+                f"--variants: {variant!r} is an external controller: time it with "
+                f"--controller {variant}"
+            )
     setup = prepare(config)
     dt, duration = config.simulation.dt, config.simulation.duration
     p, n = len(setup.theta_true), config.estimator.eigen_period

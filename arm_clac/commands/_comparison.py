@@ -36,7 +36,7 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
         "--variants",
         help="comma-separated LRE variants, MEMORY or MEMORY+LAW (e.g. none,uniform,spectral), "
         "or all (every registered memory, then every other law; the bounds pd and oracle "
-        "are named)",
+        "are named); an external controller is module:Class or a name a --plugin registered",
     )
     p.add_argument("--regressor", help="parameterisation: paper, base or standard")
     add_regression_argument(p)
