@@ -18,8 +18,10 @@ import rerun as rr
 
 from arm_clac import cli
 from arm_clac.commands.live import free_port
+from arm_clac.recorder.blueprint import entity_name
 
 RERUN = Path(sys.executable).parent / "rerun"
+EXTERNAL = "arm_clac.env.external:ZeroTorque"
 
 
 @pytest.mark.skipif(not RERUN.is_file(), reason="no rerun CLI beside the interpreter")
@@ -38,7 +40,7 @@ def test_connect_streams_every_sample_while_running_then_the_recording(
         time.sleep(2.0)  # the server is listening
         out = tmp_path / "out"
         status = cli.main(
-            ["case-a", "--duration", "0.5", "--variants", "uniform,spectral", "--quiet",
+            ["case-a", "--duration", "0.5", "--variants", f"uniform,spectral,{EXTERNAL}", "--quiet",
              "--connect", f"rerun+http://127.0.0.1:{port}/proxy", "--out", str(out)]
         )  # fmt: skip
         assert status == 0, capsys.readouterr().err
@@ -57,7 +59,7 @@ def test_connect_streams_every_sample_while_running_then_the_recording(
         if not chunk.is_static:
             rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
             batches[chunk.entity_path] = batches.get(chunk.entity_path, 0) + 1
-    for run in ("uniform", "spectral"):
+    for run in ("uniform", "spectral", entity_name(EXTERNAL)):  # an external controller too
         for signal_name in ("q", "theta_hat", "eigenvalues", "param_error"):
             assert rows[f"/{run}/{signal_name}"] == 501  # every sample, once
     assert not any("/overview/" in path for path in rows)  # the layout's lines come after

@@ -105,13 +105,13 @@ def run_any(
     """:func:`run_variant`, or an external controller's run through the env.
 
     An external controller (:mod:`arm_clac.controllers`; ``controller``: an instance to
-    run under that name) runs through :func:`arm_clac.env.variant.run_external` (not
-    streamed to ``live``); one that raises or returns a bad τ is a :class:`FailedVariant`.
+    run under that name) runs through :func:`arm_clac.env.variant.run_external`; one that
+    raises or returns a bad τ is a :class:`FailedVariant`.
     """
     if controller is not None or is_controller(variant):
         from arm_clac.env.variant import run_external  # the env builds on this module
 
-        return run_external(setup, variant, controller, progress)
+        return run_external(setup, variant, controller, progress, live)
     return run_variant(setup, variant, progress, learn_first, live)
 
 

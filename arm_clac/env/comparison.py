@@ -14,7 +14,8 @@ An entry's value is
   and no memory's, law's or other controller's name. For the run its class is registered
   under the key (:func:`arm_clac.controllers.register_controller`), and unregistered after;
   the written ``config.toml`` names it by the key, so it reruns from the CLI only with a
-  plugin that registers that name.
+  plugin that registers that name (and then as its class built without arguments, not
+  the instance's settings).
 """
 
 from __future__ import annotations

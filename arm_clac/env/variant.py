@@ -23,6 +23,7 @@ state of the plant, and is refused before the env sees it. A finite τ beyond
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from typing import Any
@@ -42,8 +43,9 @@ from arm_clac.env.environment import ArmEnv
 from arm_clac.metrics import RunMetrics
 from arm_clac.period import record_pose, record_sample
 from arm_clac.plugins import first_line
+from arm_clac.recorder.live import LiveStream, LiveTarget
 from arm_clac.simulation import ClosedLoopResult, Divergence, allocate_records
-from arm_clac.trace import Trace, TraceBuffer
+from arm_clac.trace import Trace
 
 
 class ControllerFailure(Exception):
@@ -55,7 +57,7 @@ def run_external(
     variant: str,
     controller: Any = None,
     progress: Callable[[float], None] | None = None,
-    live: Callable[[TraceBuffer, int], None] | None = None,
+    live: LiveTarget | None = None,
 ) -> VariantResult | FailedVariant:
     """One run of an external controller on a fresh env; a failure is a ``"failed"`` run.
 
@@ -65,7 +67,7 @@ def run_external(
             built from it unless ``controller`` is given).
         controller: An object with ``reset(env)`` and ``step(timestep)`` to run instead.
         progress: Called now and then with the fraction of the run done.
-        live: Called as ``live(trace_buffer, n)`` about every 1 % of the run and at its end.
+        live: Stream the run's samples to that viewer while it runs (about every 1 %).
     """
     env = ArmEnv(setup, variant)
     start = time.perf_counter()
@@ -99,13 +101,14 @@ def _drive(
     ctrl: Any,
     variant: str,
     progress: Callable[[float], None] | None,
-    live: Callable[[TraceBuffer, int], None] | None,
+    target: LiveTarget | None,
 ) -> _Recorder:
     """:func:`arm_clac.env.drive` with each τ checked and each sample recorded."""
     n_steps = env.setup.config.simulation.n_steps
     every = max(1, n_steps // 100)
     timestep = env.reset()
     recorder = _Recorder(env)
+    live = LiveStream(target, variant, env.events) if target is not None else None
     call = "reset"
     try:
         ctrl.reset(env)
@@ -131,10 +134,12 @@ def _drive(
         raise ControllerFailure(
             f"controller {variant!r}: {call}() raised {first_line(exc)} at t = {t:g} s"
         ) from None
+    finally:
+        if live is not None:
+            live(recorder.buffer, min(env.record.count, len(recorder.buffer.step)))
+            live.close()
     if progress is not None:
         progress(1.0)
-    if live is not None:
-        live(recorder.buffer, env.record.count)
     return recorder
 
 
@@ -152,7 +157,7 @@ def _checked(action: Any, n: int, variant: str, t: float) -> np.ndarray:
             f"controller {variant!r}: step() returned τ of shape {tau.shape} at t = {t:g} s, "
             f"expected ({n},)"
         )
-    if not np.isfinite(tau).all():
+    if not math.isfinite(float(tau @ tau)) and not np.isfinite(tau).all():  # (‖τ‖² overflows)
         raise ControllerFailure(
             f"controller {variant!r}: step() returned a non-finite τ {tau.tolist()} at t = {t:g} s"
         )
@@ -171,13 +176,11 @@ class _Recorder:
         self.anchors = np.array([robot.mj_model.joint(j).id for j in robot.joint_names])
         self.buffer, self.points = allocate_records(s.config.simulation, specs, len(self.anchors))
         self.threshold = s.config.estimator.rank_threshold
-        self.nan_y, self.nan_ef, self.zero_kq = (
-            np.full((n, p), np.nan),
-            np.full(n, np.nan),
-            (np.zeros(n)),
-        )
-        self.w: np.ndarray | None = None
-        self.v = np.eye(p)
+        self.nan_y, self.nan_ef, self.zero_kq = np.full((n, p), np.nan), np.full(n, np.nan), (
+            np.zeros(n)
+        )  # fmt: skip
+        self.w: np.ndarray | None = None  # the W last reported, its eigenbasis, mask, rank
+        self.v, self.mask, self.rank = np.eye(p), np.ones(p), 0.0
         names = set(self.buffer.specs)
         self.keep = {name: name in names for name in ("theta_true", "q_measured", "disturbance")}
 
@@ -185,15 +188,16 @@ class _Recorder:
         """Row k: the observation's q, q_r, e, this τ, the reported θ̂ and W."""
         env, rec, k = self.env, self.env.record, self.env.sample
         obs = timestep.observation
+        lam = rec.eigenvalues[k]
         if rec.W is not self.w:  # a new report of W: its eigenbasis for the θ̃ split
             self.w = rec.W
             self.v = np.linalg.eigh(rec.W)[1] if np.isfinite(rec.W).all() else self.v
-        lam = rec.eigenvalues[k]
-        mask = (lam < self.threshold).astype(float)
+            self.mask = (lam < self.threshold).astype(float)
+            self.rank = float(np.sum(lam >= self.threshold))
         record_sample(
             self.buffer.block[k], obs["q"], obs["q_ref"], obs["q"] - obs["q_ref"], self.nan_ef,
-            tau, self.nan_y, self.zero_kq, rec.theta_hat[k], np.asarray(env.theta, dtype=float),
-            lam, self.v, mask, float(np.sum(lam >= self.threshold)), False,
+            tau, self.nan_y, self.zero_kq, rec.theta_hat[k], env.theta, lam, self.v, self.mask,
+            self.rank, False,
         )  # fmt: skip
         tool, row = env.tool()
         d = env.physics.data
