@@ -24,6 +24,7 @@ from arm_clac import plugins
 from arm_clac.cli import main
 from arm_clac.comparison import load_config, with_overrides
 from arm_clac.controllers import CONTROLLERS
+from arm_clac.metrics import WALL_CLOCK_FIELDS
 from arm_clac.paths import experiment
 from arm_clac.recorder import read_recording
 
@@ -223,16 +224,30 @@ variants = ["damped", "my_ctrls.ctrl:Damped"]
 """
 
 
-def test_a_sweep_runs_external_variants_in_forked_workers(user: Path, tmp_path: Path) -> None:
-    (user / "sweep.toml").write_text(SWEEP)
-    out = tmp_path / "sweep"
-    assert main(["sweep", "sweep.toml", "--jobs", "2", "--quiet", "--out", str(out)]) == 0
+def _sweep_rows(out: Path) -> list[dict[str, str]]:
     with (out / "results.csv").open(newline="") as f:
-        rows = list(csv.DictReader(f))
+        return [
+            {k: v for k, v in r.items() if k not in WALL_CLOCK_FIELDS} for r in csv.DictReader(f)
+        ]
+
+
+def test_a_sweep_runs_external_variants_in_forked_and_ray_workers(
+    user: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (user / "sweep.toml").write_text(SWEEP)
+    local, ray = tmp_path / "local", tmp_path / "ray"
+    assert main(["sweep", "sweep.toml", "--jobs", "2", "--quiet", "--out", str(local)]) == 0
+    rows = _sweep_rows(local)
     assert [(r["variant"], r["status"]) for r in rows] == [
         ("damped", "ok"), ("my_ctrls.ctrl:Damped", "ok"),
     ]  # fmt: skip
     assert rows[0]["rms_tracking_error"] == rows[1]["rms_tracking_error"]  # one controller
+    # Ray workers are other interpreters: they import the controller's module from the
+    # folder the driver found it in, carried with each run.
+    monkeypatch.chdir(tmp_path)
+    flags = ["--backend", "ray", "--jobs", "2", "--quiet", "--out", str(ray)]
+    assert main(["sweep", str(user / "sweep.toml"), *flags]) == 0
+    assert _sweep_rows(ray) == rows
 
 
 def test_env_compare_writes_one_comparison(
