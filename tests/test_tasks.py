@@ -15,7 +15,8 @@ import pytest
 
 from arm_clac.cli import main
 from arm_clac.comparison import load_config, prepare, with_overrides
-from arm_clac.comparison.run import run_variant, task_switches
+from arm_clac.comparison.hooks import task_switches
+from arm_clac.comparison.run import run_variant
 from arm_clac.comparison.setup import ArmSetup
 from arm_clac.paths import experiment
 from arm_clac.reference.base import PHASE_KINDS

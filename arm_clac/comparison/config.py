@@ -20,9 +20,10 @@ from arm_clac.config import (
 from arm_clac.controller import ControllerConfig
 from arm_clac.errors import ConfigError
 from arm_clac.laws import AdaptiveLawConfig
+from arm_clac.paths import experiment
 from arm_clac.plant import SimulationConfig
 from arm_clac.plugins import check_plugin_list, load_plugins
-from arm_clac.reference import ReferenceConfig
+from arm_clac.reference import REFERENCES, ReferenceConfig
 from arm_clac.regressor import REGRESSORS
 from arm_clac.robot.friction import DEFAULT_COULOMB_VELOCITY
 from arm_clac.scenarios import ScenarioConfig
@@ -220,3 +221,29 @@ def _drop_none(data: dict[str, Any]) -> dict[str, Any]:
     return {
         k: _drop_none(v) if isinstance(v, dict) else v for k, v in data.items() if v is not None
     }
+
+
+def resolve_config(
+    config: str | Path | ArmExperimentConfig, seed: int | None = None
+) -> ArmExperimentConfig:
+    """The validated config of a shipped name, a TOML path or a config, with ``seed`` set.
+
+    Raises:
+        ConfigError: an unknown name, a bad file or value (one line naming it).
+    """
+    if not isinstance(config, ArmExperimentConfig):
+        path = Path(config)
+        if not path.is_file():
+            name = str(config)
+            path = experiment(name if name.endswith(".toml") else f"{name}.toml")
+        config = load_config(path)
+    if seed is not None:
+        changes: dict[str, Any] = {}
+        if REFERENCES[config.reference.kind].seeded:
+            changes["reference.seed"] = seed
+        if config.scenario.noise is not None:
+            changes["scenario.noise.seed"] = seed
+        config = with_overrides(config, **changes)
+    if not isinstance(config, ArmExperimentConfig):  # pragma: no cover - typed above
+        raise ConfigError("config must be a name, a path or an ArmExperimentConfig")
+    return config

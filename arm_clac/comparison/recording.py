@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from arm_clac.comparison.config import ArmExperimentConfig
-from arm_clac.comparison.run import run_signal_specs
+from arm_clac.comparison.result import run_signal_specs
 from arm_clac.comparison.setup import ArmSetup
 from arm_clac.controllers import is_controller
 from arm_clac.recorder.budget import AUTO_BUDGET, RunShape, auto_stride, estimate_bytes

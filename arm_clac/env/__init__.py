@@ -27,12 +27,10 @@ from typing import Any, Protocol
 
 import dm_env
 
-from arm_clac.comparison import ArmExperimentConfig, load_config, prepare, with_overrides
+from arm_clac.comparison import ArmExperimentConfig, prepare
+from arm_clac.comparison.config import resolve_config
 from arm_clac.env.comparison import compare
 from arm_clac.env.environment import ArmEnv
-from arm_clac.errors import ConfigError
-from arm_clac.paths import experiment
-from arm_clac.reference import REFERENCES
 
 __all__ = ["ArmEnv", "Controller", "compare", "drive", "load"]
 
@@ -53,33 +51,7 @@ def load(config: str | Path | ArmExperimentConfig, *, seed: int | None = None) -
     Raises:
         ConfigError: an unknown name, a bad file or value (one line naming it).
     """
-    return ArmEnv(prepare(config_of(config, seed)))
-
-
-def config_of(
-    config: str | Path | ArmExperimentConfig, seed: int | None = None
-) -> ArmExperimentConfig:
-    """The validated config of a shipped name, a TOML path or a config, with ``seed`` set.
-
-    Raises:
-        ConfigError: an unknown name, a bad file or value (one line naming it).
-    """
-    if not isinstance(config, ArmExperimentConfig):
-        path = Path(config)
-        if not path.is_file():
-            name = str(config)
-            path = experiment(name if name.endswith(".toml") else f"{name}.toml")
-        config = load_config(path)
-    if seed is not None:
-        changes: dict[str, Any] = {}
-        if REFERENCES[config.reference.kind].seeded:
-            changes["reference.seed"] = seed
-        if config.scenario.noise is not None:
-            changes["scenario.noise.seed"] = seed
-        config = with_overrides(config, **changes)
-    if not isinstance(config, ArmExperimentConfig):  # pragma: no cover - typed above
-        raise ConfigError("config must be a name, a path or an ArmExperimentConfig")
-    return config
+    return ArmEnv(prepare(resolve_config(config, seed)))
 
 
 def drive(env: ArmEnv, controller: Controller) -> dm_env.TimeStep:

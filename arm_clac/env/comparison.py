@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from arm_clac.comparison import ArmExperimentConfig, run_comparison, with_overrides
+from arm_clac.comparison.config import resolve_config
 from arm_clac.controllers import CONTROLLERS, register_controller
 from arm_clac.errors import ConfigError
 
@@ -60,8 +61,6 @@ def compare(
     Raises:
         ConfigError: an empty mapping, a bad name or value, a bad config (one line).
     """
-    from arm_clac.env import config_of
-
     if not controllers:
         raise ConfigError("compare: controllers must name at least one controller")
     instances: dict[str, Any] = {}
@@ -78,7 +77,7 @@ def compare(
         else:
             instances[name] = value
             classes[name] = type(value)
-    base = config_of(config, seed)
+    base = resolve_config(config, seed)
     added = [name for name in classes if name not in CONTROLLERS]
     try:
         for name, cls in classes.items():

@@ -39,7 +39,7 @@ import mujoco
 import numpy as np
 from dm_env import specs
 
-from arm_clac.comparison.run import run_hooks
+from arm_clac.comparison.hooks import run_hooks
 from arm_clac.comparison.setup import ArmSetup
 from arm_clac.env.outcome import EnvRecord, PhysicsView
 from arm_clac.metrics import RunMetrics

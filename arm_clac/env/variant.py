@@ -6,7 +6,7 @@ records every sample into the loop's trace layout (:func:`arm_clac.simulation.
 arm_signal_specs`, written by the loop's own :func:`arm_clac.period.record_sample`), so that
 the comparison writer (:func:`arm_clac.comparison.outputs.write_outputs`) draws its tab,
 figures and metrics as a built-in variant's; the metrics are the loop's
-(:func:`arm_clac.comparison.run.variant_result`).
+(:func:`arm_clac.comparison.result.variant_result`).
 
 Per sample k: q, q_r, e (the plant's), τ_k (the controller's), θ̂_k and λ(W_k) as the
 controller last reported them (``env.report``; 0 before), rank W and ``‖θ̃_e‖, ‖θ̃_u‖`` on
@@ -31,7 +31,7 @@ from typing import Any
 import dm_env
 import numpy as np
 
-from arm_clac.comparison.run import (
+from arm_clac.comparison.result import (
     FailedVariant,
     VariantResult,
     run_signal_specs,
