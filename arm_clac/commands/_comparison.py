@@ -129,7 +129,8 @@ def shipped_scenario(name: str) -> dict[str, Any]:
 
 
 FAILED_RUNS = 3
-"""Exit status when some runs failed (their worker died); the others were written."""
+"""Exit status when some runs failed (their worker died, or an external controller raised or
+returned a bad τ); the others were written."""
 
 
 def execute(
