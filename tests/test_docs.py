@@ -192,7 +192,7 @@ def test_every_python_snippet_runs(where: str, code: str, tmp_path: Path) -> Non
     env = {
         **os.environ,
         "ARM_CLAC_DOCS_DURATION": str(DOCS_DURATION),
-        "PYTHONPATH": str(tmp_path),
+        "PYTHONPATH": os.pathsep.join([str(tmp_path), str(ROOT)]),  # ROOT: `examples`
         "MPLBACKEND": "Agg",
     }
     snippet = tmp_path / "snippet.py"  # a file: Numba caches the kernels a snippet defines
@@ -201,7 +201,7 @@ def test_every_python_snippet_runs(where: str, code: str, tmp_path: Path) -> Non
         [sys.executable, "-c", LAUNCHER, str(snippet)],
         capture_output=True,
         text=True,
-        cwd=ROOT,
+        cwd=tmp_path,  # what a snippet writes (runs/...) goes there, not into the clone
         env=env,
         timeout=300,
         check=False,

@@ -36,7 +36,7 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
         "--variants",
         help="comma-separated LRE variants, MEMORY or MEMORY+LAW (e.g. none,uniform,spectral), "
         "or all (every registered memory, then every other law; the bounds pd and oracle "
-        "are named)",
+        "are named); an external controller is module:Class or a name a --plugin registered",
     )
     p.add_argument("--regressor", help="parameterisation: paper, base or standard")
     add_regression_argument(p)
@@ -129,7 +129,8 @@ def shipped_scenario(name: str) -> dict[str, Any]:
 
 
 FAILED_RUNS = 3
-"""Exit status when some runs failed (their worker died); the others were written."""
+"""Exit status when some runs failed (their worker died, or an external controller raised or
+returned a bad τ); the others were written."""
 
 
 def execute(

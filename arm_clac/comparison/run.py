@@ -1,94 +1,55 @@
-"""Running an arm comparison: each variant on a fresh plant, controller, memory and law."""
+"""Running an arm comparison: each variant on a fresh plant, controller, memory and law.
+
+An external controller runs through the env (:mod:`arm_clac.env.variant`); both kinds of
+run end in :func:`arm_clac.comparison.result.variant_result`.
+"""
 
 from __future__ import annotations
 
-import math
 import os
 import sys
-from collections.abc import Callable
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
+from arm_clac.comparison.hooks import run_hooks
+from arm_clac.comparison.result import (
+    FailedVariant,
+    VariantResult,
+    run_signal_specs,
+    variant_result,
+)
 from arm_clac.comparison.setup import ArmSetup
 from arm_clac.controller import CompositeLearningController
-from arm_clac.memory import Memory
-from arm_clac.metrics import RunMetrics, summarize_run
+from arm_clac.controllers import is_controller
+from arm_clac.metrics import RunMetrics
 from arm_clac.recorder.live import LiveStream, LiveTarget
-from arm_clac.reference import Task
-from arm_clac.scenarios import ScenarioHooks, ScenarioPlan
-from arm_clac.scenarios.payload import PlantSwitch
-from arm_clac.simulation import ClosedLoopResult, arm_signal_specs, run_closed_loop
-from arm_clac.task_metrics import phase_metrics, with_phase_lane
-from arm_clac.trace import SignalSpec
+from arm_clac.simulation import run_closed_loop
 from arm_clac.variants import build_estimator
 from arm_clac.workers import Failure, can_fork, run_tasks
 
 
-@dataclass(frozen=True)
-class VariantResult:
-    """One variant's run: its closed-loop result and its metrics."""
+def run_any(
+    setup: ArmSetup,
+    variant: str,
+    progress: Callable[[float], None] | None = None,
+    learn_first: bool = False,
+    live: LiveTarget | None = None,
+    controller: object | None = None,
+) -> VariantResult | FailedVariant:
+    """:func:`run_variant`, or an external controller's run through the env.
 
-    variant: str
-    result: ClosedLoopResult
-    metrics: RunMetrics
-
-
-@dataclass(frozen=True)
-class FailedVariant:
-    """A variant whose worker process died: ``metrics.status == "failed"``, no result."""
-
-    variant: str
-    metrics: RunMetrics
-    result: None = None
-
-
-def run_signal_specs(
-    joint_names: tuple[str, ...],
-    param_names: tuple[str, ...],
-    memory: Memory,
-    plan: ScenarioPlan | None,
-    carries: bool = False,
-) -> list[SignalSpec]:
-    """The signals a variant's run records: the arm's, its memory's, its scenario's.
-
-    With ``carries`` (a task attaches and releases a payload), also the plant's true θ.
+    An external controller (:mod:`arm_clac.controllers`; ``controller``: an instance to
+    run under that name) runs through :func:`arm_clac.env.variant.run_external`; one that
+    raises or returns a bad τ is a :class:`FailedVariant`.
     """
-    return (
-        arm_signal_specs(joint_names, param_names)
-        + [spec for spec, _ in memory.signals()]
-        + (plan.signal_specs(joint_names, param_names) if plan else [])
-        + ([SignalSpec("theta_true", param_names, "", "true θ of the plant")] if carries else [])
-    )
+    if controller is not None or is_controller(variant):
+        # Imported here: importing arm_clac.env.variant initialises the arm_clac.env
+        # package, whose __init__ imports arm_clac.comparison (this package).
+        from arm_clac.env.variant import run_external
 
-
-def task_switches(setup: ArmSetup, reference: Task) -> tuple[PlantSwitch, ...]:
-    """The plant switches of the task's payload: attach (composed plant), release (nominal)."""
-    if setup.carried is None or setup.theta_carried is None:
-        return ()
-    dt = setup.config.simulation.dt
-    out = []
-    for attach, release in reference.carry:
-        out.append(
-            PlantSwitch(round(attach / dt), setup.carried.mj_model, setup.theta_carried, attach)
-        )
-        if math.isfinite(release):
-            out.append(
-                PlantSwitch(round(release / dt), setup.robot.mj_model, setup.theta_true, release)
-            )
-    return tuple(out)
-
-
-def run_hooks(
-    setup: ArmSetup, reference: Task
-) -> tuple[ScenarioHooks | None, tuple[PlantSwitch, ...], dict[str, float]]:
-    """A run's scenario hooks (fresh sources), its task's plant switches and its events."""
-    plan = setup.scenario
-    hooks = plan.hooks() if plan else None
-    carry = task_switches(setup, reference)
-    if carry:
-        hooks = replace(hooks or ScenarioHooks(), task_switches=carry)
-    return hooks, carry, {**reference.events, **(plan.events() if plan else {})}
+        return run_external(setup, variant, controller, progress, live)
+    return run_variant(setup, variant, progress, learn_first, live)
 
 
 def run_variant(
@@ -140,44 +101,14 @@ def run_variant(
     if stream is not None:
         stream.close()
     trace = result.trace
-    div = result.divergence
     theta_final = trace["theta_true"][-1] if "theta_true" in trace.signals else setup.theta_true
-    metrics = summarize_run(
-        time=trace.time,
-        tracking_error=trace["error"],
-        eigenvalues=trace["eigenvalues"],
-        excitation_matrix_final=np.array(memory.W),
-        theta_true=theta_final
-        if carry
-        else (setup.theta_true if plan is None else plan.theta_after),
-        theta_hat_final=trace["theta_hat"][-1],
-        threshold=cfg.estimator.rank_threshold,
-        wall_time=result.wall_time,
-        divergence_time=None if div is None else div.time,
-        divergence_reason=None if div is None else div.reason,
-        extra={
-            "variant": variant,
-            "loop": result.loop,
-            "loop_reason": result.loop_reason,
+    return variant_result(
+        setup, variant, reference, result, np.array(memory.W), {
             "max_step_growth": controller.max_step_growth,
-            "steps": len(trace) - 1,
-            "saturated_samples": int(
-                np.sum(np.any(np.abs(trace["tau"]) > robot.effort_limits, axis=1))
-            ),
             # ‖Z − W θ‖ of the final LRE: round-off when every sample was exact.
             "lre_residual_final": float(np.linalg.norm(memory.Z - memory.W @ theta_final)),
         },
-    )
-    if plan is not None:
-        metrics.extra["scenario"] = plan.run_metrics(trace, diverged=div is not None)
-    metrics.extra["phases"] = {
-        **phase_metrics(trace, reference.phases, cfg.estimator.rank_threshold),
-        "task": setup.task_excitation(),
-    }
-    lane = with_phase_lane(trace, reference.phases)
-    return VariantResult(
-        variant, replace(result, trace=lane) if lane is not trace else result, metrics
-    )
+    )  # fmt: skip
 
 
 class Progress:
@@ -208,9 +139,17 @@ def default_jobs(n_variants: int) -> int:
 
 
 def run_variants(
-    setup: ArmSetup, *, jobs: int = 1, progress: bool = False, live: LiveTarget | None = None
+    setup: ArmSetup,
+    *,
+    jobs: int = 1,
+    progress: bool = False,
+    live: LiveTarget | None = None,
+    controllers: Mapping[str, object] | None = None,
 ) -> dict[str, VariantResult | FailedVariant]:
     """Run every variant of ``setup``, in ``jobs`` worker processes when ``jobs > 1``.
+
+    ``controllers``: variant name → a controller instance to run under that name
+    (:func:`arm_clac.env.compare`).
 
     Each variant is a pure function of the setup, so the results do not depend on
     ``jobs`` (only the wall-clock fields do: parallel runs share the machine). Each variant
@@ -220,13 +159,15 @@ def run_variants(
     ``fork`` the variants run one after the other.
     """
     variants = setup.config.variants
+    own = dict(controllers or {})
     if jobs <= 1 or len(variants) <= 1 or not can_fork():
         done: dict[str, VariantResult | FailedVariant] = {
-            v: run_variant(setup, v, Progress(v, progress), live=live) for v in variants
+            v: run_any(setup, v, Progress(v, progress), live=live, controller=own.get(v))
+            for v in variants
         }
         return done
 
-    def report(variant: str, outcome: VariantResult | Failure) -> None:
+    def report(variant: str, outcome: VariantResult | FailedVariant | Failure) -> None:
         if progress and sys.stderr.isatty():
             status = outcome.reason if isinstance(outcome, Failure) else outcome.metrics.status
             sys.stderr.write(f"{variant:<12} done ({status})\n")
@@ -234,7 +175,7 @@ def run_variants(
     # The first tasks of the workers compile in opposite orders (see run_closed_loop).
     odd = {v: i % 2 == 1 for i, v in enumerate(variants)}
     outcomes = run_tasks(
-        lambda v: run_variant(setup, v, None, odd[v], live), variants, jobs, report
+        lambda v: run_any(setup, v, None, odd[v], live, own.get(v)), variants, jobs, report
     )
     return {
         v: FailedVariant(v, RunMetrics.failed(o.reason)) if isinstance(o, Failure) else o

@@ -12,6 +12,12 @@ A controller is an object with ``reset(env)`` and ``step(timestep) -> τ``;
 it can report the estimate of the final sample (``env.report(theta_hat, W)``).
 :class:`~arm_clac.env.composite.CompositeController` is the built-in controller, run
 through the environment with the loop's own compiled period.
+
+:func:`compare` runs several controllers (instances, classes or variant names) on one
+config and writes one comparison (metrics.json, the ``.rrd``, the figures) with the writer
+of ``arm-clac compare`` (:mod:`arm_clac.env.comparison`); a controller named
+``module:Class`` or registered (:func:`arm_clac.controllers.register_controller`) is a
+variant of ``case-a``, ``compare``, ``run`` and ``sweep`` (:mod:`arm_clac.env.variant`).
 """
 
 from __future__ import annotations
@@ -21,13 +27,12 @@ from typing import Any, Protocol
 
 import dm_env
 
-from arm_clac.comparison import ArmExperimentConfig, load_config, prepare, with_overrides
+from arm_clac.comparison import ArmExperimentConfig, prepare
+from arm_clac.comparison.config import resolve_config
+from arm_clac.env.comparison import compare
 from arm_clac.env.environment import ArmEnv
-from arm_clac.errors import ConfigError
-from arm_clac.paths import experiment
-from arm_clac.reference import REFERENCES
 
-__all__ = ["ArmEnv", "Controller", "drive", "load"]
+__all__ = ["ArmEnv", "Controller", "compare", "drive", "load"]
 
 
 class Controller(Protocol):
@@ -46,22 +51,7 @@ def load(config: str | Path | ArmExperimentConfig, *, seed: int | None = None) -
     Raises:
         ConfigError: an unknown name, a bad file or value (one line naming it).
     """
-    if not isinstance(config, ArmExperimentConfig):
-        path = Path(config)
-        if not path.is_file():
-            name = str(config)
-            path = experiment(name if name.endswith(".toml") else f"{name}.toml")
-        config = load_config(path)
-    if seed is not None:
-        changes: dict[str, Any] = {}
-        if REFERENCES[config.reference.kind].seeded:
-            changes["reference.seed"] = seed
-        if config.scenario.noise is not None:
-            changes["scenario.noise.seed"] = seed
-        config = with_overrides(config, **changes)
-    if not isinstance(config, ArmExperimentConfig):  # pragma: no cover - typed above
-        raise ConfigError("config must be a name, a path or an ArmExperimentConfig")
-    return ArmEnv(prepare(config))
+    return ArmEnv(prepare(resolve_config(config, seed)))
 
 
 def drive(env: ArmEnv, controller: Controller) -> dm_env.TimeStep:
