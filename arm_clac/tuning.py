@@ -16,14 +16,16 @@ deterministic (no randomness, no wall clock):
    ``M ė_f = −(C + K_q) e_f − Y θ̃``: joint ``i`` settles at the rate ``k_q,i / M_ii``.
    The same bandwidth ``ω_c`` on every joint is ``k_q,i = ω_c · max_t M_ii(q_r(t))``
    [N·m·s/rad] (the paper's ``k_q = 10`` is ``ω_c ≈ 3.4`` on its shoulder,
-   ``≈ 31`` on its elbow). Sampled at ``dt`` with the torque held, the fastest mode
-   ``ė_f = −M⁻¹K_q e_f`` is stable while ``dt λ_max(M⁻¹K_q) < 2``; ``ω_c`` is lowered
-   until ``dt · max_t λ_max(M⁻¹K_q) ≤ feedback_margin`` (default 0.2, well inside).
-   A per-joint floor ``k_q,i ≥ max_t |τ_r,i| / filtered_error`` (off by default) is
-   applied before that check: measured on a UR10 (10 s, spectral), floors for 0.5 and
-   0.1 rad/s raised the shoulder's gain, the coupled check then lowered ω_c to 1.2 and
-   6.2 rad/s, and the last-half RMS error went from 0.74 to 1.23 and 0.77 rad (the error
-   is on the wrist, whose gains the check does not let rise).
+   ``≈ 31`` on its elbow). A per-joint floor ``k_q,i ≥ max_t |τ_r,i| / filtered_error``
+   (default 0.1 rad/s: the e_f at which the feedback alone holds the joint's whole
+   feed-forward torque, e.g. the gravity load while θ̂ is still 0) raises the gains of
+   the joints whose load is large for their inertia. Sampled at ``dt`` with the torque
+   held, the fastest mode ``ė_f = −M⁻¹K_q e_f`` is stable while ``dt λ_max(M⁻¹K_q) < 2``;
+   the gains are lowered until ``dt · max_t λ_max(M⁻¹K_q) ≤ feedback_margin`` (default
+   0.2, well inside) joint by joint, only on the joints that carry the offending mode
+   (:func:`arm_clac.plant_step.limit_gains`), so a floor on one joint no longer lowers
+   every other joint's gain as one common ω_c did (measured on a UR10, 10 s, spectral:
+   with the common factor the floor of 0.1 rad/s lowered ω_c to 6.2 rad/s on every joint).
 
 3. **σ_max, σ_min and k_θ.** Without forgetting ``W`` gains ``Φ_fΦ_fᵀ dt`` per step; the
    probe's mean Gram matrix ``Ḡ = (1/T) Σ Φ_fΦ_fᵀ dt`` says how fast. σ_max is what the
@@ -54,8 +56,8 @@ deterministic (no randomness, no wall clock):
 The predicted margins (:attr:`Tuning.margins`) are the three explicit steps: the plant's
 ``dt λ_max(M⁻¹K_q)``, the tracking term's ``dt ω_θ`` and the composite term's
 ``dt γ k_θ σ_max``, each stable below 2. When no setting keeps them (the feedback margin
-would need ω_c below :data:`MIN_BANDWIDTH_RATIO` of the configured one, or Λ is not
-finite), :func:`tune` refuses in one line saying which.
+would need a joint's ``k_q,i / M_ii`` below :data:`MIN_BANDWIDTH_RATIO` of the configured
+ω_c, or Λ is not finite), :func:`tune` refuses in one line saying which.
 
 The probe also checks the reference against the file's effort limits: a feed-forward
 torque beyond a limit cannot be applied (MuJoCo clamps it, which breaks ``τ = Y θ``) and
@@ -74,6 +76,7 @@ import pinocchio as pin
 from arm_clac.config import check_positive
 from arm_clac.errors import ConfigError
 from arm_clac.filters import LowPassFilter
+from arm_clac.plant_step import inverse_masses, limit_gains
 from arm_clac.reference import ArmInfo, JointLimits, Reference
 from arm_clac.regressor import Regressor
 from arm_clac.robot import RobotModel
@@ -82,7 +85,7 @@ STABILITY_LIMIT = 2.0
 """An explicit step ``x⁺ = (1 − h) x`` is stable while ``h < 2``."""
 
 MIN_BANDWIDTH_RATIO = 0.01
-"""Smallest ω_c / configured ω_c the feedback margin may ask for before :func:`tune` refuses."""
+"""Smallest ``k_q,i / (M_ii ω_c)`` the feedback margin may ask for before :func:`tune` refuses."""
 
 
 @dataclass(frozen=True)
@@ -106,7 +109,7 @@ class TuningConfig:
             (stability limit 2).
         filtered_error: The per-joint floor of k_q: ``k_q,i ≥ max_t |τ_r,i| / filtered_error``
             [rad/s], the e_f at which the feedback alone holds the whole feed-forward
-            torque of joint i; ``inf`` (default): no floor (module docstring, step 2).
+            torque of joint i; ``inf``: no floor (module docstring, step 2).
     """
 
     auto: bool = False
@@ -117,7 +120,7 @@ class TuningConfig:
     composite_margin: float = 0.5
     probe_duration: float = 10.0
     tracking_margin: float = 0.05
-    filtered_error: float = math.inf
+    filtered_error: float = 0.1
 
     def __post_init__(self) -> None:
         names = ("bandwidth", "feedback_margin", "window", "composite_margin", "tracking_margin")
@@ -144,7 +147,7 @@ class Tuning:
 
     Attributes:
         k_q: (n,) feedback gain per joint [N·m·s/rad or N·s/m].
-        bandwidth: ω_c actually used [rad/s] (≤ the configured one).
+        bandwidth: ω_c of the rule [rad/s] (``tuning.bandwidth``).
         k_theta: Weight of the composite term.
         sigma_min: σ_min [units of W].
         sigma_max: σ_max [units of W].
@@ -159,6 +162,8 @@ class Tuning:
         tracking_eigenvalue: ``Λ = max_t λ_max(Yᵀ M⁻¹ Y)`` [1/(s² · unit of γ)].
         tracking_step: ``dt ω_θ = dt sqrt(γ Λ)``.
         composite_step: ``dt γ k_θ σ_max``.
+        plant_scale: (n,) the factor in (0, 1] the plant-step check applied to each
+            joint's requested gain (:func:`arm_clac.plant_step.limit_gains`).
     """
 
     k_q: tuple[float, ...]
@@ -177,6 +182,7 @@ class Tuning:
     tracking_eigenvalue: float = math.nan
     tracking_step: float = math.nan
     composite_step: float = math.nan
+    plant_scale: tuple[float, ...] = ()
 
     @property
     def margins(self) -> dict[str, float]:
@@ -293,22 +299,19 @@ def tune(
     _check_effort(robot, peak)
 
     bandwidth = config.bandwidth
-    k_q = np.maximum(bandwidth * mass_diag, peak / config.filtered_error)  # per-joint floor
-    fastest = dt * max(
-        float(np.max(np.linalg.eigvals(np.linalg.solve(m, np.diag(k_q))).real)) for m in masses
+    requested = np.maximum(bandwidth * mass_diag, peak / config.filtered_error)  # floor
+    k_q, fastest = limit_gains(
+        inverse_masses(np.array(masses)), requested, dt, config.feedback_margin
     )
-    if fastest > config.feedback_margin:
-        shrink = config.feedback_margin / fastest
-        if shrink < MIN_BANDWIDTH_RATIO:
-            raise ConfigError(
-                f"no stable setting: the plant step dt·λ_max(M⁻¹K_q) = {fastest:.3g} at "
-                f"ω_c = {bandwidth:g} rad/s needs ω_c ≤ {bandwidth * shrink:.3g} (below "
-                f"{MIN_BANDWIDTH_RATIO:g} × tuning.bandwidth: M(q) is too ill-conditioned "
-                "for simulation.dt); lower simulation.dt"
-            )
-        bandwidth *= shrink
-        k_q = k_q * shrink
-        fastest *= shrink
+    low = np.flatnonzero(k_q < MIN_BANDWIDTH_RATIO * bandwidth * mass_diag)
+    if low.size:
+        j = int(low[0])
+        raise ConfigError(
+            f"no stable setting: the plant step dt·λ_max(M⁻¹K_q) ≤ {config.feedback_margin:g} "
+            f"needs joint {robot.joint_names[j]!r} at k_q/M_ii = {k_q[j] / mass_diag[j]:.3g} "
+            f"rad/s (below {MIN_BANDWIDTH_RATIO:g} × tuning.bandwidth: M(q) is too "
+            "ill-conditioned for simulation.dt); lower simulation.dt"
+        )
     if not (tracking_eig > 0 and math.isfinite(tracking_eig)):
         raise ConfigError(
             f"no stable setting: λ_max(Yᵀ M⁻¹ Y) along the reference is {tracking_eig!r}, "
@@ -326,6 +329,7 @@ def tune(
     return Tuning(
         k_q=tuple(float(v) for v in k_q),
         bandwidth=float(bandwidth),
+        plant_scale=tuple(float(v) for v in k_q / requested),
         k_theta=float(k_theta),
         sigma_min=float(sigma_min),
         sigma_max=float(sigma_max),

@@ -158,8 +158,12 @@ def test_tuning_rules_hold() -> None:
     assert cfg.estimator.rank_threshold < spectral.sigma_min
     assert cfg.estimator.settings("periodic").eta == pytest.approx(spectral.sigma_max)
     assert cfg.estimator.settings("uniform") == default_config(ARM).estimator.settings("uniform")
-    np.testing.assert_allclose(cfg.controller.k_q, 10.0 * np.array(t.mass_diagonal))
-    assert t.fastest_mode <= 0.2
+    # k_q,i = ω_c M_ii, floored by max_t |τ_r,i| / filtered_error, times the per-joint
+    # plant-step factor (1 on the joints whose mode is within the margin).
+    requested = np.maximum(10.0 * np.array(t.mass_diagonal), np.array(t.peak_torque) / 0.1)
+    np.testing.assert_allclose(cfg.controller.k_q, np.array(t.plant_scale) * requested)
+    assert all(0.0 < f <= 1.0 for f in t.plant_scale)
+    assert t.fastest_mode <= 0.2 * (1 + 1e-9)
     assert np.all(np.array(t.peak_torque) < setup.robot.effort_limits)
 
 
