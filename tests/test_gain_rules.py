@@ -4,9 +4,9 @@ The copy is the shipped three-link URDF with every mass-like number × 100: mass
 inertias, joint damping and effort limits (so the reference fits the limits as before and
 the plant is the same arm in other units of mass). Then ``M``, ``Y θ``, ``D`` and the
 torques scale by 100 while the regressor ``Y`` and so ``Φ_f``, W and the σ bounds do not:
-the rules must give γ × 100, k_q × 100, k_θ / 100 and the same σ bounds, ε and margins,
-and the closed loop is the same loop in other units (tracking within 2×, the acceptance
-bound; in exact arithmetic it is identical).
+the rules must give γ × 100, k_q × 100 (its floor from the torques too), k_θ / 100 and the
+same σ bounds, ε, plant-step factors and margins, and the closed loop is the same loop in
+other units (tracking within 2×, the acceptance bound; in exact arithmetic it is identical).
 """
 
 from __future__ import annotations
@@ -51,8 +51,13 @@ def test_settings_scale_as_stated(pair: tuple[ArmSetup, ArmSetup]) -> None:
     np.testing.assert_allclose(heavy.gamma, SCALE * light.gamma, rtol=RTOL)
     np.testing.assert_allclose(heavy.k_q, np.multiply(SCALE, light.k_q), rtol=RTOL)
     np.testing.assert_allclose(heavy.k_theta, light.k_theta / SCALE, rtol=RTOL)
-    for name in ("sigma_min", "sigma_max", "rank_threshold", "bandwidth"):
+    for name in ("sigma_min", "sigma_max", "rank_threshold", "bandwidth", "plant_scale"):
         np.testing.assert_allclose(getattr(heavy, name), getattr(light, name), rtol=RTOL)
+    # Both per-joint rules act on this arm: the floor max_t |τ_r,i| / 0.1 rad/s lifts the
+    # shoulder and the elbow above ω_c M_ii, and the plant-step check lowers only them.
+    floor = np.array(light.peak_torque) / 0.1
+    assert np.sum(floor > light.bandwidth * np.array(light.mass_diagonal)) == 2
+    assert light.plant_scale[0] == 1.0 and max(light.plant_scale[1:]) < 1.0
     for name, value in light.margins.items():
         np.testing.assert_allclose(heavy.margins[name], value, rtol=RTOL)
     assert light.margins["tracking_step"] == pytest.approx(0.05, rel=RTOL)  # the rule's target

@@ -255,6 +255,8 @@ def _print_tuning(tuning: dict[str, Any]) -> None:
         f"[{tuning['sigma_min']:.3g}, {tuning['sigma_max']:.3g}], ω_c = {tuning['bandwidth']:.3g}"
         " rad/s, k_q = " + ", ".join(f"{k:.3g}" for k in tuning["k_q"])
     )
+    if any(f < 1.0 for f in tuning["plant_scale"]):  # joints the plant-step check lowered
+        print("        plant-step factors " + ", ".join(f"{f:.3g}" for f in tuning["plant_scale"]))
     print(
         f"margins explicit steps: plant {m['feedback_step']:.3g}, tracking "
         f"{m['tracking_step']:.3g}, composite {m['composite_step']:.3g} (stable below "
