@@ -71,6 +71,7 @@ nav:
       - How the docs are tested: reference/docs-tests.md
   - Results:
       - The shipped studies: results/studies.md
+      - Payload study (generated): results/study_payload/report.md
       - Tasks: results/tasks.md
       - Scenarios: results/scenarios.md
   - Performance: performance.md
