@@ -335,7 +335,10 @@ def _end(how: str) -> str:
         signal.signal(signal.SIGINT, signal.SIG_DFL)
         os.kill(os.getpid(), signal.SIGINT)
     elif how.startswith("killed by "):
-        os.kill(os.getpid(), signal.Signals[how.removeprefix("killed by ")])
+        signum = signal.Signals[how.removeprefix("killed by ")]
+        if signum != signal.SIGKILL:  # killed even when started ignoring it (nohup: SIGHUP)
+            signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
     elif how.startswith("exit "):
         os._exit(int(how.removeprefix("exit ")))
     elif how == "Ctrl-C":
