@@ -38,7 +38,8 @@ class RunMetrics:
         rms_tracking_error_last_half: The same over samples with ``t ≥ t_end / 2``.
         eigenvalue_max: ``max_t λ_max(W(t))``.
         eigenvalue_min_final: ``λ_min(W)`` at the end of the run.
-        rank_final: ``rank W`` at the end (eigenvalues ≥ ε).
+        rank_final: ``rank W`` at the end (eigenvalues ≥ ε); None when the run has no W
+            (a controller that reports none).
         theta_true: True parameter vector θ of the plant (at the end of the run).
         theta_hat_final: Estimate θ̂ at the end.
         parameter_error_final: ``‖θ − θ̂‖``.
@@ -58,7 +59,7 @@ class RunMetrics:
     rms_tracking_error_last_half: float
     eigenvalue_max: float
     eigenvalue_min_final: float
-    rank_final: int
+    rank_final: int | None
     theta_true: list[float]
     theta_hat_final: list[float]
     parameter_error_final: float
@@ -96,6 +97,12 @@ def rms_norm(error: np.ndarray) -> float:
     if e.shape[0] == 0:
         return float("nan")
     return float(np.sqrt(np.mean(np.sum(e * e, axis=1))))
+
+
+def rank_of(eigenvalues: np.ndarray, threshold: float) -> int | None:
+    """``rank W``: the eigenvalues ``≥ threshold`` (ε); None when W is undefined (NaN)."""
+    lam = np.asarray(eigenvalues, dtype=float)
+    return int(np.sum(lam >= threshold)) if np.isfinite(lam).all() else None
 
 
 def subspace_split(
@@ -168,7 +175,7 @@ def summarize_run(
         rms_tracking_error_last_half=rms_norm(np.asarray(tracking_error)[half]),
         eigenvalue_max=float(finite_eig.max()) if finite_eig.size else float("nan"),
         eigenvalue_min_final=float(lam_final.min()) if lam_final.size else float("nan"),
-        rank_final=int(np.sum(lam_final >= threshold)),
+        rank_final=rank_of(lam_final, threshold),
         theta_true=[float(x) for x in theta_true],
         theta_hat_final=[float(x) for x in theta_hat_final],
         parameter_error_final=float(np.linalg.norm(err)),
@@ -203,8 +210,15 @@ def write_metrics(
     return data
 
 
+def _number(value: float | None, width: int, spec: str) -> str:
+    """``value`` formatted right-aligned in ``width``; ``—`` when undefined (None or NaN)."""
+    if value is None or value != value:
+        return f"{'—':>{width}}"
+    return f"{value:>{width}{spec}}"
+
+
 def format_table(runs: dict[str, RunMetrics]) -> str:
-    """A plain-text summary table of the runs, for stdout."""
+    """A plain-text summary table of the runs, for stdout (``—``: undefined, e.g. no W)."""
     w = max([10, *(len(name) for name in runs)])  # the run names' column
     header = (
         f"{'run':<{w}} {'status':<9} {'t_div[s]':>8} {'rms e':>10} {'rms e 2nd½':>11} "
@@ -218,8 +232,9 @@ def format_table(runs: dict[str, RunMetrics]) -> str:
         tdiv = f"{r.divergence_time:.3f}" if r.divergence_time is not None else "-"
         lines.append(
             f"{name:<{w}} {r.status:<9} {tdiv:>8} {r.rms_tracking_error:>10.3g} "
-            f"{r.rms_tracking_error_last_half:>11.3g} {r.eigenvalue_max:>10.4g} "
-            f"{r.eigenvalue_min_final:>10.4g} {r.rank_final:>4d} {r.parameter_error_final:>9.3g} "
-            f"{r.excited_parameter_error_final:>9.3g} {r.real_time_factor:>7.1f}"
+            f"{r.rms_tracking_error_last_half:>11.3g} {_number(r.eigenvalue_max, 10, '.4g')} "
+            f"{_number(r.eigenvalue_min_final, 10, '.4g')} {_number(r.rank_final, 4, 'd')} "
+            f"{r.parameter_error_final:>9.3g} {_number(r.excited_parameter_error_final, 9, '.3g')} "
+            f"{r.real_time_factor:>7.1f}"
         )
     return "\n".join(lines)

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from arm_clac.metrics import rms_norm
+from arm_clac.metrics import rank_of, rms_norm
 from arm_clac.reference.base import PHASE_KINDS, STILL_KINDS, Phase
 from arm_clac.trace import SignalSpec, Trace
 
@@ -63,7 +63,7 @@ def phase_metrics(trace: Trace, phases: Sequence[Phase], threshold: float) -> di
             break
         last = min(int(np.searchsorted(t, p.stop - 1e-9)), len(t) - 1)
         row: dict[str, Any] = {"kind": p.kind, "start": p.start, "stop": p.stop}
-        row["rank_end"] = int(np.sum(lam[last] >= threshold))
+        row["rank_end"] = rank_of(lam[last], threshold)  # None: no W
         row["eigenvalue_min_end"] = float(np.min(lam[last]))
         if p.kind in STILL_KINDS:
             row["excited_parameter_error_change"] = float(eps[last] - eps[first])
@@ -72,7 +72,7 @@ def phase_metrics(trace: Trace, phases: Sequence[Phase], threshold: float) -> di
     out: dict[str, Any] = {"kinds": by_kind, "intervals": intervals}
     if changes:
         out["still"] = {
-            "excited_parameter_error_change_max": max(changes),
+            "excited_parameter_error_change_max": float(np.max(changes)),  # NaN: no W
             "excited_parameter_error_change_mean": float(np.mean(changes)),
         }
     return out
@@ -119,7 +119,8 @@ def phases_markdown(runs: Mapping[str, Mapping[str, Any]]) -> str:
         cells = [_cell(block.get("kinds", {}).get(k, {}).get("rms_tracking_error")) for k in kinds]
         cells.append(_cell(block.get("still", {}).get("excited_parameter_error_change_max")))
         ends = block.get("intervals", [])
-        cells.append(str(ends[-1]["rank_end"]) if ends else "–")
+        rank = ends[-1]["rank_end"] if ends else None
+        cells.append("–" if rank is None else str(rank))
         lines.append(f"| {run} | " + " | ".join(cells) + " |")
     task = next((b["task"] for b in runs.values() if "task" in b), None)
     if task is not None:
@@ -135,7 +136,7 @@ def phases_markdown(runs: Mapping[str, Mapping[str, Any]]) -> str:
 
 
 def _cell(value: float | None) -> str:
-    return "–" if value is None else f"{value:.3g}"
+    return "–" if value is None or value != value else f"{value:.3g}"
 
 
 PHASE_SPEC = SignalSpec(

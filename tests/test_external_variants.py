@@ -67,6 +67,15 @@ class NaNs(Damped):
         return tau * np.nan if timestep.observation["time"] >= 0.05 else tau
 
 
+class NoW(Damped):
+    """Reports θ̂ but keeps no W."""
+
+    def step(self, timestep):
+        o = timestep.observation
+        self.env.report(self.env.theta + 0.1)
+        return -20.0 * (o["q"] - o["q_ref"]) - 5.0 * (o["qd"] - o["qd_ref"])
+
+
 class NoStep:
     def reset(self, env):
         pass
@@ -136,6 +145,23 @@ def test_an_external_variant_is_a_run_of_case_a(user: Path, tmp_path: Path) -> N
     alone = env.metrics().to_dict()
     for key in ("rms_tracking_error", "rms_tracking_error_last_half", "parameter_error_final"):
         assert run[key] == pytest.approx(alone[key], rel=1e-12, abs=0.0), key
+
+
+def test_a_controller_that_reports_no_w_has_no_rank_eigenvalues_or_split(
+    user: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "out"
+    assert _case_a(out, "my_ctrls.ctrl:NoW") == 0
+    run = _runs(out)["my_ctrls.ctrl:NoW"]
+    theta = np.array(run["theta_true"])
+    assert run["parameter_error_final"] == pytest.approx(0.1 * np.sqrt(len(theta)), rel=1e-12)
+    assert run["rank_final"] is None  # undefined, not 0
+    for key in ("eigenvalue_min_final", "excited_parameter_error_final",
+                "unexcited_parameter_error_final"):  # fmt: skip
+        assert run[key] is None or np.isnan(run[key]), key  # (NaN is written as null)
+    recorded = read_recording(out / "case_a.rrd")["my_ctrls.ctrl:NoW"]
+    for signal in ("eigenvalues", "rank", "param_error"):
+        assert np.isnan(recorded[signal].values).all(), signal
 
 
 def test_a_registered_controller_runs_through_a_plugin_and_reruns(

@@ -182,7 +182,8 @@ class ArmEnv(dm_env.Environment):
         """The controller's θ̂ (and W, if it keeps one) for the current sample's metrics.
 
         Call it once per step, before returning τ (the sample of the current observation);
-        without a call the sample keeps the previous report (θ̂ = 0, W = 0 at first).
+        without a call the sample keeps the previous report (θ̂ = 0 at first; W undefined,
+        NaN, until one is reported).
         """
         assert self._record is not None, "reset() first"
         self._record.report(self._k, theta_hat, W)

@@ -25,6 +25,9 @@ class PhysicsView:
 class EnvRecord:
     """Samples 0..N−1 of one episode: the plant's e, the actions and the controller's report.
 
+    θ̂ is 0 until the controller reports one; W and its eigenvalues are NaN (undefined) until
+    it reports a W, so a controller that keeps no W has no λ(W), rank or θ̃ split.
+
     Args:
         n_samples: N, the samples of a whole episode (steps + 1).
         n: Joints.
@@ -37,8 +40,8 @@ class EnvRecord:
         self.error = np.full((n_samples, n), np.nan)
         self.tau = np.zeros((n_samples, n))
         self.theta_hat = np.zeros((n_samples, p))
-        self.eigenvalues = np.zeros((n_samples, p))
-        self.W = np.zeros((p, p))
+        self.eigenvalues = np.full((n_samples, p), np.nan)  # undefined until W is reported
+        self.W = np.full((p, p), np.nan)
         self.count = 0
         self.divergence: tuple[float, str] | None = None
 
@@ -55,7 +58,8 @@ class EnvRecord:
         self.theta_hat[k] = np.asarray(theta_hat, dtype=float)
         if w is not None:
             self.W = np.array(w, dtype=float)
-            self.eigenvalues[k] = np.linalg.eigvalsh(self.W)
+            finite = np.isfinite(self.W).all()
+            self.eigenvalues[k] = np.linalg.eigvalsh(self.W) if finite else np.nan
 
     def metrics(
         self,

@@ -9,9 +9,12 @@ figures and metrics as a built-in variant's; the metrics are the loop's
 (:func:`arm_clac.comparison.result.variant_result`).
 
 Per sample k: q, q_r, e (the plant's), τ_k (the controller's), θ̂_k and λ(W_k) as the
-controller last reported them (``env.report``; 0 before), rank W and ``‖θ̃_e‖, ‖θ̃_u‖`` on
-that W's eigenbasis. Ĥ and H are left NaN: they are the composite controller's
-``Y(q, q̇, v, v̇)`` products, and an external controller's v, v̇ are its own.
+controller last reported them (``env.report``; θ̂ = 0 before), rank W and ``‖θ̃_e‖,
+‖θ̃_u‖`` on that W's eigenbasis. Until the controller reports a W (one that keeps none never
+does), λ(W), rank W and the θ̃ split are NaN: undefined, left blank in the viewer and ``—``
+in the tables, not 0; ``‖θ̃‖`` itself is defined. Ĥ and H are left NaN: they are the
+composite controller's ``Y(q, q̇, v, v̇)`` products, and an external controller's v, v̇ are
+its own.
 
 A **failed run** (status ``"failed"``, one line naming the controller, the other runs
 kept): its construction, ``reset`` or ``step`` raises, or ``step`` returns a τ that is not
@@ -179,8 +182,8 @@ class _Recorder:
         self.nan_y, self.nan_ef, self.zero_kq = np.full((n, p), np.nan), np.full(n, np.nan), (
             np.zeros(n)
         )  # fmt: skip
-        self.w: np.ndarray | None = None  # the W last reported, its eigenbasis, mask, rank
-        self.v, self.mask, self.rank = np.eye(p), np.ones(p), 0.0
+        self.w: np.ndarray | None = None  # the W last seen, its eigenbasis, mask, rank
+        self.v, self.mask, self.rank = np.eye(p), np.ones(p), math.nan  # NaN: no W yet
         names = set(self.buffer.specs)
         self.keep = {name: name in names for name in ("theta_true", "q_measured", "disturbance")}
 
@@ -191,14 +194,19 @@ class _Recorder:
         lam = rec.eigenvalues[k]
         if rec.W is not self.w:  # a new report of W: its eigenbasis for the θ̃ split
             self.w = rec.W
-            self.v = np.linalg.eigh(rec.W)[1] if np.isfinite(rec.W).all() else self.v
-            self.mask = (lam < self.threshold).astype(float)
-            self.rank = float(np.sum(lam >= self.threshold))
+            if np.isfinite(lam).all():
+                self.v = np.linalg.eigh(rec.W)[1]
+                self.mask = (lam < self.threshold).astype(float)
+                self.rank = float(np.sum(lam >= self.threshold))
+            else:  # none reported yet (NaN), or a non-finite one
+                self.rank = math.nan
         record_sample(
             self.buffer.block[k], obs["q"], obs["q_ref"], obs["q"] - obs["q_ref"], self.nan_ef,
             tau, self.nan_y, self.zero_kq, rec.theta_hat[k], env.theta, lam, self.v, self.mask,
             self.rank, False,
         )  # fmt: skip
+        if self.rank != self.rank:  # no W: the θ̃ split is undefined, not "all unexcited"
+            self.buffer["param_error"][k] = math.nan
         tool, row = env.tool()
         d = env.physics.data
         record_pose(self.points[k], d.xanchor, self.anchors, tool, row)
