@@ -13,20 +13,22 @@ from __future__ import annotations
 import csv
 import json
 import sys
-from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
 
 from arm_clac import env as arm_env
-from arm_clac import plugins
 from arm_clac.cli import main
 from arm_clac.comparison import load_config, with_overrides
 from arm_clac.controllers import CONTROLLERS
 from arm_clac.metrics import WALL_CLOCK_FIELDS
 from arm_clac.paths import experiment
 from arm_clac.recorder import read_recording
+
+if TYPE_CHECKING:
+    from conftest import PluginSandbox
 
 DURATION = "0.3"
 
@@ -86,19 +88,14 @@ register_controller("damped", Damped)
 
 
 @pytest.fixture
-def user(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
+def user(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, plugin_sandbox: PluginSandbox) -> Path:
     """A folder outside the repository holding ``my_ctrls/ctrl.py``, the current folder."""
     folder = tmp_path / "user"
     (folder / "my_ctrls").mkdir(parents=True)
     (folder / "my_ctrls" / "ctrl.py").write_text(CONTROLLER)
     monkeypatch.chdir(folder)
-    monkeypatch.setattr(plugins, "_search_path", [])
-    path = list(sys.path)
-    yield folder
-    CONTROLLERS.pop("damped", None)
-    for name in [m for m in sys.modules if m == "my_ctrls" or m.startswith("my_ctrls.")]:
-        del sys.modules[name]
-    sys.path[:] = path
+    plugin_sandbox.forget("my_ctrls", CONTROLLERS, "damped")
+    return folder
 
 
 def _runs(out: Path) -> dict[str, dict[str, object]]:

@@ -14,15 +14,17 @@ import csv
 import json
 import re
 import sys
-from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 
-from arm_clac import plugins
 from arm_clac.cli import main
 from arm_clac.memory import MEMORIES
 from arm_clac.metrics import WALL_CLOCK_FIELDS
+
+if TYPE_CHECKING:
+    from conftest import PluginSandbox
 
 ROOT = Path(__file__).resolve().parent.parent
 DURATION = "0.2"
@@ -45,16 +47,9 @@ def write_recipe(folder: Path) -> Path:
 
 
 @pytest.fixture(autouse=True)
-def clean_registry(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+def clean_registry(plugin_sandbox: PluginSandbox) -> None:
     """Each test starts without the plugin and leaves nothing of it behind."""
-    monkeypatch.setattr(plugins, "_entry_points_loaded", False)
-    monkeypatch.setattr(plugins, "_search_path", [])
-    path = list(sys.path)
-    yield
-    MEMORIES.pop("constant", None)
-    for name in [m for m in sys.modules if m == "my_memories" or m.startswith("my_memories.")]:
-        del sys.modules[name]
-    sys.path[:] = path
+    plugin_sandbox.forget("my_memories", MEMORIES, "constant")
 
 
 def _metrics(out: Path) -> dict[str, dict[str, object]]:
