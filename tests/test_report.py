@@ -5,9 +5,13 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from arm_clac.cli import main
+from arm_clac.sweep.folder import read_sweep
+from arm_clac.sweep.report import fmt
+from arm_clac.sweep.table import number
 
 DATA = Path(__file__).parent / "data" / "sweep_report"
 """A small tuning study's tables (``small.toml``: 3 variants, 2 updates, 3 objectives, one
@@ -66,6 +70,36 @@ def test_an_unknown_metric_is_one_line(tmp_path: Path, capsys: pytest.CaptureFix
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "unknown --metric 'rms_bogus'" in err
     assert "rms_tracking_error_last_half" in err
+    assert not (sweep / "report").exists()
+
+
+def test_a_described_metric_is_each_variants_median_and_iqr(tmp_path: Path) -> None:
+    sweep = _copy(tmp_path)
+    metric = "excited_parameter_error_final"
+    assert main(["report", str(sweep), "--describe", metric, "--describe", "steps"]) == 0
+    page = (sweep / "report" / "report.md").read_text()
+    assert page.count("Described (not compared)") == 2 * 3  # 2 groups × 3 objectives
+    folder = read_sweep(sweep)
+    key = ("adaptive_law.discretisation", "objective")
+    first = next(r for r in folder.rows if r.get("phase") == "test")
+    for variant in folder.spec.variants:
+        ok = [number(r[metric]) for r in folder.rows if r.get("phase") == "test"
+              and r["status"] == "ok" and r["variant"] == variant
+              and all(r.get(k) == first.get(k) for k in key)]  # fmt: skip
+        if not ok:  # none ran ok in this group
+            assert f"| {variant} | – |" in page, variant
+            continue
+        q1, q2, q3 = np.percentile(ok, [25, 50, 75])
+        assert f"| {variant} | {fmt(q2)} [{fmt(q3 - q1)}] |" in page, variant
+
+
+def test_an_unknown_described_metric_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    sweep = _copy(tmp_path)
+    assert main(["report", str(sweep), "--describe", "rms_bogus"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unknown --describe 'rms_bogus'" in err
     assert not (sweep / "report").exists()
 
 

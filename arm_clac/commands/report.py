@@ -4,7 +4,7 @@ Reads the sweep folder (:mod:`arm_clac.sweep.folder`) and writes ``report.md``,
 ``report.html`` and ``figures/`` into ``--out`` (default ``SWEEP_DIR/report``); the page
 is described in :mod:`arm_clac.sweep.report`. A folder that is not a sweep, an unfinished
 sweep (its missing runs named; ``--partial`` reports the runs that are there) or a
-``--metric`` no run reports: one line, exit status 2, nothing written.
+``--metric`` or ``--describe`` no run reports: one line, exit status 2, nothing written.
 """
 
 from __future__ import annotations
@@ -29,6 +29,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         "--metric", action="append", default=[],
         help="metric to compare (repeatable; default: the objectives and the usual four)",
     )  # fmt: skip
+    p.add_argument(
+        "--describe", action="append", default=[], metavar="METRIC",
+        help="metric to describe, not compare: each variant's median [IQR] over its ok test "
+             "runs (repeatable; any sign, e.g. phases.still.excited_parameter_error_change_max)",
+    )  # fmt: skip
     p.set_defaults(func=run)
 
 
@@ -41,6 +46,6 @@ def run(args: argparse.Namespace) -> int:
     folder = read_sweep(args.sweep_dir, args.partial)
     out = args.out if args.out is not None else args.sweep_dir / "report"
     with staged_output(out, overwrite=True) as stage:  # bad input: the stage is removed
-        pages = write_report(folder, stage, args.metric)
+        pages = write_report(folder, stage, args.metric, args.describe)
     print(f"wrote {out / pages[0].name} and {out / pages[1].name}")
     return 0

@@ -8,7 +8,10 @@ Per group (the values of the swept keys that are neither seeds nor tuned):
   variants that tie;
 - the Pareto front of tracking against parameter error over the tuned winners
   (:mod:`arm_clac.sweep.report_figures`);
-- in a tuning study, the tuning curves and the tuned settings (``tuning.csv``).
+- in a tuning study, the tuning curves and the tuned settings (``tuning.csv``);
+- with ``describe`` metrics (``--describe``, any sign: e.g. the signed change of ‖θ̃_e‖
+  over the still phases), a table of each variant's median [IQR] over its ``ok`` test
+  runs, per objective: described, not compared.
 
 The page is a pure function of the sweep folder's tables (the bootstrap is seeded with
 ``tune.seed``, 0 without ``[tune]``), so the same folder gives the same bytes.
@@ -75,13 +78,17 @@ def group_title(setting: dict[str, Any]) -> str:
     return ", ".join(parts) or "all runs"
 
 
-def check_metrics(names: Sequence[str], rows: Sequence[Row], swept: Sequence[str]) -> None:
-    """Refuse a ``--metric`` that no run of the sweep reports, or that some run reports < 0."""
+def check_metrics(
+    names: Sequence[str], rows: Sequence[Row], swept: Sequence[str], option: str = "--metric"
+) -> None:
+    """Refuse a metric no run of the sweep reports; a ``--metric`` also below 0 (ratios)."""
     known = sorted(metric_names(rows, swept))
     for name in names:
         if name not in known:
-            raise ConfigError(f"unknown --metric {name!r}; this sweep's runs report: "
+            raise ConfigError(f"unknown {option} {name!r}; this sweep's runs report: "
                               f"{', '.join(known)}")  # fmt: skip
+        if option != "--metric":
+            continue
         low = signed(rows, name)
         if low is not None:
             raise ConfigError(
@@ -120,11 +127,36 @@ def _medians(rows: Sequence[Row], metric: str) -> float:
     return float(np.median(values)) if values else math.nan
 
 
-def build_report(folder: SweepFolder, out: Path, metrics: Sequence[str] = ()) -> list[Block]:
+def described_table(rows: Sequence[Row], variants: Sequence[str], metrics: Sequence[str]) -> Table:
+    """Each variant's median [IQR] of each metric over its ``ok`` runs (not compared)."""
+    out = []
+    for v in variants:
+        mine = [r for r in rows if r["variant"] == v]
+        if not mine:
+            continue
+        ok = [r for r in mine if r["status"] == "ok"]
+        cells = []
+        for m in metrics:
+            values = np.array([x for x in (number(r.get(m)) for r in ok) if math.isfinite(x)])
+            if values.size:
+                q1, q2, q3 = np.percentile(values, [25, 50, 75])
+                cells.append(f"{fmt(float(q2))} [{fmt(float(q3 - q1))}]")
+            else:
+                cells.append("–")
+        counts = [sum(r["status"] == s for r in mine) for s in ("ok", "diverged", "failed")]
+        out.append((v, *cells, "/".join(map(str, counts))))
+    head = ("variant", *(f"{m}: median [IQR]" for m in metrics), "ok/div/fail")
+    return Table(head, tuple(out))
+
+
+def build_report(
+    folder: SweepFolder, out: Path, metrics: Sequence[str] = (), describe: Sequence[str] = ()
+) -> list[Block]:
     """The page's blocks; its figures are written into ``out/figures``."""
     spec, tune = folder.spec, folder.spec.tune
     tested = [r for r in folder.rows if tune is None or r.get("phase") == "test"]
     check_metrics(metrics, tested, folder.swept)
+    check_metrics(describe, tested, folder.swept, "--describe")
     tuned = tune.keys if tune is not None else ()
     chosen = list(metrics) or compared_metrics(tested, tune.metrics if tune else [])
     grouped = [*folder.swept, "objective"] if tune else folder.swept
@@ -159,6 +191,11 @@ def build_report(folder: SweepFolder, out: Path, metrics: Sequence[str] = ()) ->
             for v in mine:
                 if v.setting.get("objective") == objective:
                     blocks += [Heading(v.metric, level), Text(verdict_text(v)), ranked_table(v)]
+            if describe:
+                rows = [r for r in tested if where(r) == setting_id
+                        and (tune is None or r.get("objective") == objective)]  # fmt: skip
+                blocks += [Heading("Described (not compared)", level),
+                           described_table(rows, spec.variants, describe)]  # fmt: skip
         members = [r for r in tested if where(r) == setting_id]
         blocks += _pareto(out, g, title, members, spec.variants, objectives)
         if tune is not None:
@@ -231,9 +268,11 @@ def _setting(key: str, value: Any) -> str:
     return f"{key} = {value:g}" if isinstance(value, float) else f"{key} = {value}"
 
 
-def write_report(folder: SweepFolder, out: Path, metrics: Sequence[str] = ()) -> list[Path]:
+def write_report(
+    folder: SweepFolder, out: Path, metrics: Sequence[str] = (), describe: Sequence[str] = ()
+) -> list[Path]:
     """Write ``out/report.md``, ``out/report.html`` and their figures; the pages written."""
-    blocks = build_report(folder, out, metrics)
+    blocks = build_report(folder, out, metrics, describe)
     md, page = out / "report.md", out / "report.html"
     md.write_text(markdown(blocks))
     page.write_text(to_html(blocks, "Sweep report"))
