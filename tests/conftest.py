@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -10,6 +11,20 @@ from typing import Any
 import pytest
 
 from arm_clac import plugins
+
+
+@pytest.fixture(autouse=True)
+def sigint_as_from_a_terminal() -> Iterator[None]:
+    """Every test runs with Python's own SIGINT handler, as when started from a terminal.
+
+    A suite started in the background (``pytest &`` in a script, some CI runners) inherits
+    SIGINT ignored, and so would every process it starts (an ignored signal survives
+    ``exec``): the tests of Ctrl-C, and the viewer they stop with SIGINT, would then test
+    something else (measured: 4 tests failed so, each passes with this fixture).
+    """
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
 
 
 @dataclass
