@@ -73,6 +73,7 @@ nav:
       - The shipped studies: results/studies.md
       - Payload study (generated): results/study_payload/report.md
       - Tasks: results/tasks.md
+      - Tasks study, Panda (generated): results/study_tasks_panda_quick/report.md
       - Scenarios: results/scenarios.md
   - Performance: performance.md
   - Architecture: ARCHITECTURE.md
