@@ -24,8 +24,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from arm_clac.errors import ConfigError
 from arm_clac.sweep.folder import SweepFolder
 from arm_clac.sweep.page import Block, Heading, Image, Table, Text, markdown, to_html
@@ -35,8 +33,10 @@ from arm_clac.sweep.statistics import (
     RATIO_CAP,
     Verdict,
     compared_metrics,
+    median_iqr,
     signed,
     standing,
+    status_counts,
     verdicts,
 )
 from arm_clac.sweep.summary import metric_names
@@ -121,12 +121,6 @@ def verdict_text(v: Verdict) -> str:
             "(their intervals contain 1, or fewer than two seeds were paired).")  # fmt: skip
 
 
-def _medians(rows: Sequence[Row], metric: str) -> float:
-    values = [number(r.get(metric)) for r in rows if r["status"] == "ok"]
-    values = [x for x in values if math.isfinite(x)]
-    return float(np.median(values)) if values else math.nan
-
-
 def described_table(rows: Sequence[Row], variants: Sequence[str], metrics: Sequence[str]) -> Table:
     """Each variant's median [IQR] of each metric over its ``ok`` runs (not compared)."""
     out = []
@@ -134,17 +128,11 @@ def described_table(rows: Sequence[Row], variants: Sequence[str], metrics: Seque
         mine = [r for r in rows if r["variant"] == v]
         if not mine:
             continue
-        ok = [r for r in mine if r["status"] == "ok"]
         cells = []
         for m in metrics:
-            values = np.array([x for x in (number(r.get(m)) for r in ok) if math.isfinite(x)])
-            if values.size:
-                q1, q2, q3 = np.percentile(values, [25, 50, 75])
-                cells.append(f"{fmt(float(q2))} [{fmt(float(q3 - q1))}]")
-            else:
-                cells.append("–")
-        counts = [sum(r["status"] == s for r in mine) for s in ("ok", "diverged", "failed")]
-        out.append((v, *cells, "/".join(map(str, counts))))
+            median, iqr = median_iqr(mine, m)
+            cells.append(f"{fmt(median)} [{fmt(iqr)}]" if math.isfinite(median) else "–")
+        out.append((v, *cells, "/".join(map(str, status_counts(mine)))))
     head = ("variant", *(f"{m}: median [IQR]" for m in metrics), "ok/div/fail")
     return Table(head, tuple(out))
 
@@ -228,7 +216,9 @@ def _pareto(
             mine = [r for r in rows if r["variant"] == v and r.get("objective") == objective]
             label = v if len(objectives) == 1 else f"{v} ({objective})"
             if mine:
-                points.append((label, _medians(mine, TRACKING), _medians(mine, PARAMETERS)))
+                points.append(
+                    (label, median_iqr(mine, TRACKING)[0], median_iqr(mine, PARAMETERS)[0])
+                )
     name = f"figures/group{g}_pareto.png"
     if not pareto_figure(out / name, title, points, variants):
         return [Text("No variant has an ok run: no Pareto front.")]

@@ -139,6 +139,24 @@ def run_value(row: Row, metric: str) -> float | None:
     return value if row["status"] == "ok" and not math.isnan(value) else None
 
 
+def median_iqr(rows: Sequence[Row], metric: str) -> tuple[float, float]:
+    """Median and interquartile range of ``metric`` over the ``ok`` runs with a finite value.
+
+    Diverged runs (``+∞``) and failed ones are left out; NaN, NaN when none is left.
+    """
+    values = np.array([x for x in (run_value(r, metric) for r in rows) if x is not None], float)
+    values = values[np.isfinite(values)]
+    if not values.size:
+        return math.nan, math.nan
+    q25, q50, q75 = np.percentile(values, [25, 50, 75])
+    return float(q50), float(q75 - q25)
+
+
+def status_counts(rows: Sequence[Row]) -> tuple[int, int, int]:
+    """How many of ``rows`` are ``ok``, ``diverged`` and ``failed``."""
+    return tuple(sum(r["status"] == s for r in rows) for s in ("ok", "diverged", "failed"))  # type: ignore[return-value]
+
+
 def ratio(a: float, b: float) -> float:
     """``a / b`` of two values ≥ 0 (``∞/∞``, ``0/0``: 1), clipped to ``RATIO_CAP``."""
     if a == b:
@@ -196,9 +214,7 @@ def compare(
     out = []
     for v in ranked:
         rows = members[v]
-        ok = np.array([x for x in (run_value(r, metric) for r in rows) if x is not None], float)
-        ok = ok[np.isfinite(ok)]
-        q25, q50, q75 = np.percentile(ok, [25, 50, 75]) if ok.size else [math.nan] * 3
+        median, iqr = median_iqr(rows, metric)
         pairs = [
             (x, y)
             for s, x in values[v].items()
@@ -209,9 +225,7 @@ def compare(
         wins = sum(a < b for a, b in pairs) + 0.5 * sum(a == b for a, b in pairs)
         out.append(
             Comparison(
-                v, len(rows), sum(r["status"] == "ok" for r in rows),
-                sum(r["status"] == "diverged" for r in rows),
-                sum(r["status"] == "failed" for r in rows), float(q50), float(q75 - q25),
+                v, len(rows), *status_counts(rows), median, iqr,
                 len(pairs), float(np.median(ratios)) if ratios.size else math.nan, low, high,
                 wins / len(pairs) if pairs else math.nan,
                 signed_rank_p(ratios) if v != ref else math.nan,
