@@ -7,13 +7,18 @@ Each control period ``dt`` (default 1 ms), three compiled calls (:mod:`arm_clac.
     →  Pinocchio term  →  learn: law, filters, memory with the sample of t_k, checks  →  k + 1
 
 The measured acceleration ``q̈_k`` is MuJoCo's forward-dynamics acceleration at
-``(q_k, q̇_k, τ_k)`` — what the plant integrates from — and the regression is fed the
+``(q_k, q̇_k, τ_k)``, ``M⁻¹(τ − C q̇ − D q̇ − g)``, and the regression is fed the
 torque the actuators applied (``qfrc_actuator``: τ_k, or its clamped value where an effort
 limit cut it), so ``τ_applied = Y(q_k, q̇_k, q̇_k, q̈_k) θ`` holds to the cross-engine
 agreement (≈1e-13 N·m). With one substep and the ``Euler``/``implicit``/``implicitfast``
 integrators it is read after ``mj_step``; with ``RK4`` or several substeps (where
 ``mj_step`` leaves a later stage's acceleration in ``qacc``) one ``mj_forward`` per period
-computes it first. The reference is evaluated :data:`REFERENCE_CHUNK` periods at a time.
+computes it first. With joint damping, ``Euler`` and ``implicitfast`` integrate from
+``(M + dt D)⁻¹ M q̈_k`` instead (the damping taken implicitly), so q̈_k is the plant's
+acceleration only while ``dt λ_max(M⁻¹D)`` is small (:mod:`arm_clac.tuning`,
+``damping_step``: about 0.01 on the shipped arms; on TIAGo's arm, 250, the two differ up
+to 500× on its wrist). The regression holds either way (q̈_k satisfies the equation). The
+reference is evaluated :data:`REFERENCE_CHUNK` periods at a time.
 
 Scenarios (:mod:`arm_clac.scenarios`, via ``scenario=``) hook into this loop and nowhere
 else: a plant switch replaces MuJoCo's model and data at the start of step ``k_s`` (state,

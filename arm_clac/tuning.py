@@ -55,9 +55,18 @@ deterministic (no randomness, no wall clock):
 
 The predicted margins (:attr:`Tuning.margins`) are the three explicit steps: the plant's
 ``dt λ_max(M⁻¹K_q)``, the tracking term's ``dt ω_θ`` and the composite term's
-``dt γ k_θ σ_max``, each stable below 2. When no setting keeps them (the feedback margin
-would need a joint's ``k_q,i / M_ii`` below :data:`MIN_BANDWIDTH_RATIO` of the configured
-ω_c, or Λ is not finite), :func:`tune` refuses in one line saying which.
+``dt γ k_θ σ_max``, each stable below 2. A fourth, ``damping_step = dt max_t λ_max(M⁻¹D)``
+(D the joint damping), is not a stability limit (MuJoCo integrates joint damping
+implicitly) but says whether the sampled controller's model holds: past about 1 a joint's
+own damping settles within one control period, the plant's step is ``(M + dt D)⁻¹`` rather
+than the held-torque step the controller assumes, and MuJoCo's forward acceleration (the
+measured q̈) is far from the one it integrates. Measured on TIAGo's arm (250, its wrist
+``M_ii`` = 4e-6 kg·m² with ``D`` = 1 N·m·s/rad): the oracle, θ̂ = θ, tracks the derived
+sinusoids at 0.13 rad RMS over 2 s at dt = 1 ms and at 0.0097 rad at dt = 0.2 ms.
+
+When no setting keeps the first three (the feedback margin would need a joint's
+``k_q,i / M_ii`` below :data:`MIN_BANDWIDTH_RATIO` of the configured ω_c, or Λ is not
+finite), :func:`tune` refuses in one line saying which.
 
 The probe also checks the reference against the file's effort limits: a feed-forward
 torque beyond a limit cannot be applied (MuJoCo clamps it, which breaks ``τ = Y θ``) and
@@ -76,7 +85,7 @@ import pinocchio as pin
 from arm_clac.config import check_positive
 from arm_clac.errors import ConfigError
 from arm_clac.filters import LowPassFilter
-from arm_clac.plant_step import inverse_masses, limit_gains
+from arm_clac.plant_step import inverse_masses, limit_gains, worst_mode
 from arm_clac.reference import ArmInfo, JointLimits, Reference
 from arm_clac.regressor import Regressor
 from arm_clac.robot import RobotModel
@@ -164,6 +173,8 @@ class Tuning:
         composite_step: ``dt γ k_θ σ_max``.
         plant_scale: (n,) the factor in (0, 1] the plant-step check applied to each
             joint's requested gain (:func:`arm_clac.plant_step.limit_gains`).
+        damping_step: ``dt max_t λ_max(M⁻¹D)``: the joint damping's step per control
+            period (module docstring; not a stability limit).
     """
 
     k_q: tuple[float, ...]
@@ -183,6 +194,7 @@ class Tuning:
     tracking_step: float = math.nan
     composite_step: float = math.nan
     plant_scale: tuple[float, ...] = ()
+    damping_step: float = math.nan
 
     @property
     def margins(self) -> dict[str, float]:
@@ -191,6 +203,7 @@ class Tuning:
             "feedback_step": self.fastest_mode,
             "tracking_step": self.tracking_step,
             "composite_step": self.composite_step,
+            "damping_step": self.damping_step,
             "stability_limit": STABILITY_LIMIT,
         }
 
@@ -300,9 +313,8 @@ def tune(
 
     bandwidth = config.bandwidth
     requested = np.maximum(bandwidth * mass_diag, peak / config.filtered_error)  # floor
-    k_q, fastest = limit_gains(
-        inverse_masses(np.array(masses)), requested, dt, config.feedback_margin
-    )
+    inverse = inverse_masses(np.array(masses))
+    k_q, fastest = limit_gains(inverse, requested, dt, config.feedback_margin)
     low = np.flatnonzero(k_q < MIN_BANDWIDTH_RATIO * bandwidth * mass_diag)
     if low.size:
         j = int(low[0])
@@ -344,6 +356,7 @@ def tune(
         tracking_eigenvalue=float(tracking_eig),
         tracking_step=float(dt * math.sqrt(gamma * tracking_eig)),
         composite_step=float(dt * gamma * k_theta * sigma_max),
+        damping_step=float(dt * worst_mode(inverse, robot.damping)[0]),
     )
 
 

@@ -14,9 +14,11 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
+from arm_clac import cli
 from arm_clac.commands.compare import default_config
 from arm_clac.comparison import prepare, run_variant, with_overrides
 from arm_clac.comparison.setup import ArmSetup
@@ -79,3 +81,44 @@ def test_gamma_follows_the_arm_not_the_config(pair: tuple[ArmSetup, ArmSetup]) -
     light = pair[0]
     assert light.tuning is not None
     assert light.config.adaptive_law.gamma == light.tuning.gamma != 5.0  # the paper's γ replaced
+
+
+DAMPING = re.compile(r'(damping=")([-0-9.e+]+)(")')
+
+
+def test_damping_step_is_mujocos_and_inspect_names_it(
+    pair: tuple[ArmSetup, ArmSetup], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``damping_step = dt max_t λ_max(M⁻¹D)``, recomputed from MuJoCo's M and damping.
+
+    The arm's damping × 1000 (0.0118 → about 12 per period) makes ``inspect`` say so.
+    """
+    text = resolve_model_path("three_link_arm.urdf").read_text()
+    damped, count = DAMPING.subn(lambda m: f"{m[1]}{float(m[2]) * 1000.0!r}{m[3]}", text)
+    assert count == 3
+    path = tmp_path / "damped.urdf"
+    path.write_text(damped)
+    for setup in (pair[0], _setup(path)):
+        tuning, robot, sim = setup.tuning, setup.robot, setup.config.simulation
+        assert tuning is not None
+        model = robot.mj_model
+        data = mujoco.MjData(model)
+        dofs, full = np.asarray(robot.mj_dof_index), np.zeros((model.nv, model.nv))
+        damping = np.diag(model.dof_damping[dofs])
+        every = round(0.01 / sim.dt)  # the probe's M(q) samples: every 10 ms
+        steps = round(setup.config.tuning.probe_duration / sim.dt)
+        q_r = setup.reference().evaluate_many(np.arange(0, steps, every) * sim.dt)[0]
+        worst = 0.0
+        for q in q_r:
+            data.qpos[np.asarray(robot.mj_qpos_index)] = q
+            mujoco.mj_forward(model, data)
+            mujoco.mj_fullM(model, data, full)
+            m = full[np.ix_(dofs, dofs)]
+            worst = max(worst, float(np.max(np.linalg.eigvals(np.linalg.solve(m, damping)).real)))
+        np.testing.assert_allclose(tuning.damping_step, sim.dt * worst, rtol=RTOL)
+    assert pair[0].tuning is not None and pair[0].tuning.damping_step < 1
+    assert cli.main(["inspect", "three_link_arm.urdf"]) == 0
+    assert "(above 1" not in capsys.readouterr().out
+    assert cli.main(["inspect", str(path)]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("margins"))
+    assert "per period (above 1: the sampled model does not hold" in line

@@ -260,7 +260,12 @@ def _print_tuning(tuning: dict[str, Any]) -> None:
     print(
         f"margins explicit steps: plant {m['feedback_step']:.3g}, tracking "
         f"{m['tracking_step']:.3g}, composite {m['composite_step']:.3g} (stable below "
-        f"{m['stability_limit']:g})"
+        f"{m['stability_limit']:g}); joint damping {m['damping_step']:.3g} per period"
+        + (
+            " (above 1: the sampled model does not hold, lower simulation.dt)"
+            if m["damping_step"] > 1
+            else ""
+        )
     )
     for note in tuning["reference_notes"]:
         print(f"note    {note}")
