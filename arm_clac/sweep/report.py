@@ -151,11 +151,11 @@ def build_report(
     found = verdicts(tested, grouped, tuned, chosen, tune.seed if tune else 0)
     objectives = [objective_name(o) for o in tune.objectives] if tune else [None]
     keys = [k for k in folder.swept if not is_seed_key(k) and k not in tuned]
-    status = {s: sum(r["status"] == s for r in folder.rows) for s in ("ok", "diverged", "failed")}
+    ok, diverged, failed = status_counts(folder.rows)
     blocks: list[Block] = [
         Heading("Sweep report", 1),
-        Text(f"{len(folder.rows)} runs ({status['ok']} ok, {status['diverged']} diverged, "
-             f"{status['failed']} failed) of the variants {', '.join(spec.variants)}."),
+        Text(f"{len(folder.rows)} runs ({ok} ok, {diverged} diverged, "
+             f"{failed} failed) of the variants {', '.join(spec.variants)}."),
     ]  # fmt: skip
     if folder.missing:
         blocks.append(Text(f"Partial: {folder.missing} planned runs are missing from this "

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from arm_clac.sweep.spec import is_seed_key
+from arm_clac.sweep.summary import STATUSES
 from arm_clac.sweep.table import Row, number
 
 RATIO_CAP = 1e12
@@ -154,7 +155,8 @@ def median_iqr(rows: Sequence[Row], metric: str) -> tuple[float, float]:
 
 def status_counts(rows: Sequence[Row]) -> tuple[int, int, int]:
     """How many of ``rows`` are ``ok``, ``diverged`` and ``failed``."""
-    return tuple(sum(r["status"] == s for r in rows) for s in ("ok", "diverged", "failed"))  # type: ignore[return-value]
+    ok, diverged, failed = (sum(r["status"] == s for r in rows) for s in STATUSES)
+    return ok, diverged, failed
 
 
 def ratio(a: float, b: float) -> float:
