@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rerun as rr
+from tolerances import LOOSE_RTOL
 
 from arm_clac.cli import main
 from arm_clac.metrics import WALL_CLOCK_FIELDS
@@ -194,6 +195,50 @@ def test_recording_matches_metrics(paper_run: tuple[Path, dict]) -> None:
         assert int(run["rank"].values[-1, 0]) == m["rank_final"]
         assert run.arm is not None
     assert metrics["runs"]["spectral"]["steps"] == 20000
+
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+HEADLINE_COLUMNS = (
+    "rms_tracking_error",
+    "rms_tracking_error_last_half",
+    "eigenvalue_max",
+    "eigenvalue_min_final",
+    "rank_final",
+    "parameter_error_final",
+    "excited_parameter_error_final",
+)  # the table's columns 4–10 (RTF aside)
+DIVERGENCE_ATOL = 0.01  # [s] t_div: an instability's onset, not its round-off blow-up
+
+
+def _half_digit(cell: str) -> float:
+    """Half a unit in the last printed place of ``cell`` (``0.0221`` → 5e-5, ``7`` → 0.5)."""
+    mantissa, _, exponent = cell.partition("e")
+    decimals = len(mantissa.partition(".")[2])
+    return 0.5 * 10.0 ** (int(exponent or 0) - decimals)
+
+
+def test_readme_headline_is_this_run(paper_run: tuple[Path, dict]) -> None:
+    """The README's Case A table is what ``arm-clac case-a`` prints, not a hand copy.
+
+    Each ok run's cell is this machine's value rounded as printed: within half a unit of its
+    last digit, plus ``LOOSE_RTOL`` for another CPU's round-off at a rounding boundary. Of the
+    diverged run only its status and its divergence time are compared: past the onset its
+    numbers are round-off amplified.
+    """
+    block = README.read_text().split("```\nrun        status", 1)[1].split("```", 1)[0]
+    rows = [line.split() for line in block.splitlines()[2:] if line.strip()]
+    runs = paper_run[1]["runs"]
+    assert [row[0] for row in rows] == list(runs)
+    for name, status, tdiv, *cells in rows:
+        run = runs[name]
+        assert status == run["status"], name
+        if status == "diverged":
+            assert abs(float(tdiv) - run["divergence_time"]) <= DIVERGENCE_ATOL, name
+            continue
+        assert tdiv == "-", name
+        for key, cell in zip(HEADLINE_COLUMNS, cells[:-1], strict=True):
+            tolerance = _half_digit(cell) + LOOSE_RTOL * abs(run[key])
+            assert abs(float(cell) - run[key]) <= tolerance, (name, key, cell, run[key])
 
 
 def _document(rrd: Path, name: str) -> str:
