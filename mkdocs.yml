@@ -71,7 +71,7 @@ nav:
       - How the docs are tested: reference/docs-tests.md
   - Results:
       - The shipped studies: results/studies.md
-      - Case A study, small arms (generated): results/study_case_a/report.md
+      - Case A study (generated): results/study_case_a/report.md
       - Payload study (generated): results/study_payload/report.md
       - Tasks: results/tasks.md
       - Tasks study, Panda (generated): results/study_tasks_panda_quick/report.md
