@@ -72,6 +72,7 @@ nav:
   - Results:
       - The shipped studies: results/studies.md
       - Case A study (generated): results/study_case_a/report.md
+      - Noise study (generated): results/study_noise/report.md
       - Payload study (generated): results/study_payload/report.md
       - Tasks: results/tasks.md
       - Tasks study, Panda (generated): results/study_tasks_panda_quick/report.md
