@@ -310,7 +310,14 @@ def test_ray_tuning_gives_the_same_tables(tuned: tuple[Path, Path], tmp_path: Pa
 
 
 @pytest.mark.parametrize(
-    "name", ["study_case_a.toml", "study_payload.toml", "study_tasks.toml", "study_noise.toml"]
+    "name",
+    [
+        "study_case_a.toml",
+        "study_payload.toml",
+        "study_tasks.toml",
+        "study_tasks_panda.toml",
+        "study_noise.toml",
+    ],
 )
 def test_shipped_studies_are_valid(name: str) -> None:
     prepared = prepare_sweep(load_sweep(experiment(name)))
