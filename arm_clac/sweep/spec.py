@@ -11,7 +11,8 @@ keys to change:
 - ``variants``: the variants each point runs (default: the base's; ``"all"`` allowed);
 - ``[tune]``: a tuning study (:mod:`arm_clac.sweep.tune`);
 - ``plugins``: modules imported before the base is read, added to its ``plugins``
-  (:mod:`arm_clac.plugins`), so that every run's config carries them to its worker.
+  (:mod:`arm_clac.plugins`), so that every run's config carries them to its worker;
+- ``extends``: another sweep file this one starts from (:mod:`arm_clac.sweep.extends`).
 
 Keys may be written quoted (``"simulation.duration"``) or as nested tables; both mean the
 same dotted key. Every key and value is checked against the config schema when the plan
@@ -30,10 +31,11 @@ from arm_clac.config import from_mapping, load_toml
 from arm_clac.errors import ConfigError
 from arm_clac.paths import experiment
 from arm_clac.plugins import check_plugin_list, load_plugins
+from arm_clac.sweep.extends import flatten, resolve_extends
 from arm_clac.sweep.tune import TuneSpec, parse_tune
 from arm_clac.variants import all_variants, check_variant
 
-TOP_KEYS = ("base", "grid", "plugins", "set", "tune", "variants", "zip")
+TOP_KEYS = ("base", "extends", "grid", "plugins", "set", "tune", "variants", "zip")
 """The keys a sweep file may have."""
 
 SEED_SUFFIX = "seed"
@@ -85,18 +87,6 @@ def is_seed_key(key: str) -> bool:
     return key.rsplit(".", 1)[-1].endswith(SEED_SUFFIX)
 
 
-def flatten(table: Mapping[str, Any], prefix: str = "", lists: bool = False) -> dict[str, Any]:
-    """Nested tables → dotted keys. With ``lists``, stop at the first list (a grid axis)."""
-    out: dict[str, Any] = {}
-    for key, value in table.items():
-        dotted = f"{prefix}.{key}" if prefix else str(key)
-        if isinstance(value, Mapping) and (lists or value):
-            out.update(flatten(value, dotted, lists))
-        else:
-            out[dotted] = value
-    return out
-
-
 def load_sweep(path: Path, plugins: Sequence[str] = ()) -> SweepSpec:
     """Read and validate a sweep file (everything but the configs of its runs).
 
@@ -107,6 +97,7 @@ def load_sweep(path: Path, plugins: Sequence[str] = ()) -> SweepSpec:
     """
     data = load_toml(path)
     try:
+        data = resolve_extends(data, path)
         if plugins:
             data["plugins"] = [*data.get("plugins", ()), *plugins]
         return parse_sweep(data, path)
