@@ -75,7 +75,8 @@ nav:
       - Noise study (generated): results/study_noise/report.md
       - Payload study (generated): results/study_payload/report.md
       - Tasks: results/tasks.md
-      - Tasks study, Panda (generated): results/study_tasks_panda_quick/report.md
+      - Tasks study, two-link (generated): results/study_tasks/report.md
+      - Tasks study, Panda, small budget (generated): results/study_tasks_panda_quick/report.md
       - Scenarios: results/scenarios.md
   - Performance: performance.md
   - Architecture: ARCHITECTURE.md
