@@ -41,8 +41,8 @@ def resolve_extends(data: Mapping[str, Any], path: Path) -> dict[str, Any]:
     """The sweep file ``data`` read from ``path`` with its ``extends`` chain laid out.
 
     Raises:
-        ConfigError: an ``extends`` that is not a string, names no file, or closes a cycle
-        (one line naming the files).
+        ConfigError: An ``extends`` that is not a string, names no file, or closes a
+            cycle (one line naming the files).
     """
     return _resolve(dict(data), path, (path.resolve(),))
 
