@@ -49,6 +49,18 @@ def experiment(name: str) -> Path:
     return path
 
 
+def experiment_file(value: str, beside: Path) -> Path:
+    """A config file a sweep file names: beside it, in the working folder, or shipped.
+
+    ``value`` is tried as a path relative to ``beside``'s folder, then as given, then as
+    the name of a shipped experiment (``.toml`` added when missing).
+    """
+    for candidate in (beside.parent / value, Path(value)):
+        if candidate.is_file():
+            return candidate
+    return experiment(value if value.endswith(".toml") else f"{value}.toml")
+
+
 PUBLIC_PREFIX = "example-robot-data:"
 """``example-robot-data:REL``: the file REL of the optional example-robot-data package's
 ``robots`` folder (``pip install ".[robots]"``), e.g. ``…:ur_description/urdf/ur5_robot.urdf``."""

@@ -28,7 +28,7 @@ from typing import Any
 
 from arm_clac.config import load_toml
 from arm_clac.errors import ConfigError
-from arm_clac.paths import experiment
+from arm_clac.paths import experiment_file
 
 KEYED = ("set", "grid", "zip")
 """The sections whose dotted keys this file may move between."""
@@ -53,7 +53,7 @@ def _resolve(data: dict[str, Any], path: Path, chain: tuple[Path, ...]) -> dict[
     value = data.pop("extends")
     if not isinstance(value, str) or not value:
         raise ConfigError(f"extends must name a sweep file, got {value!r}")
-    found = _find(value, path)
+    found = experiment_file(value, path)
     if found.resolve() in chain:
         names = " → ".join(p.name for p in (*chain, found))
         raise ConfigError(f"extends closes a cycle: {names}")
@@ -62,14 +62,6 @@ def _resolve(data: dict[str, Any], path: Path, chain: tuple[Path, ...]) -> dict[
     except ConfigError as exc:
         raise ConfigError(f"extends {value!r}: {exc}") from None
     return merge(_anchored(parent, found), data)
-
-
-def _find(value: str, path: Path) -> Path:
-    """The file ``extends`` names: beside the sweep file, here, or a shipped experiment."""
-    for candidate in (path.parent / value, Path(value)):
-        if candidate.is_file():
-            return candidate
-    return experiment(value if value.endswith(".toml") else f"{value}.toml")
 
 
 def _anchored(parent: dict[str, Any], found: Path) -> dict[str, Any]:

@@ -29,7 +29,7 @@ from typing import Any
 from arm_clac.comparison import ArmExperimentConfig, load_config, with_overrides
 from arm_clac.config import from_mapping, load_toml
 from arm_clac.errors import ConfigError
-from arm_clac.paths import experiment
+from arm_clac.paths import experiment_file
 from arm_clac.plugins import check_plugin_list, load_plugins
 from arm_clac.sweep.extends import flatten, resolve_extends
 from arm_clac.sweep.tune import TuneSpec, parse_tune
@@ -150,12 +150,7 @@ def _base(value: Any, path: Path) -> ArmExperimentConfig:
         return from_mapping(ArmExperimentConfig, value, "base")
     if not isinstance(value, str) or not value:
         raise ConfigError(f"base must be an experiment name or a file path, got {value!r}")
-    for candidate in (path.parent / value, Path(value)):
-        if candidate.is_file():
-            found = candidate
-            break
-    else:
-        found = experiment(value if value.endswith(".toml") else f"{value}.toml")
+    found = experiment_file(value, path)
     if "robot" not in load_toml(found):
         raise ConfigError(f"base {value!r}: {found.name} is not an arm comparison (no [robot])")
     return load_config(found)
