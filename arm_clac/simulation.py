@@ -16,9 +16,11 @@ integrators it is read after ``mj_step``; with ``RK4`` or several substeps (wher
 computes it first. With joint damping, ``Euler`` and ``implicitfast`` integrate from
 ``(M + dt D)⁻¹ M q̈_k`` instead (the damping taken implicitly), so q̈_k is the plant's
 acceleration only while ``dt λ_max(M⁻¹D)`` is small (:mod:`arm_clac.tuning`,
-``damping_step``: about 0.01 on the shipped arms; on TIAGo's arm, 250, the two differ up
-to 500× on its wrist). The regression holds either way (q̈_k satisfies the equation). The
-reference is evaluated :data:`REFERENCE_CHUNK` periods at a time.
+``damping_step``: about 0.01 on the shipped arms; on TIAGo's arm as its file states it,
+250, the two differ up to 500× on its wrist, which is why the loader adds armature past
+``robot.max_damping_step``, :mod:`arm_clac.robot.damping`). The regression holds either
+way (q̈_k satisfies the equation). The reference is evaluated :data:`REFERENCE_CHUNK`
+periods at a time.
 
 Scenarios (:mod:`arm_clac.scenarios`, via ``scenario=``) hook into this loop and nowhere
 else: a plant switch replaces MuJoCo's model and data at the start of step ``k_s`` (state,

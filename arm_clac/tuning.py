@@ -62,7 +62,8 @@ own damping settles within one control period, the plant's step is ``(M + dt D)�
 than the held-torque step the controller assumes, and MuJoCo's forward acceleration (the
 measured q̈) is far from the one it integrates. Measured on TIAGo's arm (250, its wrist
 ``M_ii`` = 4e-6 kg·m² with ``D`` = 1 N·m·s/rad): the oracle, θ̂ = θ, tracks the derived
-sinusoids at 0.13 rad RMS over 2 s at dt = 1 ms and at 0.0097 rad at dt = 0.2 ms.
+sinusoids at 0.13 rad RMS over 2 s at dt = 1 ms and at 0.0097 rad at dt = 0.2 ms. So by
+default the loader adds armature to such joints (:mod:`arm_clac.robot.damping`).
 
 When no setting keeps the first three (the feedback margin would need a joint's
 ``k_q,i / M_ii`` below :data:`MIN_BANDWIDTH_RATIO` of the configured ω_c, or Λ is not

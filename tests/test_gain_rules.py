@@ -11,6 +11,7 @@ other units (tracking within 2×, the acceptance bound; in exact arithmetic it i
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
@@ -91,14 +92,22 @@ def test_damping_step_is_mujocos_and_inspect_names_it(
 ) -> None:
     """``damping_step = dt max_t λ_max(M⁻¹D)``, recomputed from MuJoCo's M and damping.
 
-    The arm's damping × 1000 (0.0118 → about 12 per period) makes ``inspect`` say so.
+    The arm's damping × 1000 (0.0118 → about 12 per period): with the file's armature
+    (``robot.max_damping_step = inf``) the step is past 1; by default the loader adds the
+    armature that brings it near 0.2, and ``inspect`` names each joint so changed.
     """
     text = resolve_model_path("three_link_arm.urdf").read_text()
     damped, count = DAMPING.subn(lambda m: f"{m[1]}{float(m[2]) * 1000.0!r}{m[3]}", text)
     assert count == 3
     path = tmp_path / "damped.urdf"
     path.write_text(damped)
-    for setup in (pair[0], _setup(path)):
+    kept = prepare(
+        with_overrides(
+            default_config(str(path)),
+            **{"simulation.duration": 4.0, "robot.max_damping_step": math.inf},
+        )
+    )
+    for setup in (pair[0], _setup(path), kept):
         tuning, robot, sim = setup.tuning, setup.robot, setup.config.simulation
         assert tuning is not None
         model = robot.mj_model
@@ -117,8 +126,13 @@ def test_damping_step_is_mujocos_and_inspect_names_it(
             worst = max(worst, float(np.max(np.linalg.eigvals(np.linalg.solve(m, damping)).real)))
         np.testing.assert_allclose(tuning.damping_step, sim.dt * worst, rtol=RTOL)
     assert pair[0].tuning is not None and pair[0].tuning.damping_step < 1
+    assert kept.tuning is not None and kept.tuning.damping_step > 1
+    repaired = _setup(path).tuning
+    assert repaired is not None and repaired.damping_step < 0.3
     assert cli.main(["inspect", "three_link_arm.urdf"]) == 0
-    assert "(above 1" not in capsys.readouterr().out
+    assert "armature 0 → " not in capsys.readouterr().out
     assert cli.main(["inspect", str(path)]) == 0
-    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("margins"))
-    assert "per period (above 1: the sampled model does not hold" in line
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if x.startswith("margins"))
+    assert "(above 1" not in line
+    assert out.count("armature 0 → ") == 3  # one note per damped joint

@@ -25,12 +25,12 @@ from arm_clac.commands.compare import DEFAULT_DURATION, default_config
 from arm_clac.comparison import prepare
 from arm_clac.comparison.config import with_overrides
 from arm_clac.comparison.recording import recording_rate
+from arm_clac.comparison.setup import load_arm
 from arm_clac.config import check_positive
 from arm_clac.errors import ConfigError
 from arm_clac.outputs import jsonable
 from arm_clac.paths import resolve_model_path
 from arm_clac.regressor import Regressor, make_regressor
-from arm_clac.robot import load_robot
 from arm_clac.robot.loading import FRICTION_CHOICES
 
 TIMING_BATCHES = 15
@@ -121,7 +121,7 @@ def inspect_model(
         model: MJCF/URDF path or shipped asset name.
         joints: Joints to control (the rest locked, as in ``arm-clac compare --joints``);
             None: every non-mimic joint.
-        friction: ``model`` or ``ignore`` an MJCF's dry friction (:func:`load_robot`).
+        friction: ``model`` or ``ignore`` an MJCF's dry friction (``load_robot``).
         duration: Simulated seconds of the compare run whose recording is estimated.
 
     Raises:
@@ -129,7 +129,10 @@ def inspect_model(
     """
     check_positive("--duration", duration)
     path = resolve_model_path(model)
-    robot = load_robot(path, joints=joints, friction=friction)
+    config = with_overrides(
+        default_config(model), **{"robot.joints": joints, "robot.friction": friction}
+    )
+    robot = load_arm(config.robot, config.simulation.dt)  # as compare loads it
     regressors = {kind: make_regressor(robot, kind) for kind in ("standard", "base")}
     try:
         regressors["paper"] = make_regressor(robot, "paper")

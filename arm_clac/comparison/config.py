@@ -25,6 +25,7 @@ from arm_clac.plant import SimulationConfig
 from arm_clac.plugins import check_plugin_list, load_plugins
 from arm_clac.reference import REFERENCES, ReferenceConfig
 from arm_clac.regressor import REGRESSORS
+from arm_clac.robot.damping import DEFAULT_MAX_DAMPING_STEP
 from arm_clac.robot.friction import DEFAULT_COULOMB_VELOCITY
 from arm_clac.scenarios import ScenarioConfig
 from arm_clac.simulation import DivergenceConfig
@@ -55,6 +56,10 @@ class RobotConfig:
             ``f_c tanh(q̇/v_s)``.
         self_collision: Simulate contacts between the arm's own geoms; False (default,
             the arm-only benchmark): contacts off, noted in ``model_notes``.
+        max_damping_step: Largest ``dt D_j / M_jj`` a joint's own damping may take per
+            control period; a joint beyond it gets the armature that brings it there, a
+            model change noted in ``model_notes`` (:mod:`arm_clac.robot.damping`).
+            ``inf``: the file's armature as it is.
     """
 
     model: str = "two_link_arm.xml"
@@ -64,9 +69,16 @@ class RobotConfig:
     friction: Literal["model", "ignore"] = "model"
     coulomb_velocity: float = DEFAULT_COULOMB_VELOCITY
     self_collision: bool = False
+    max_damping_step: float = DEFAULT_MAX_DAMPING_STEP
 
     def __post_init__(self) -> None:
         check_choice("robot.friction", self.friction, ("model", "ignore"))
+        h = self.max_damping_step
+        if isinstance(h, bool) or not isinstance(h, int | float) or not h > 0:  # NaN fails
+            raise ConfigError(
+                f"robot.max_damping_step must be a number > 0 (inf keeps the file's armature), "
+                f"got {h!r}"
+            )
         check_positive("robot.coulomb_velocity", self.coulomb_velocity)
         if self.regressor not in REGRESSORS:
             raise ConfigError(

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from arm_clac.comparison.config import ArmExperimentConfig
+from arm_clac.comparison.config import ArmExperimentConfig, RobotConfig
 from arm_clac.comparison.effort import fit_effort
 from arm_clac.errors import ConfigError
 from arm_clac.memory import SpectralConfig
@@ -16,6 +16,7 @@ from arm_clac.paths import resolve_model_path
 from arm_clac.reference import Task
 from arm_clac.regressor import Regressor, make_regressor
 from arm_clac.robot import RobotModel, load_robot
+from arm_clac.robot.damping import armature_reason, damping_armature
 from arm_clac.scenarios import ScenarioPlan, prepare_scenario
 from arm_clac.scenarios.payload import PayloadConfig, composed_theta, load_composed_robot
 from arm_clac.task_metrics import task_excitation
@@ -92,6 +93,28 @@ def _vector(name: str, value: tuple[float, ...] | None, n: int, default: np.ndar
     return np.asarray(value, dtype=float)
 
 
+def load_arm(robot: RobotConfig, dt: float) -> RobotModel:
+    """Load ``robot`` for a loop at ``dt`` [s], with the armature its damping needs.
+
+    Loads once, and again with :func:`~arm_clac.robot.damping.damping_armature`'s armature
+    when a joint's damping step ``dt D_j / M_jj`` exceeds ``robot.max_damping_step``.
+    """
+    options: dict[str, Any] = {
+        "joints": robot.joints,
+        "locked_posture": robot.locked_posture,
+        "friction": robot.friction,
+        "coulomb_velocity": robot.coulomb_velocity,
+        "self_collision": robot.self_collision,
+    }
+    path = resolve_model_path(robot.model)
+    loaded = load_robot(path, **options)
+    armature = damping_armature(loaded, dt, robot.max_damping_step)
+    if not armature:
+        return loaded
+    reason = armature_reason(dt, robot.max_damping_step)
+    return load_robot(path, armature=armature, armature_reason=reason, **options)
+
+
 def prepare(config: ArmExperimentConfig) -> ArmSetup:
     """Load the arm, build the regressor and check every size; touches no output.
 
@@ -99,14 +122,7 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
         ConfigError: a setting does not fit the arm (e.g. wrong length of ``initial.q0``).
         ModelError: the arm cannot be loaded or its engines disagree.
     """
-    robot = load_robot(
-        resolve_model_path(config.robot.model),
-        joints=config.robot.joints,
-        locked_posture=config.robot.locked_posture,
-        friction=config.robot.friction,
-        coulomb_velocity=config.robot.coulomb_velocity,
-        self_collision=config.robot.self_collision,
-    )
+    robot = load_arm(config.robot, config.simulation.dt)
     sinusoids = config.reference.settings("sinusoids")
     uses = config.reference.kind in ("sinusoids", "intermittent")
     if robot.home is not None and uses and sinusoids.centre is None:

@@ -58,6 +58,7 @@ from arm_clac.robot.crosscheck import (
     negative_value,
     unsupported_joint,
 )
+from arm_clac.robot.damping import raise_armature
 from arm_clac.robot.friction import DEFAULT_COULOMB_VELOCITY
 from arm_clac.robot.inertia import moved_links, repair_urdf_inertias
 from arm_clac.robot.locking import lock_joints, mjcf_mimic_joints, urdf_mimic_joints
@@ -86,6 +87,8 @@ def load_robot(
     friction: str = "model",
     coulomb_velocity: float = DEFAULT_COULOMB_VELOCITY,
     self_collision: bool = False,
+    armature: Mapping[str, float] | None = None,
+    armature_reason: str = "given",
 ) -> RobotModel:
     """Load an MJCF or URDF arm into MuJoCo and Pinocchio and check that they agree.
 
@@ -121,6 +124,10 @@ def load_robot(
         self_collision: Simulate contacts between the arm's own geoms (MuJoCo's default
             filter: never between a body and its parent); False (default): contacts off,
             with a note when the arm has geoms that could collide.
+        armature: Least armature [kg·m² or kg] of controlled joints, by name; a joint
+            raised to it gets a note with ``armature_reason``
+            (:mod:`arm_clac.robot.damping`).
+        armature_reason: The why of that note.
 
     Returns:
         The checked robot model.
@@ -214,6 +221,7 @@ def load_robot(
         motor.gear[0] = 1.0
         motor.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
         motor.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    notes += raise_armature(spec, armature or {}, names, armature_reason, p)
     mj_model = _compile(spec, kind, p)
     pin_model.gravity = pin.Motion(np.concatenate([_mj_gravity(mj_model), np.zeros(3)]))
     _copy_armature(mj_model, pin_model, names, p)
