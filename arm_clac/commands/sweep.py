@@ -67,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else default_run_dir(f"sweep_{stem}")
     check_output_dir(out, args.overwrite or args.resume)
     store = SweepStore(out)
+    if args.resume:
+        store.check_resumable(run.key for run in prepared.first)
     backend = start_backend(args.backend, jobs, args.address)
     try:
         store.open(spec, args.overwrite, args.resume)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +54,26 @@ class SweepStore:
             self.write_text("sweep.toml", resolved_sweep(spec))
         except OSError as exc:
             raise OutputError(f"--out {out}: cannot write: {exc.strerror or exc}") from None
+
+    def check_resumable(self, planned: Iterable[str]) -> None:
+        """Refuse to ``--resume`` a folder none of whose finished runs is ``planned``.
+
+        A run's key hashes its whole config, so runs written by another arm_clac version
+        (a new setting) or another sweep file are never reused: resuming would run the
+        whole sweep again beside them. (A ``tpe`` search plans nothing ahead: no check.)
+
+        Raises:
+            OutputError: runs are finished in the folder and none is planned.
+        """
+        runs = self.out / RUNS
+        finished = {p.parent.name for p in runs.glob("*/metrics.json")} if runs.is_dir() else set()
+        keys = set(planned)
+        if finished and keys and not finished & keys:
+            raise OutputError(
+                f"--out {self.out}: none of its {len(finished)} finished runs is one this sweep "
+                "plans (written by another arm_clac version, or from another sweep file); "
+                "resume with the version and file that wrote them, or use another --out"
+            )
 
     def done(self, key: str) -> bool:
         """Whether run ``key`` finished in this folder (a resumed sweep skips it)."""
