@@ -1,4 +1,7 @@
-"""Scenarios: payload change (dm_control.mjcf), sensor noise, torque disturbance, Remark 7.
+"""Scenarios: sensor noise and torque disturbance, the scenario flags and bad settings.
+
+The payload scenario is tested in ``test_scenario_payload.py``, Remark 7's noise floor in
+``test_noise_floor.py``.
 
 The acceptance runs of issue 8 use the shipped configs with recording and figures off; each
 check reads the comparison's ``metrics.json`` or the traces, as a user would. The 600 s run
@@ -7,7 +10,6 @@ takes about a minute and runs in CI too.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import resource
@@ -15,205 +17,31 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
-from tolerances import PARAM_ATOL
+from scenario_configs import SIGMA_MAX, below_sigma_max, run_metrics, scenario_config
 
 from arm_clac.cli import main
 from arm_clac.comparison import (
-    ArmExperimentConfig,
-    load_config,
     prepare,
-    run_comparison,
     run_variant,
     with_overrides,
 )
-from arm_clac.config import from_mapping
-from arm_clac.errors import ConfigError
-from arm_clac.laws import AdaptiveLawConfig, CompositeAdaptiveLaw
-from arm_clac.memory import make_memory
-from arm_clac.paths import asset, experiment
-from arm_clac.regressor import make_regressor
-from arm_clac.robot import load_robot
+from arm_clac.paths import experiment
 from arm_clac.scenarios import (
     BLOCK_STEPS,
-    PAYLOAD_SWITCH,
     DisturbanceConfig,
     NoiseConfig,
-    PayloadConfig,
     SensorNoise,
     SinusoidConfig,
     TorqueDisturbance,
-    compose_payload,
-    payload_recovery,
 )
 
-SIGMA_MAX = 10.0
 NOISE_TRACKING_FACTOR = 1.1
 """Spectral's RMS tracking error with the shipped noise is within this multiple of its
 noise-free value (measured: see docs/results/scenarios.md)."""
 DISTURBANCE_TRACKING_FACTOR = 2.5
 """Each non-diverged variant's RMS tracking error with the shipped disturbance is within
 this multiple of its disturbance-free value (measured: see docs/results/scenarios.md)."""
-ZERO_PAYLOAD_ATOL = 1e-9
-"""[rad] A zero payload changes the trajectory by at most round-off of the composed model."""
-QUIET = {"output.recording": False, "output.figures": False}
-
-
-def _config(name: str, **changes: object) -> ArmExperimentConfig:
-    return with_overrides(load_config(experiment(name)), **{**QUIET, **changes})
-
-
-def _run(tmp_path_factory: pytest.TempPathFactory, cfg: ArmExperimentConfig) -> dict:
-    out = tmp_path_factory.mktemp(cfg.experiment) / "run"
-    data, _ = run_comparison(cfg, out)
-    return json.loads(json.dumps(data))
-
-
-def _sha(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def _below_sigma_max(run: dict) -> bool:
-    return run["eigenvalue_max"] <= SIGMA_MAX + run["max_step_growth"]
-
-
-# -- payload --------------------------------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def payload_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, str]:
-    before = _sha(asset("two_link_arm.xml"))
-    metrics = _run(tmp_path_factory, _config("case_a_payload.toml"))
-    return metrics, before
-
-
-def test_payload_metrics_report_every_figure(payload_run: tuple[dict, str]) -> None:
-    metrics, _ = payload_run
-    assert metrics["duration"] == 30.0
-    assert metrics["scenario"]["payload"]["time"] == 10.0
-    for variant, run in metrics["runs"].items():
-        block = run["scenario"]["payload"]
-        for key in (
-            "theta_true_before",
-            "theta_true_after",
-            "excited_parameter_error_before",
-            "excited_parameter_error_peak_after",
-            "recovery_time",
-            "rms_tracking_error_before",
-            "rms_tracking_error_after",
-            "rms_tracking_error_final",
-        ):
-            assert key in block, (variant, key)
-        if run["status"] == "ok":
-            assert block["excited_parameter_error_peak_after"] > 0
-            assert block["rms_tracking_error_before"] > 0
-            assert block["rms_tracking_error_after"] > 0
-            rec = block["recovery_time"]
-            assert rec is None or 0.0 <= rec <= 20.0
-        assert run["theta_true"] == block["theta_true_after"]
-    # Spectral is converged before the switch and kicked far off by it.
-    spectral = metrics["runs"]["spectral"]["scenario"]["payload"]
-    assert spectral["excited_parameter_error_before"] < 0.1 * spectral["recovery_threshold"]
-    assert spectral["excited_parameter_error_peak_after"] > 10 * spectral["recovery_threshold"]
-
-
-def test_payload_theta_after_is_pinocchios_composed_model(
-    payload_run: tuple[dict, str], tmp_path: Path
-) -> None:
-    metrics, _ = payload_run
-    after = np.array(metrics["scenario"]["payload"]["theta_true_after"])
-    # Oracle 1: Pinocchio's own MJCF parser on the composed file, mapped by the regressor.
-    robot = load_robot(asset("two_link_arm.xml"))
-    payload = PayloadConfig(time=10.0, mass=0.5, offset=(0.8, 0.0, 0.0))
-    xml, _ = compose_payload(asset("two_link_arm.xml"), payload, "link2")
-    path = tmp_path / "composed.xml"
-    path.write_text(xml)
-    model = pin.buildModelFromMJCF(str(path))
-    theta_std = np.concatenate(
-        [
-            *(model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)),
-            robot.damping,
-        ]
-    )
-    reg = make_regressor(robot, "paper")
-    np.testing.assert_allclose(after, reg.standard_map @ theta_std, rtol=0, atol=PARAM_ATOL)
-    # Oracle 2: the paper's θ with a point mass m_p at the tip (l1 = l2 = 0.8).
-    m_p, l1, l2 = 0.5, 0.8, 0.8
-    delta = m_p * np.array([l1**2 + l2**2, l2**2, l1 * l2, l1, l2, 0.0, 0.0])
-    before = np.array(metrics["scenario"]["payload"]["theta_true_before"])
-    np.testing.assert_allclose(after - before, delta, rtol=0, atol=PARAM_ATOL)
-
-
-def test_payload_leaves_the_asset_byte_identical_and_uses_dm_control(
-    payload_run: tuple[dict, str],
-) -> None:
-    _, before = payload_run
-    assert _sha(asset("two_link_arm.xml")) == before
-    xml, _ = compose_payload(asset("two_link_arm.xml"), PayloadConfig(1.0, 0.5), "link2")
-    # dm_control's namescopes: the attached model's bodies are "<model>/<name>".
-    assert 'name="arm_clac_payload/mass"' in xml
-    assert _sha(asset("two_link_arm.xml")) == before
-
-
-def test_spectral_stays_bounded_through_the_switch(payload_run: tuple[dict, str]) -> None:
-    metrics, _ = payload_run
-    assert metrics["runs"]["spectral"]["status"] == "ok"
-    assert _below_sigma_max(metrics["runs"]["spectral"])
-
-
-def test_recovery_measurement_matches_a_direct_scan() -> None:
-    cfg = _config("case_a_payload.toml", **{"simulation.duration": 14.0})
-    setup = prepare(cfg)
-    result = run_variant(setup, "spectral")
-    trace = result.result.trace
-    ks = 10_000
-    # θ_true in the trace switches exactly at the switch sample.
-    theta = trace["theta_true"]
-    np.testing.assert_array_equal(theta[:ks], np.broadcast_to(setup.theta_true, (ks, 7)))
-    after = np.broadcast_to(setup.scenario.theta_after, theta[ks:].shape)
-    np.testing.assert_array_equal(theta[ks:], after)
-    assert trace.events[PAYLOAD_SWITCH] == 10.0
-    eps = trace["param_error"][:, 0]
-    for threshold in (0.3, 0.6, 2.0):
-        pay = PayloadConfig(time=10.0, mass=0.5, recovery_threshold=threshold, window=2.0)
-        got = payload_recovery(trace, pay, diverged=False)
-        expected = None
-        for k in range(ks, len(eps)):
-            if all(e <= threshold for e in eps[k:]):
-                expected = round((k - ks) * 0.001, 9)
-                break
-        assert (got["recovery_time"] is None) == (expected is None), threshold
-        if expected is not None:
-            assert math.isclose(got["recovery_time"], expected, abs_tol=1e-9)
-        assert got["excited_parameter_error_before"] == eps[ks - 1]
-        assert got["excited_parameter_error_peak_after"] == eps[ks:].max()
-        e = trace["error"]
-        rms = np.sqrt(np.mean(np.sum(e[8000:10000] ** 2, axis=1)))
-        assert math.isclose(got["rms_tracking_error_before"], rms, rel_tol=1e-12)
-    assert payload_recovery(trace, pay, diverged=True)["recovery_time"] is None
-
-
-def test_zero_payload_changes_nothing() -> None:
-    common = {"simulation.duration": 3.0, "variants": ["spectral"]}
-    plain = run_variant(prepare(_config("case_a.toml", **common)), "spectral")
-    cfg = _config(
-        "case_a_payload.toml",
-        **common,
-        **{"scenario.payload.mass": 0.0, "scenario.payload.time": 1.0},
-    )
-    setup = prepare(cfg)
-    np.testing.assert_allclose(setup.scenario.theta_after, setup.theta_true, atol=PARAM_ATOL)
-    zero = run_variant(setup, "spectral")
-    for signal in ("q", "theta_hat", "tau", "eigenvalues", "param_error"):
-        np.testing.assert_allclose(
-            zero.result.trace[signal], plain.result.trace[signal], rtol=0, atol=ZERO_PAYLOAD_ATOL
-        )
-    block = zero.metrics.extra["scenario"]["payload"]
-    eps = plain.result.trace["param_error"][:, 0]
-    assert math.isclose(
-        block["excited_parameter_error_peak_after"], eps[1000:].max(), abs_tol=ZERO_PAYLOAD_ATOL
-    )
 
 
 # -- noise ----------------------------------------------------------------------------------
@@ -221,10 +49,10 @@ def test_zero_payload_changes_nothing() -> None:
 
 @pytest.fixture(scope="module")
 def noise_runs(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, dict]:
-    noisy = _run(tmp_path_factory, _config("case_a_noise.toml"))
-    clean = _run(
+    noisy = run_metrics(tmp_path_factory, scenario_config("case_a_noise.toml"))
+    clean = run_metrics(
         tmp_path_factory,
-        _config("case_a.toml", **{"simulation.duration": 100.0, "variants": ["spectral"]}),
+        scenario_config("case_a.toml", **{"simulation.duration": 100.0, "variants": ["spectral"]}),
     )
     return noisy, clean
 
@@ -240,7 +68,7 @@ def test_noise_keeps_every_variant_sane(noise_runs: tuple[dict, dict]) -> None:
             np.testing.assert_allclose(measured, 1e-3, rtol=0.01)
     spectral = noisy["runs"]["spectral"]
     assert spectral["status"] == "ok"
-    assert _below_sigma_max(spectral)
+    assert below_sigma_max(spectral)
     ratio = spectral["rms_tracking_error"] / clean["runs"]["spectral"]["rms_tracking_error"]
     assert ratio < NOISE_TRACKING_FACTOR
 
@@ -248,7 +76,7 @@ def test_noise_keeps_every_variant_sane(noise_runs: tuple[dict, dict]) -> None:
 def test_noise_same_seed_same_result_other_seed_other_result() -> None:
     short = {"simulation.duration": 2.0, "variants": ["spectral"]}
     runs = [
-        run_variant(prepare(_config("case_a_noise.toml", **short, **extra)), "spectral")
+        run_variant(prepare(scenario_config("case_a_noise.toml", **short, **extra)), "spectral")
         for extra in ({}, {}, {"scenario.noise.seed": 1})
     ]
     a, b, c = (r.result.trace for r in runs)
@@ -260,12 +88,12 @@ def test_noise_same_seed_same_result_other_seed_other_result() -> None:
 def test_noise_is_at_the_sensor_only() -> None:
     """Zero σ: bit-identical to no noise; the recorded q is the plant's, never the measured."""
     short = {"simulation.duration": 1.0, "variants": ["spectral"]}
-    plain = run_variant(prepare(_config("case_a.toml", **short)), "spectral").result.trace
+    plain = run_variant(prepare(scenario_config("case_a.toml", **short)), "spectral").result.trace
     zeros = {"scenario.noise.sigma_q": 0.0, "scenario.noise.sigma_qd": 0.0}
-    zero = run_variant(prepare(_config("case_a_noise.toml", **short, **zeros)), "spectral")
+    zero = run_variant(prepare(scenario_config("case_a_noise.toml", **short, **zeros)), "spectral")
     for signal in plain.signals:
         np.testing.assert_array_equal(zero.result.trace[signal], plain[signal])
-    setup = prepare(_config("case_a_noise.toml", **short))
+    setup = prepare(scenario_config("case_a_noise.toml", **short))
     noisy = run_variant(setup, "spectral").result.trace
     assert 0.5e-3 < np.std(noisy["q_measured"] - noisy["q"]) < 2e-3
     # Replay the recorded torques open loop on a fresh plant: if noise had touched the
@@ -354,9 +182,12 @@ def test_disturbance_bounded_and_tracking_growth_bounded(
     tmp_path_factory: pytest.TempPathFactory,
 ) -> None:
     variants = {"variants": ["uniform", "spectral"]}
-    disturbed = _run(tmp_path_factory, _config("case_a_disturbance.toml", **variants))
-    clean = _run(
-        tmp_path_factory, _config("case_a.toml", **variants, **{"simulation.duration": 30.0})
+    disturbed = run_metrics(
+        tmp_path_factory, scenario_config("case_a_disturbance.toml", **variants)
+    )
+    clean = run_metrics(
+        tmp_path_factory,
+        scenario_config("case_a.toml", **variants, **{"simulation.duration": 30.0}),
     )
     for variant, run in disturbed["runs"].items():
         assert run["status"] == "ok", variant
@@ -366,92 +197,7 @@ def test_disturbance_bounded_and_tracking_growth_bounded(
         assert run["rms_tracking_error"] < DISTURBANCE_TRACKING_FACTOR * base, variant
         peak = run["scenario"]["disturbance"]["max_abs_disturbance"]
         assert 2.0 < peak[0] < 5.0 and 1.0 < peak[1] < 4.0
-    assert _below_sigma_max(disturbed["runs"]["spectral"])
-
-
-# -- Remark 7 weights -----------------------------------------------------------------------
-
-
-def _lre_with_data(seed: int, p: int = 5) -> tuple:
-    rng = np.random.default_rng(seed)
-    lre = make_memory("spectral", p, 0.001)
-    scale = np.array([1e-3, 0.05, 1.0, 3.0, 10.0])[:p]
-    for _ in range(3000):
-        phi = (rng.standard_normal((p, 2)).T * scale).T * 30
-        lre.step(phi, phi.T @ rng.standard_normal(p))
-    return lre, rng
-
-
-@pytest.mark.parametrize("discretisation", ["explicit", "semi-implicit"])
-def test_remark7_weights_reconstruct_the_lre(discretisation: str) -> None:
-    lre, rng = _lre_with_data(0)
-    lam, v = np.linalg.eigh(np.array(lre.W))
-    floor = float(lam[2])  # drops the two weakest directions (plus ties)
-    p, dt = lre.n_params, 0.001
-    cfg = AdaptiveLawConfig(discretisation=discretisation, noise_floor=floor)
-    th0 = rng.standard_normal(p)
-    law = CompositeAdaptiveLaw(p, dt, cfg, th0)
-    tracking = rng.standard_normal(p)
-    s = (lre.eigenvalues >= floor).astype(float)
-    assert s.tolist() == [0.0, 0.0, 1.0, 1.0, 1.0]
-    e = [np.outer(v[:, k], v[:, k]) for k in range(p)]  # spectral projectors E_k
-    z_s = sum(s[k] * e[k] @ lre.Z for k in range(p))
-    w_s = sum(s[k] * lam[k] * e[k] for k in range(p))
-    gk = cfg.gamma * cfg.k_theta
-    mu_term = cfg.mu * lre.project_unexcited(th0)
-    law.step(tracking, lre)
-    if discretisation == "explicit":
-        expected = th0 + dt * (tracking + gk * (z_s - w_s @ th0) - mu_term)
-        np.testing.assert_allclose(law.theta_hat, expected, rtol=0, atol=1e-10)
-    else:
-        lhs = (np.eye(p) + dt * gk * w_s) @ law.theta_hat
-        rhs = th0 + dt * (tracking + gk * z_s - mu_term)
-        np.testing.assert_allclose(lhs, rhs, rtol=0, atol=1e-10)
-
-
-def test_remark7_floor_off_is_the_plain_law_and_floor_on_differs() -> None:
-    lre, rng = _lre_with_data(1)
-    th0, tracking = rng.standard_normal(5), rng.standard_normal(5)
-    plain = CompositeAdaptiveLaw(5, 0.001, None, th0)
-    off = CompositeAdaptiveLaw(5, 0.001, AdaptiveLawConfig(noise_floor=0.0), th0)
-    top_floor = AdaptiveLawConfig(noise_floor=float(lre.eigenvalues[-1]))
-    on = CompositeAdaptiveLaw(5, 0.001, top_floor, th0)
-    for law in (plain, off, on):
-        law.step(tracking, lre)
-    np.testing.assert_array_equal(plain.theta_hat, off.theta_hat)
-    # Every direction below the floor but the strongest: only it feels the composite term.
-    top = lre.eigenvectors[:, -1]
-    mu_term = 5.0 * lre.project_unexcited(th0)
-    delta = on.theta_hat - (th0 + 0.001 * (tracking - mu_term))
-    np.testing.assert_allclose(delta, top * (top @ delta), rtol=0, atol=1e-12)
-
-
-def test_noise_floor_config_is_checked() -> None:
-    pattern = r"adaptive_law\.noise_floor must be a finite number >= 0"
-    for bad in (-1.0, math.inf, math.nan):
-        with pytest.raises(ConfigError, match=pattern):
-            AdaptiveLawConfig(noise_floor=bad)
-    # Independent of any memory's settings now: a floor above spectral's σ_max is allowed.
-    assert AdaptiveLawConfig(noise_floor=20.0).noise_floor == 20.0
-
-
-def test_noise_floor_applies_to_every_variants_composite_law() -> None:
-    """``adaptive_law.noise_floor`` > 0 changes every variant's run; 0 is the plain law."""
-    variants = ["none", "uniform", "spectral", "periodic"]
-    short = {"simulation.duration": 1.0, "variants": variants}
-    plain = prepare(_config("case_a_noise.toml", **short))
-    zero = prepare(_config("case_a_noise.toml", **short, **{"adaptive_law.noise_floor": 0.0}))
-    floored = prepare(_config("case_a_noise.toml", **short, **{"adaptive_law.noise_floor": 1.0}))
-    assert floored.config.adaptive_law.noise_floor == 1.0
-    for variant in variants:
-        base = run_variant(plain, variant).result.trace
-        np.testing.assert_array_equal(
-            run_variant(zero, variant).result.trace["theta_hat"], base["theta_hat"]
-        )
-        floor = run_variant(floored, variant).result.trace
-        assert not np.array_equal(floor["theta_hat"], base["theta_hat"]), variant
-        # The floor weights the law only: the LRE of the first period is the same.
-        np.testing.assert_array_equal(floor["eigenvalues"][:2], base["eigenvalues"][:2])
+    assert below_sigma_max(disturbed["runs"]["spectral"])
 
 
 # -- bad settings ---------------------------------------------------------------------------
@@ -495,16 +241,6 @@ def test_bad_scenario_settings_are_one_line_and_write_nothing(
     assert not out.exists()
 
 
-def test_payload_on_a_urdf_arm_is_refused(tmp_path: Path) -> None:
-    data = {
-        "robot": {"model": "two_link_arm.urdf"},
-        "scenario": {"payload": {"time": 1, "mass": 1}},
-    }
-    cfg = from_mapping(ArmExperimentConfig, data)
-    with pytest.raises(ConfigError, match=r"needs an MJCF robot\.model"):
-        prepare(cfg)
-
-
 def test_scenario_flag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "out"
     flags = ["--scenario", "noise,disturbance", "--duration", "0.3", "--variants", "spectral"]
@@ -540,7 +276,7 @@ def test_shipped_scenario_configs_run(tmp_path: Path) -> None:
 
 
 def test_600_s_spectral_run_with_noise_is_bounded(tmp_path: Path) -> None:
-    cfg = _config(
+    cfg = scenario_config(
         "case_a_noise.toml",
         **{"simulation.duration": 600.0, "variants": ["spectral"]},
     )
@@ -571,7 +307,7 @@ def test_memory_beyond_the_recorded_arrays_does_not_grow_with_run_length() -> No
     """
     import tracemalloc
 
-    setup = prepare(_config("case_a_noise.toml", **{"variants": ["spectral"]}))
+    setup = prepare(scenario_config("case_a_noise.toml", **{"variants": ["spectral"]}))
     extra = []
     for duration in (5.0, 25.0):
         setup.config = with_overrides(setup.config, **{"simulation.duration": duration})

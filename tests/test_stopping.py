@@ -6,7 +6,7 @@ stop it while it imports or once its worker processes are running, and check the
 status, that it stopped promptly, that no staging folder is left and that an earlier output
 at ``--out`` is untouched. A worker ended by SIGINT or SIGTERM is an interrupt, not a failed
 run; a command started with SIGINT ignored (a background job of a script) keeps ignoring it,
-and so do its workers.
+and so do its workers (the worker pool's own cases: ``test_workers.py``).
 """
 
 from __future__ import annotations
@@ -23,8 +23,6 @@ from pathlib import Path
 import pytest
 
 from arm_clac import cli
-from arm_clac.interrupts import Interrupted
-from arm_clac.workers import Failure, run_tasks
 
 pytestmark = pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs Linux /proc")
 
@@ -327,64 +325,6 @@ def test_an_error_a_signal_caused_while_importing_is_the_interrupt(
     monkeypatch.setattr(cli, "build_parser", lambda: 1 / 0)
     with pytest.raises(ZeroDivisionError):  # an error no signal caused is not swallowed
         cli.main(["case-a"])
-
-
-def _end(how: str) -> str:
-    """A task that ends its worker process as ``how`` says (or returns "ok")."""
-    if how == "killed by SIGINT":
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        os.kill(os.getpid(), signal.SIGINT)
-    elif how.startswith("killed by "):
-        signum = signal.Signals[how.removeprefix("killed by ")]
-        if signum != signal.SIGKILL:  # killed even when started ignoring it (nohup: SIGHUP)
-            signal.signal(signum, signal.SIG_DFL)
-        os.kill(os.getpid(), signum)
-    elif how.startswith("exit "):
-        os._exit(int(how.removeprefix("exit ")))
-    elif how == "Ctrl-C":
-        os.kill(os.getpid(), signal.SIGINT)  # the worker's KeyboardInterrupt: exit 130
-    time.sleep(0.5)  # a signal sent to oneself is delivered at once; never reached then
-    return "ok"
-
-
-@pytest.mark.parametrize(
-    ("how", "signum"),
-    [
-        ("Ctrl-C", signal.SIGINT),
-        ("killed by SIGINT", signal.SIGINT),
-        ("exit 130", signal.SIGINT),
-        ("killed by SIGTERM", signal.SIGTERM),
-        ("exit 143", signal.SIGTERM),
-    ],
-)
-def test_a_worker_ended_by_sigint_or_sigterm_raises_the_interrupt(how: str, signum: int) -> None:
-    expected = KeyboardInterrupt if signum == signal.SIGINT else Interrupted
-    with pytest.raises(expected) as raised:
-        run_tasks(_end, ["ok", how, "ok"], 1)
-    if isinstance(raised.value, Interrupted):
-        assert raised.value.signum == signum
-
-
-@pytest.mark.parametrize("how", ["killed by SIGKILL", "killed by SIGHUP", "exit 1"])
-def test_a_worker_ended_otherwise_is_a_failure(how: str) -> None:
-    assert run_tasks(_end, ["ok", how, "ok"], 2)[0::2] == ["ok", "ok"]
-    (failure,) = run_tasks(_end, [how], 1)
-    assert isinstance(failure, Failure) and how.split()[-1] in failure.reason
-
-
-def test_workers_ignore_sigint_when_their_parent_does() -> None:
-    def disposition(item: int) -> bool:
-        os.kill(os.getpid(), signal.SIGINT)
-        return signal.getsignal(signal.SIGINT) is signal.SIG_IGN
-
-    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        assert run_tasks(disposition, [0, 1], 2) == [True, True]
-    finally:
-        signal.signal(signal.SIGINT, before)
-    assert run_tasks(lambda i: signal.getsignal(signal.SIGINT), [0], 1) == [
-        signal.default_int_handler
-    ]
 
 
 def test_a_killed_worker_is_a_failed_run_and_the_others_are_written(tmp_path: Path) -> None:
