@@ -20,8 +20,8 @@ benchmark's default adds the armature that brings each joint's damping step down
 with ``M_jj`` the file's inertia (its armature included) at the minimum over seeded random
 postures. This is a model change; each joint so changed gets a note in ``model_notes``
 naming its old and new armature, and ``robot.max_damping_step = inf`` keeps the file as it
-is. The added armature is a known term of the plant, not a learnt one: the regressor's
-``JOINT.armature`` column learns it as it learns any armature of a file.
+is. The added armature is then part of the plant and of the true θ, and the regressor's
+``JOINT.armature`` column learns it like any armature a file states.
 """
 
 from __future__ import annotations
