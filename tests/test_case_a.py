@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rerun as rr
+from case_a_runs import untimed_case_a
 from tolerances import LOOSE_RTOL
 
 from arm_clac.cli import main
-from arm_clac.metrics import WALL_CLOCK_FIELDS
 from arm_clac.recorder import has_blueprint, read_recording
 
 SIGMA_MAX = 10.0
@@ -268,13 +268,7 @@ def test_parameters_panel_shows_what_each_parameter_is(
 def test_same_command_twice_gives_identical_metrics(tmp_path: Path) -> None:
     results = []
     for i in range(2):
-        out = tmp_path / f"r{i}"
-        assert main(["case-a", "--out", str(out), "--quiet", "--duration", "2"]) == 0
-        data = json.loads((out / "metrics.json").read_text())
-        for run in data["runs"].values():
-            for key in WALL_CLOCK_FIELDS:
-                run.pop(key)
-        results.append(data)
+        results.append(untimed_case_a(tmp_path / f"r{i}", "--duration", "2"))
     assert results[0] == results[1]
 
 

@@ -11,9 +11,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from case_a_runs import untimed_case_a
 
 from arm_clac.cli import main
-from arm_clac.metrics import WALL_CLOCK_FIELDS
 
 
 @pytest.mark.parametrize(
@@ -155,14 +155,8 @@ def test_run_command_runs_case_c(tmp_path: Path) -> None:
 def test_parallel_variants_give_the_same_results(tmp_path: Path) -> None:
     results = []
     for jobs in ("1", "2"):
-        out = tmp_path / f"j{jobs}"
         flags = ["--duration", "1", "--jobs", jobs, "--variants", "none,uniform,spectral"]
-        assert main(["case-a", "--out", str(out), "--quiet", *flags]) == 0
-        data = json.loads((out / "metrics.json").read_text())
-        for run in data["runs"].values():
-            for key in WALL_CLOCK_FIELDS:
-                run.pop(key)
-        results.append(data)
+        results.append(untimed_case_a(tmp_path / f"j{jobs}", *flags))
     assert results[0] == results[1]
     assert list(results[1]["runs"]) == ["none", "uniform", "spectral"]
 
