@@ -83,7 +83,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from arm_clac.config import check_positive
+from arm_clac.config import check_choice, check_nonnegative, check_positive
 from arm_clac.errors import ConfigError
 from arm_clac.filters import LowPassFilter
 from arm_clac.plant_step import inverse_masses, limit_gains, worst_mode
@@ -120,6 +120,11 @@ class TuningConfig:
         filtered_error: The per-joint floor of k_q: ``k_q,i ≥ max_t |τ_r,i| / filtered_error``
             [rad/s], the e_f at which the feedback alone holds the whole feed-forward
             torque of joint i; ``inf``: no floor (module docstring, step 2).
+        parameter_scale: ``"none"``, or ``"probe"``: measure each parameter in units of
+            its own size on the probe, before the rest is derived when ``auto``
+            (:mod:`arm_clac.param_scale`); γ, k_θ, σ bounds, ε and θ̂(0) are then in
+            the scaled parameters.
+        scale_floor: δ of the probe scale ``s_j = (Ḡ_jj + δ max_k Ḡ_kk)^(-1/2)``, ≥ 0.
     """
 
     auto: bool = False
@@ -131,6 +136,8 @@ class TuningConfig:
     probe_duration: float = 10.0
     tracking_margin: float = 0.05
     filtered_error: float = 0.1
+    parameter_scale: str = "none"
+    scale_floor: float = 0.01
 
     def __post_init__(self) -> None:
         names = ("bandwidth", "feedback_margin", "window", "composite_margin", "tracking_margin")
@@ -141,6 +148,8 @@ class TuningConfig:
             raise ConfigError(
                 f"tuning.filtered_error must be > 0 (inf: no floor), got {self.filtered_error!r}"
             )
+        check_choice("tuning.parameter_scale", self.parameter_scale, ("none", "probe"))
+        check_nonnegative("tuning.scale_floor", self.scale_floor)
         if not 0.0 < self.sigma_ratio < 1.0:
             raise ConfigError(f"tuning.sigma_ratio must be in (0, 1), got {self.sigma_ratio!r}")
         for name in ("feedback_margin", "composite_margin", "tracking_margin"):
@@ -176,6 +185,8 @@ class Tuning:
             joint's requested gain (:func:`arm_clac.plant_step.limit_gains`).
         damping_step: ``dt max_t λ_max(M⁻¹D)``: the joint damping's step per control
             period (module docstring; not a stability limit).
+        parameter_scale: (p,) the column scale ``s`` the parameters are measured in
+            (``θ_s = θ / s``; empty: unscaled, ``tuning.parameter_scale = "none"``).
     """
 
     k_q: tuple[float, ...]
@@ -196,6 +207,7 @@ class Tuning:
     composite_step: float = math.nan
     plant_scale: tuple[float, ...] = ()
     damping_step: float = math.nan
+    parameter_scale: tuple[float, ...] = ()
 
     @property
     def margins(self) -> dict[str, float]:

@@ -12,6 +12,7 @@ from arm_clac.comparison.config import ArmExperimentConfig, RobotConfig
 from arm_clac.comparison.effort import fit_effort
 from arm_clac.errors import ConfigError
 from arm_clac.memory import SpectralConfig
+from arm_clac.param_scale import probe_scale
 from arm_clac.paths import resolve_model_path
 from arm_clac.reference import Task
 from arm_clac.regressor import Regressor, make_regressor
@@ -136,15 +137,13 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
     sim = config.simulation
     reference = config.reference.build(arm_info(robot, sim.dt, sim.duration))
     tuning = None
+    probe = {"dt": config.simulation.dt, "filter_bandwidth": config.controller.a}
+    if config.tuning.parameter_scale == "probe":  # before the gains: they are in its units
+        regressor.rescale(probe_scale(regressor, reference, config.tuning, **probe))
     if config.tuning.auto:
-        tuning = tune(
-            robot,
-            regressor,
-            reference,
-            config.tuning,
-            dt=config.simulation.dt,
-            filter_bandwidth=config.controller.a,
-        )
+        tuning = tune(robot, regressor, reference, config.tuning, **probe)
+        if config.tuning.parameter_scale == "probe":
+            tuning = replace(tuning, parameter_scale=tuple(map(float, regressor.parameter_scale)))
         config = _apply_tuning(config, tuning)
     if isinstance(config.controller.k_q, tuple) and len(config.controller.k_q) != n:
         raise ConfigError(f"controller.k_q must have {n} entries, got {len(config.controller.k_q)}")

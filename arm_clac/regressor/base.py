@@ -23,7 +23,8 @@ An arm with armature (rotor inertia a_j) gets one more column per joint, ``a_j v
 ``f_c,j tanh(q̇_j/v_s)`` (:mod:`arm_clac.robot.friction`); both are linear in their
 parameter by definition, so they are written here rather than taken from Pinocchio, whose
 regressor includes neither. An arm without them has no such column.
-Every parameterisation has ``θ = standard_map @ θ_standard``.
+Every parameterisation has ``θ = standard_map @ θ_standard``; :meth:`Regressor.rescale`
+changes its units (``θ_s = θ / s``, ``Y_s = Y diag(s)``, ``Y_s θ_s = Y θ``).
 
 The q̈-free *momentum form* (:mod:`arm_clac.regressor.momentum`) needs ``Y_p`` (``p = M q̇
 = Y_p θ``) and ``N = Y_g + Y_D − Y_CT`` (``N θ = g + D q̇ − Cᵀ q̇``): Pinocchio's terms from
@@ -40,6 +41,7 @@ from typing import Any, ClassVar
 import numpy as np
 import pinocchio as pin
 
+from arm_clac.errors import ConfigError
 from arm_clac.jit import kernel
 from arm_clac.regressor.momentum import coriolis_transpose_into, kinematics
 from arm_clac.robot import RobotModel
@@ -125,6 +127,7 @@ class Regressor:
         param_names: Name of each parameter (p,).
         theta_true: The loaded model's parameters θ (p,) in this parameterisation.
         standard_map: (p, p_standard) matrix with ``θ = standard_map @ θ_standard``.
+        parameter_scale: (p,) column scale ``s`` of :meth:`rescale` (ones unless rescaled).
         consts: Constant arrays the assembling kernels read.
         extra: ``(kinds, [v_s])``: the extra column blocks after the viscous one
             (:data:`ARMATURE`, :data:`COULOMB`; empty without armature and dry friction)
@@ -132,6 +135,8 @@ class Regressor:
     """
 
     name: ClassVar[str]
+    scale_index: ClassVar[int | None] = None
+    """Where the column scale ``s`` sits in :attr:`consts` (None: not scalable)."""
     symbols: ClassVar[str] = ""
     """What the symbols of :attr:`param_descriptions` are (empty: they say it themselves)."""
     assemble: ClassVar[Callable[..., None]]
@@ -176,7 +181,39 @@ class Regressor:
         theta = smap @ self.theta_standard
         theta.flags.writeable = False
         self.theta_true: np.ndarray = theta
+        self.parameter_scale: np.ndarray = np.ones(self.n_params)
         self.validate()
+
+    def rescale(self, scale: np.ndarray) -> None:
+        """Measure parameter j in units of ``1/s_j``: ``θ_s = θ / s``, ``Y_s = Y diag(s)``.
+
+        ``Y_s θ_s = Y θ``, so the plant and the torque are unchanged; what changes is the
+        metric every estimator works in (W, its eigenvalues, ``‖θ̃‖``). ``scale`` replaces
+        any earlier one (it is relative to the unscaled parameterisation).
+
+        Raises:
+            ConfigError: the parameterisation cannot be scaled (``paper``) or ``scale`` is
+                not (p,) positive and finite.
+        """
+        if self.scale_index is None:
+            raise ConfigError(
+                f"tuning.parameter_scale: the {self.name!r} parameterisation cannot be scaled; "
+                "use robot.regressor 'base' or 'standard'"
+            )
+        s = np.asarray(scale, dtype=float)
+        if s.shape != (self.n_params,) or not np.all(np.isfinite(s) & (s > 0)):
+            raise ConfigError(
+                f"tuning.parameter_scale: the scale must be {self.n_params} positive finite numbers"
+            )
+        unscaled = self.standard_map * self.parameter_scale[:, None]
+        smap = unscaled / s[:, None]
+        smap.flags.writeable = False
+        self.standard_map = smap
+        theta = smap @ self.theta_standard
+        theta.flags.writeable = False
+        self.theta_true = theta
+        self.consts[self.scale_index][:] = s
+        self.parameter_scale = s.copy()
 
     @property
     def param_descriptions(self) -> tuple[str, ...]:

@@ -6,7 +6,9 @@ is 2g (``R_2g``, :func:`~arm_clac.regressor.base.gravity_copy`)::
     Y_R(q, q̇, v, v̇) = R_2g(q, w1, v̇) − R(q, w2, 0),     w1 = (q̇ + v)/2,  w2 = w1 − v,
 
 since ``B(w1) − B(w2) = B(q̇, v)``, ``M (v̇ − 0) = M v̇`` and gravity enters as ``2g − g``;
-and ``Y(q, q̇, q̇, q̈) = [R(q, q̇, q̈), diag(q̇)]`` from one call. The momentum form
+and ``Y(q, q̇, q̇, q̈) = [R(q, q̇, q̈), diag(q̇)]`` from one call. Every kernel ends with the
+column scale ``Y diag(s)`` of :meth:`~arm_clac.regressor.base.Regressor.rescale` (``s = 1``
+unless the run scales its parameters). The momentum form
 (:mod:`arm_clac.regressor.momentum`) takes two: ``Y_p = [R_0(q, 0, q̇) | 0]`` and
 ``N = [R(q, 0, 0) − Y_CT(q, q̇) | diag(q̇)]``, with Y_CT the compiled Cᵀq̇ regressor.
 
@@ -33,10 +35,22 @@ from arm_clac.regressor.base import (
 from arm_clac.regressor.identification import combination_name, identify_base
 from arm_clac.regressor.momentum import coriolis_transpose_into
 
+SCALE = 3
+"""Index of the column scale ``s`` (p,) in the constants of ``standard`` and ``base`` (the
+kernels below read ``consts[3]``: numba needs the literal)."""
+
+
+@kernel
+def scale_columns(out: np.ndarray, scale: np.ndarray) -> None:
+    """``out ← out diag(scale)`` in place (the column scale ``s``)."""
+    for i in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            out[i, j] *= scale[j]
+
 
 @kernel
 def assemble(
-    consts: tuple[np.ndarray, np.ndarray, np.ndarray],
+    consts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     terms: tuple[np.ndarray, np.ndarray, np.ndarray],
     qd: np.ndarray,
     out: np.ndarray,
@@ -44,11 +58,12 @@ def assemble(
     """``Y(q, q̇, v, v̇) = [(R_2g(q, w1, v̇) − R(q, w2, 0))[:, c] | diag(q̇) | diag(v̇) | tanh]``."""
     extra = (consts[1], consts[2])
     columns_into(out, consts[0], terms[0], terms[1], True, qd, extra, terms[2], qd)
+    scale_columns(out, consts[3])
 
 
 @kernel
 def assemble_full(
-    consts: tuple[np.ndarray, np.ndarray, np.ndarray],
+    consts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     terms: tuple[np.ndarray, np.ndarray],
     qd: np.ndarray,
     out: np.ndarray,
@@ -57,11 +72,12 @@ def assemble_full(
     columns_into(
         out, consts[0], terms[0], terms[0], False, qd, (consts[1], consts[2]), terms[1], qd
     )
+    scale_columns(out, consts[3])
 
 
 @kernel
 def assemble_momentum(
-    consts: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, ...]],
+    consts: tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, ...]],
     terms: tuple[np.ndarray, np.ndarray],
     q: np.ndarray,
     qd: np.ndarray,
@@ -80,12 +96,15 @@ def assemble_momentum(
     extra = (consts[0][1], consts[0][2])
     columns_into(y_p, consts[0][0], terms[0], terms[0], False, zero, extra, qd, zero)
     columns_into(out_n, consts[0][0], terms[1], ct, True, qd, extra, zero, qd)
+    scale_columns(y_p, consts[0][3])
+    scale_columns(out_n, consts[0][3])
 
 
 class StandardRegressor(Regressor):
     """The ``standard`` parameterisation: 10 inertial parameters per body + damping."""
 
     name = "standard"
+    scale_index = SCALE
     assemble = assemble
     assemble_full = assemble_full
     assemble_momentum = assemble_momentum
@@ -94,7 +113,8 @@ class StandardRegressor(Regressor):
         """All standard columns; ``standard_map`` is the identity."""
         self.model_2g, self.data_2g = gravity_copy(self.model, 2.0)
         names = self.standard_names
-        return names, np.eye(len(names)), (np.arange(self.n_inertial, dtype=np.int64), *self.extra)
+        columns = np.arange(self.n_inertial, dtype=np.int64)
+        return names, np.eye(len(names)), (columns, *self.extra, np.ones(len(names)))
 
     def command_terms(
         self, q: np.ndarray, vd: np.ndarray, w1: np.ndarray, w2: np.ndarray
@@ -133,4 +153,5 @@ class BaseRegressor(StandardRegressor):
             combination_name(self.standard_names, row, int(c))
             for row, c in zip(smap, cols, strict=True)
         )
-        return names, smap, (cols[cols < self.n_inertial].astype(np.int64), *self.extra)
+        inertial = cols[cols < self.n_inertial].astype(np.int64)
+        return names, smap, (inertial, *self.extra, np.ones(len(names)))

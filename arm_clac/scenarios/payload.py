@@ -210,14 +210,17 @@ def composed_theta(regressor: Regressor, composed: RobotModel) -> np.ndarray:
 
     Pinocchio's standard parameters of the composed model (``toDynamicParameters`` per
     joint, the payload merged into its body; damping unchanged), mapped by the nominal
-    regressor's ``standard_map``. For the ``paper`` parameterisation the composed model must
-    still fit it (the regressor built on it checks; an offset off the link line does not).
+    regressor's ``standard_map`` (in its units when it is rescaled). For the ``paper``
+    parameterisation the composed model must still fit it (the regressor built on it
+    checks; an offset off the link line does not).
 
     Raises:
         ConfigError: the composed plant cannot be written in the regressor's parameterisation.
     """
     try:
         check = type(regressor)(composed)
+        if np.any(regressor.parameter_scale != 1.0):
+            check.rescale(regressor.parameter_scale)
     except ConfigError as exc:
         raise ConfigError(f"scenario.payload: {exc}") from None
     if check.standard_map.shape != regressor.standard_map.shape or not np.allclose(

@@ -1,0 +1,67 @@
+"""Parameters measured in units of their own size on the probe (``tuning.parameter_scale``).
+
+In the physical base parameters (kg, kg·m, kg·m², N·m·s/rad) the columns of the filtered
+regressor ``Φ_f`` differ by orders of magnitude: a light distal link moves little torque,
+so its parameters' directions of ``W`` are small, fall below the rank threshold ε, and
+an estimator treats them as unexcited although the reference excites them. On the ten 6-
+and 7-joint arms of ``experiments/arms_panel.toml`` 28–38 of the probe Gram's 42–62
+eigenvalues lie below ``10⁻³ λ_max`` in physical units (condition numbers 6e5–2e13),
+1–5 after the scaling below with δ = 0 (condition numbers 1e3–6e4).
+
+With ``tuning.parameter_scale = "probe"`` every parameter is measured in units of its own
+size, the diagonal (Jacobi) scaling of the probe Gram ``Ḡ = (1/T) ∫ Φ_f Φ_fᵀ dt``
+(:func:`arm_clac.tuning.filtered_gram`, the reference tracked exactly):
+
+    s_j = (Ḡ_jj + δ max_k Ḡ_kk)^(-1/2),    θ_s = θ / s,    Y_s = Y diag(s),
+
+so ``Y_s θ_s = Y θ`` (the plant and the torque are unchanged) and every diagonal entry of
+the scaled Gram is at most 1. δ (``tuning.scale_floor``, default 0.01) caps the gain of a
+column the probe barely moves at ``δ^(-1/2)`` = 10 times the largest column's. Measured
+on the panel (explicit update, 20 s): at δ = 0 the closed loop's first transient grows
+``W`` beyond the σ_max the derived ``k_θ`` assumes and spectral diverges on Kinova, UR10
+and SO-100; at 0.01 on UR10 only (``docs/how-to/any-arm.md``). The gains are then
+derived in the scaled parameters (:func:`arm_clac.tuning.tune`), and every figure of θ
+(``‖θ̃‖``, ``θ̂`` in the viewer, ``initial.theta_hat0``) is in them: parameter j in units
+of ``1/s_j`` of its own [N·m per unit of ``Φ_f``'s RMS].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from arm_clac.reference import Reference
+from arm_clac.regressor import Regressor
+from arm_clac.tuning import TuningConfig, filtered_gram
+
+
+def probe_scale(
+    regressor: Regressor,
+    reference: Reference,
+    config: TuningConfig,
+    *,
+    dt: float,
+    filter_bandwidth: float,
+) -> np.ndarray:
+    """``s_j = (Ḡ_jj + δ max_k Ḡ_kk)^(-1/2)`` (p,) on the open-loop probe of ``reference``.
+
+    Args:
+        regressor: The run's regressor, unscaled.
+        reference: The run's joint reference.
+        config: ``probe_duration`` [s] and ``scale_floor`` δ.
+        dt: Control period [s].
+        filter_bandwidth: ``a`` of the regression filter ``a/(s+a)`` [rad/s].
+
+    Returns:
+        The column scale, positive and finite (a column the probe does not move at all
+        gets the floor's scale, or 1 when every column is zero).
+    """
+    steps = max(1, round(config.probe_duration / dt))
+    gram, _ = filtered_gram(regressor, reference, dt, steps, filter_bandwidth)
+    mean_square = np.diag(gram) / steps  # Ḡ_jj [units of W per s]
+    floored = mean_square + config.scale_floor * float(mean_square.max())
+    positive = floored > 0
+    scale = np.ones_like(floored)
+    scale[positive] = floored[positive] ** -0.5
+    if not positive.all() and positive.any():
+        scale[~positive] = scale[positive].max()
+    return scale
