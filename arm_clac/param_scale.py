@@ -19,10 +19,10 @@ the scaled Gram is at most 1. δ (``tuning.scale_floor``, default 0.01) caps the
 column the probe barely moves at ``δ^(-1/2)`` = 10 times the largest column's. Measured
 on the panel (explicit update, 20 s): at δ = 0 spectral diverges on Kinova, UR10 and
 SO-100, with ``W`` far beyond the σ_max the derived ``k_θ`` assumes; at 0.01 on UR10 only
-(``docs/how-to/any-arm.md``). The gains are then
-derived in the scaled parameters (:func:`arm_clac.tuning.tune`), and every figure of θ
-(``‖θ̃‖``, ``θ̂`` in the viewer, ``initial.theta_hat0``) is in them: parameter j in units
-of ``1/s_j`` of its own [N·m per unit of ``Φ_f``'s RMS].
+(``docs/how-to/any-arm.md``). The gains are then derived in the scaled parameters
+(:func:`arm_clac.tuning.tune`), and every figure of θ (``‖θ̃‖``, ``θ̂`` in the viewer,
+``initial.theta_hat0``) is in them: without the floor, ``θ_s,j = θ_j sqrt(Ḡ_jj)`` is the
+RMS torque [N·m] that parameter moves on the probe.
 """
 
 from __future__ import annotations
