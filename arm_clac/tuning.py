@@ -185,8 +185,6 @@ class Tuning:
             joint's requested gain (:func:`arm_clac.plant_step.limit_gains`).
         damping_step: ``dt max_t λ_max(M⁻¹D)``: the joint damping's step per control
             period (module docstring; not a stability limit).
-        parameter_scale: (p,) the column scale ``s`` the parameters are measured in
-            (``θ_s = θ / s``; empty: unscaled, ``tuning.parameter_scale = "none"``).
     """
 
     k_q: tuple[float, ...]
@@ -207,7 +205,6 @@ class Tuning:
     composite_step: float = math.nan
     plant_scale: tuple[float, ...] = ()
     damping_step: float = math.nan
-    parameter_scale: tuple[float, ...] = ()
 
     @property
     def margins(self) -> dict[str, float]:

@@ -7,6 +7,7 @@ pick-and-place payload's θ follows the scale; bad values are refused by name.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -85,11 +86,27 @@ def test_a_scaled_run_records_its_scale_and_scales_the_payload() -> None:
     plain = prepare(with_overrides(default_config("two_link_arm.xml"), **overrides))
     scale = scaled.regressor.parameter_scale
     assert scaled.tuning is not None and plain.tuning is not None
-    assert scaled.tuning.parameter_scale == tuple(scale) and plain.tuning.parameter_scale == ()
+    assert np.all(plain.regressor.parameter_scale == 1.0) and np.any(scale != 1.0)
     assert scaled.theta_carried is not None and plain.theta_carried is not None
     np.testing.assert_allclose(scaled.theta_carried, plain.theta_carried / scale, rtol=RTOL)
     # the same k_q: the feedback gains do not depend on the parameters' units
     np.testing.assert_allclose(scaled.tuning.k_q, plain.tuning.k_q, rtol=1e-9)
+
+
+def test_metrics_and_the_resolved_config_carry_the_scale(tmp_path: Path) -> None:
+    source = Path(__file__).parents[1] / "experiments" / "compare_three_link.toml"
+    text = source.read_text().replace("[tuning]\n", '[tuning]\nparameter_scale = "probe"\n')
+    cfg = tmp_path / "scaled.toml"
+    cfg.write_text(text.replace("duration = 20.0", "duration = 1.0"))
+    assert main(["run", str(cfg), "--out", str(tmp_path / "a"), "--quiet"]) == 0
+    again = tmp_path / "a" / "config.toml"  # auto = false, the derived gains, the scale
+    assert main(["run", str(again), "--out", str(tmp_path / "b"), "--quiet"]) == 0
+    first, second = (json.loads((tmp_path / d / "metrics.json").read_text()) for d in "ab")
+    assert len(first["parameter_scale"]) == len(first["param_names"])
+    np.testing.assert_allclose(second["parameter_scale"], first["parameter_scale"], rtol=1e-12)
+    for variant, run in first["runs"].items():
+        rerun = second["runs"][variant]["rms_tracking_error"]
+        np.testing.assert_allclose(rerun, run["rms_tracking_error"], rtol=1e-9)
 
 
 @pytest.mark.parametrize(

@@ -105,6 +105,7 @@ def write_outputs(
             "regressor": cfg.robot.regressor,
             "regression": cfg.controller.regression,
             "param_names": list(setup.param_names),
+            "parameter_scale": _parameter_scale(cfg, setup),
             "sigma_max": cfg.estimator.settings("spectral").sigma_max,
             "locked_joints": dict(
                 zip(setup.robot.locked_joints, setup.robot.locked_posture, strict=True)
@@ -284,3 +285,10 @@ def _plant_limits(robot: RobotModel) -> dict[str, Any]:
     if robot.friction is not None:
         out["friction_mismatch"] = robot.friction.as_dict()
     return out
+
+
+def _parameter_scale(cfg: ArmExperimentConfig, setup: ArmSetup) -> list[float] | None:
+    """The column scale ``s`` θ is measured in (``θ_s = θ / s``), None when unscaled."""
+    if cfg.tuning.parameter_scale == "none":
+        return None
+    return [float(x) for x in setup.regressor.parameter_scale]

@@ -142,8 +142,6 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
         regressor.rescale(probe_scale(regressor, reference, config.tuning, **probe))
     if config.tuning.auto:
         tuning = tune(robot, regressor, reference, config.tuning, **probe)
-        if config.tuning.parameter_scale == "probe":
-            tuning = replace(tuning, parameter_scale=tuple(map(float, regressor.parameter_scale)))
         config = _apply_tuning(config, tuning)
     if isinstance(config.controller.k_q, tuple) and len(config.controller.k_q) != n:
         raise ConfigError(f"controller.k_q must have {n} entries, got {len(config.controller.k_q)}")
