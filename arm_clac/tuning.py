@@ -39,8 +39,8 @@ deterministic (no randomness, no wall clock):
    ``λ_max(W) ≤ σ_max``, so ``k_θ = composite_margin / (dt γ σ_max)`` puts it at
    ``dt γ k_θ σ_max = composite_margin`` (default 0.5, the paper's own value:
    0.001 · 5 · 10 · 10); the product γ k_θ, which sets how fast θ̂ follows the LRE, does
-   not depend on γ. The rank threshold is ``ε = 0.002 σ_min`` and the periodic
-   variant's cap ``η = σ_max`` (the paper's ratios, 0.01/5 and 10/10).
+   not depend on γ. The rank threshold is ``ε = rank_ratio · σ_min`` (default 0.002)
+   and the periodic variant's cap ``η = σ_max`` (the paper's ratios, 0.01/5 and 10/10).
 
 4. **γ, the gain of the tracking term.** With ``θ̃' = −γ Yᵀ e_f`` and
    ``M ė_f = −K_q e_f + Y θ̃`` the pair (e_f, θ̃) oscillates at
@@ -125,6 +125,7 @@ class TuningConfig:
             (:mod:`arm_clac.param_scale`); γ, k_θ, σ bounds, ε and θ̂(0) are then in
             the scaled parameters.
         scale_floor: δ of the probe scale ``s_j = (Ḡ_jj + δ max_k Ḡ_kk)^(-1/2)``, ≥ 0.
+        rank_ratio: ``ε / σ_min``, in (0, 1) (paper: 0.01/5 = 0.002).
     """
 
     auto: bool = False
@@ -138,6 +139,7 @@ class TuningConfig:
     filtered_error: float = 0.1
     parameter_scale: str = "none"
     scale_floor: float = 0.01
+    rank_ratio: float = 0.002
 
     def __post_init__(self) -> None:
         names = ("bandwidth", "feedback_margin", "window", "composite_margin", "tracking_margin")
@@ -150,8 +152,9 @@ class TuningConfig:
             )
         check_choice("tuning.parameter_scale", self.parameter_scale, ("none", "probe"))
         check_nonnegative("tuning.scale_floor", self.scale_floor)
-        if not 0.0 < self.sigma_ratio < 1.0:
-            raise ConfigError(f"tuning.sigma_ratio must be in (0, 1), got {self.sigma_ratio!r}")
+        for name in ("sigma_ratio", "rank_ratio"):
+            if not 0.0 < getattr(self, name) < 1.0:
+                raise ConfigError(f"tuning.{name} must be in (0, 1), got {getattr(self, name)!r}")
         for name in ("feedback_margin", "composite_margin", "tracking_margin"):
             if getattr(self, name) >= 2.0:
                 raise ConfigError(
@@ -355,7 +358,7 @@ def tune(
         k_theta=float(k_theta),
         sigma_min=float(sigma_min),
         sigma_max=float(sigma_max),
-        rank_threshold=float(0.002 * sigma_min),
+        rank_threshold=float(config.rank_ratio * sigma_min),
         eta=float(sigma_max),
         mass_diagonal=tuple(float(v) for v in mass_diag),
         fastest_mode=float(fastest),

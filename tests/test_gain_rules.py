@@ -136,3 +136,19 @@ def test_damping_step_is_mujocos_and_inspect_names_it(
     line = next(x for x in out.splitlines() if x.startswith("margins"))
     assert "(above 1" not in line
     assert out.count("armature 0 → ") == 3  # one note per damped joint
+
+
+def test_rank_ratio_sets_epsilon_and_nothing_else() -> None:
+    """``tuning.rank_ratio`` is ``ε / σ_min``; the gains and σ bounds do not depend on it."""
+    default = _setup("three_link_arm.urdf").tuning
+    low = prepare(
+        with_overrides(
+            default_config("three_link_arm.urdf"),
+            **{"simulation.duration": 4.0, "tuning.rank_ratio": 2e-5},
+        )
+    ).tuning
+    assert default is not None and low is not None
+    assert math.isclose(default.rank_threshold, 0.002 * default.sigma_min, rel_tol=1e-12)
+    assert math.isclose(low.rank_threshold, 2e-5 * low.sigma_min, rel_tol=1e-12)
+    for name in ("k_q", "gamma", "k_theta", "sigma_min", "sigma_max", "eta"):
+        assert getattr(low, name) == getattr(default, name), name

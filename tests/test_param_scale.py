@@ -114,6 +114,8 @@ def test_metrics_and_the_resolved_config_carry_the_scale(tmp_path: Path) -> None
     [
         ('parameter_scale = "jacobi"', "unknown tuning.parameter_scale 'jacobi'; choose one of"),
         ("scale_floor = -0.1", "tuning.scale_floor must be a finite number >= 0"),
+        ("rank_ratio = 0.0", "tuning.rank_ratio must be in (0, 1), got 0.0"),
+        ("rank_ratio = 1.5", "tuning.rank_ratio must be in (0, 1), got 1.5"),
     ],
 )
 def test_bad_scale_settings_get_one_line(
