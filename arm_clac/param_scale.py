@@ -10,7 +10,7 @@ eigenvalues lie below ``10⁻³ λ_max`` in physical units (condition numbers 6e
 
 With ``tuning.parameter_scale = "probe"`` every parameter is measured in units of its own
 size, the diagonal (Jacobi) scaling of the probe Gram ``Ḡ = (1/T) ∫ Φ_f Φ_fᵀ dt``
-(:func:`arm_clac.tuning.filtered_gram`, the reference tracked exactly):
+(:class:`arm_clac.probe.Probe`, the reference tracked exactly):
 
     s_j = (Ḡ_jj + δ max_k Ḡ_kk)^(-1/2),    θ_s = θ / s,    Y_s = Y diag(s),
 
@@ -29,36 +29,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from arm_clac.reference import Reference
-from arm_clac.regressor import Regressor
-from arm_clac.tuning import TuningConfig, filtered_gram
 
-
-def probe_scale(
-    regressor: Regressor,
-    reference: Reference,
-    config: TuningConfig,
-    *,
-    dt: float,
-    filter_bandwidth: float,
-) -> np.ndarray:
-    """``s_j = (Ḡ_jj + δ max_k Ḡ_kk)^(-1/2)`` (p,) on the open-loop probe of ``reference``.
+def probe_scale(gram: np.ndarray, floor: float) -> np.ndarray:
+    """``s_j = (Ḡ_jj + δ max_k Ḡ_kk)^(-1/2)`` (p,) of the probe's mean Gram matrix.
 
     Args:
-        regressor: The run's regressor, unscaled.
-        reference: The run's joint reference.
-        config: ``probe_duration`` [s] and ``scale_floor`` δ.
-        dt: Control period [s].
-        filter_bandwidth: ``a`` of the regression filter ``a/(s+a)`` [rad/s].
+        gram: (p, p) ``Ḡ`` of the unscaled parameters (:attr:`arm_clac.probe.Probe.gram`)
+            [units of W per s].
+        floor: δ (``tuning.scale_floor``), ≥ 0.
 
     Returns:
         The column scale, positive and finite (a column the probe does not move at all
         gets the floor's scale, or 1 when every column is zero).
     """
-    steps = max(1, round(config.probe_duration / dt))
-    gram, _ = filtered_gram(regressor, reference, dt, steps, filter_bandwidth)
-    mean_square = np.diag(gram) / steps  # Ḡ_jj [units of W per s]
-    floored = mean_square + config.scale_floor * float(mean_square.max())
+    mean_square = np.diag(gram)  # Ḡ_jj
+    floored = mean_square + floor * float(mean_square.max())
     positive = floored > 0
     scale = np.ones_like(floored)
     scale[positive] = floored[positive] ** -0.5

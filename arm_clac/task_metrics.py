@@ -92,7 +92,7 @@ def task_excitation(
         ``rank`` (eigenvalues of G ``≥ threshold``), ``condition`` (``λ_max/λ_min`` over
         those; None at rank 0), ``eigenvalue_max`` and ``parameters`` (p).
     """
-    from arm_clac.tuning import filtered_gram
+    from arm_clac.probe import filtered_gram
 
     steps = max(1, round(duration / dt))
     gram = filtered_gram(regressor, reference, dt, steps, filter_bandwidth)[0] * dt

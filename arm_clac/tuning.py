@@ -85,8 +85,8 @@ import pinocchio as pin
 
 from arm_clac.config import check_choice, check_nonnegative, check_positive
 from arm_clac.errors import ConfigError
-from arm_clac.filters import LowPassFilter
 from arm_clac.plant_step import inverse_masses, limit_gains, worst_mode
+from arm_clac.probe import Probe
 from arm_clac.reference import ArmInfo, JointLimits, Reference
 from arm_clac.regressor import Regressor
 from arm_clac.robot import RobotModel
@@ -255,31 +255,6 @@ def arm_info(robot: RobotModel, dt: float, duration: float) -> ArmInfo:
     )
 
 
-def filtered_gram(
-    regressor: Regressor, reference: Reference, dt: float, steps: int, filter_bandwidth: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """``Σ_k Φ_f Φ_fᵀ`` and ``max_k |Y θ|`` along ``reference`` tracked exactly.
-
-    Over the samples ``k = 0 … steps − 1`` at ``dt``: ``Y = Y(q_r, q̇_r, q̇_r, q̈_r)`` (the
-    regressor of perfect tracking), ``Φ_f`` = ``Yᵀ`` through the filter ``a/(s+a)``.
-
-    Returns:
-        The (p, p) sum (multiply by ``dt`` for ``∫ Φ_f Φ_fᵀ dt``) and the (n,) peak torque.
-    """
-    p = regressor.n_params
-    q_r, qd_r, qdd_r = reference.evaluate_many(np.arange(steps) * dt)
-    lpf = LowPassFilter(filter_bandwidth, dt, (p, q_r.shape[1]))
-    gram = np.zeros((p, p))
-    peak = np.zeros(q_r.shape[1])
-    theta = np.asarray(regressor.theta_true, dtype=float)
-    for k in range(steps):
-        y = regressor.full(q_r[k], qd_r[k], qdd_r[k])
-        np.maximum(peak, np.abs(y @ theta), out=peak)
-        phi_f = lpf.update(y.T)
-        gram += phi_f @ phi_f.T
-    return gram, peak
-
-
 def tune(
     robot: RobotModel,
     regressor: Regressor,
@@ -288,6 +263,7 @@ def tune(
     *,
     dt: float,
     filter_bandwidth: float,
+    probe: Probe | None = None,
 ) -> Tuning:
     """Derive gains and σ bounds for ``robot`` following ``reference`` (module docstring).
 
@@ -298,6 +274,8 @@ def tune(
         config: Tuning settings.
         dt: Control period [s].
         filter_bandwidth: ``a`` of the regression filter ``a/(s+a)`` [rad/s].
+        probe: The open-loop probe of ``reference`` in ``regressor``'s parameters, if the
+            caller already has it; else it is taken here (``config.probe_duration``).
 
     Returns:
         The derived values.
@@ -307,21 +285,23 @@ def tune(
             nothing, or no setting keeps the predicted margins (module docstring).
     """
     n = robot.nv
-    steps = max(1, round(config.probe_duration / dt))
+    if probe is None:
+        probe = Probe.of(
+            regressor, reference, config.probe_duration, dt=dt, filter_bandwidth=filter_bandwidth
+        )
+    gram, peak, steps = probe.gram, probe.peak, probe.steps
     crba_every = max(1, round(0.01 / dt))  # M(q) every 10 ms is plenty for its maximum
-    gram, peak = filtered_gram(regressor, reference, dt, steps, filter_bandwidth)
     mass_diag = np.zeros(n)
     masses = []
     data = robot.pin_model.createData()
     tracking_eig = 0.0
-    probe = reference.evaluate_many(np.arange(0, steps, crba_every) * dt)
-    for q, qd, qdd in zip(*probe, strict=True):
+    samples = reference.evaluate_many(np.arange(0, steps, crba_every) * dt)
+    for q, qd, qdd in zip(*samples, strict=True):
         m = pin.crba(robot.pin_model, data, robot.pin_configuration(q))
         m = np.triu(m) + np.triu(m, 1).T
         masses.append(m)
         np.maximum(mass_diag, np.diag(m), out=mass_diag)
         tracking_eig = max(tracking_eig, tracking_eigenvalue(m, regressor.full(q, qd, qdd)))
-    gram /= steps  # Ḡ = (1/T) Σ Φ_f Φ_fᵀ dt with T = steps · dt
     _check_effort(robot, peak)
 
     bandwidth = config.bandwidth

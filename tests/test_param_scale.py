@@ -19,9 +19,9 @@ from arm_clac.comparison import prepare, with_overrides
 from arm_clac.errors import ConfigError
 from arm_clac.param_scale import probe_scale
 from arm_clac.paths import resolve_model_path
+from arm_clac.probe import Probe
 from arm_clac.regressor import make_regressor
 from arm_clac.robot import load_robot
-from arm_clac.tuning import TuningConfig, filtered_gram
 
 RTOL = 1e-9
 """``Y diag(s) (θ / s)`` against ``Y θ``: a product and a quotient per term, round-off."""
@@ -61,11 +61,15 @@ def test_the_paper_parameterisation_is_refused_by_name() -> None:
 def test_the_probe_gram_is_unit_on_its_diagonal(floor: float) -> None:
     setup = prepare(with_overrides(default_config("three_link_arm.urdf")))
     regressor, reference = setup.regressor, setup.reference()
-    config = TuningConfig(auto=True, scale_floor=floor, probe_duration=2.0)
-    probe = {"dt": 0.001, "filter_bandwidth": setup.config.controller.a}
-    regressor.rescale(probe_scale(regressor, reference, config, **probe))
-    gram, _ = filtered_gram(regressor, reference, 0.001, 2000, probe["filter_bandwidth"])
-    diagonal = np.diag(gram) / 2000
+    rates = {"dt": 0.001, "filter_bandwidth": setup.config.controller.a}
+    unscaled = Probe.of(regressor, reference, 2.0, **rates)
+    scale = probe_scale(unscaled.gram, floor)
+    regressor.rescale(scale)
+    scaled = Probe.of(regressor, reference, 2.0, **rates)  # probed again, in the new units
+    # The setup's shortcut: diag(s) Ḡ diag(s) is the scaled regressor's probe.
+    np.testing.assert_allclose(unscaled.rescaled(scale).gram, scaled.gram, rtol=RTOL, atol=0)
+    np.testing.assert_array_equal(unscaled.rescaled(scale).peak, unscaled.peak)
+    diagonal = np.diag(scaled.gram)
     if floor == 0.0:
         np.testing.assert_allclose(diagonal, 1.0, rtol=1e-9)
     else:

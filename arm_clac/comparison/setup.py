@@ -14,6 +14,7 @@ from arm_clac.errors import ConfigError
 from arm_clac.memory import SpectralConfig
 from arm_clac.param_scale import probe_scale
 from arm_clac.paths import resolve_model_path
+from arm_clac.probe import Probe
 from arm_clac.reference import Task
 from arm_clac.regressor import Regressor, make_regressor
 from arm_clac.robot import RobotModel, load_robot
@@ -137,11 +138,15 @@ def prepare(config: ArmExperimentConfig) -> ArmSetup:
     sim = config.simulation
     reference = config.reference.build(arm_info(robot, sim.dt, sim.duration))
     tuning = None
-    probe = {"dt": config.simulation.dt, "filter_bandwidth": config.controller.a}
+    rates = {"dt": config.simulation.dt, "filter_bandwidth": config.controller.a}
+    probe = None  # taken once: the scale and the gains both come from it
     if config.tuning.parameter_scale == "probe":  # before the gains: they are in its units
-        regressor.rescale(probe_scale(regressor, reference, config.tuning, **probe))
+        probe = Probe.of(regressor, reference, config.tuning.probe_duration, **rates)
+        scale = probe_scale(probe.gram, config.tuning.scale_floor)
+        regressor.rescale(scale)
+        probe = probe.rescaled(scale)
     if config.tuning.auto:
-        tuning = tune(robot, regressor, reference, config.tuning, **probe)
+        tuning = tune(robot, regressor, reference, config.tuning, probe=probe, **rates)
         config = _apply_tuning(config, tuning)
     if isinstance(config.controller.k_q, tuple) and len(config.controller.k_q) != n:
         raise ConfigError(f"controller.k_q must have {n} entries, got {len(config.controller.k_q)}")
