@@ -36,6 +36,13 @@ ELSEWHERE = {
 FILES = sorted(p.name for p in experiments_dir().glob("*.toml") if p.name not in ELSEWHERE)
 
 
+def _text(path: Path) -> str:
+    """The file's text and that of every file it extends (``extends`` is beside it)."""
+    text = path.read_text()
+    parent = tomllib.loads(text).get("extends")
+    return text + (_text(path.parent / parent) if isinstance(parent, str) else "")
+
+
 def _robots_installed() -> bool:
     try:
         importlib.metadata.distribution("example-robot-data")
@@ -51,12 +58,14 @@ def _is_sweep(path: Path) -> bool:
 
 def test_the_list_is_the_shipped_files() -> None:
     assert len(FILES) >= 20 and "arms_panel_rank.toml" in FILES and "case_a.toml" in FILES
+    # The panels that extend arms_panel.toml inherit its example-robot-data arms.
+    assert "example-robot-data:" in _text(experiments_dir() / "arms_panel_rank.toml")
 
 
 @pytest.mark.parametrize("name", FILES)
 def test_shipped_file_loads(name: str) -> None:
     path = experiments_dir() / name
-    if "example-robot-data:" in path.read_text() and not _robots_installed():
+    if "example-robot-data:" in _text(path) and not _robots_installed():
         pytest.skip("example-robot-data is not installed (optional extra: pip install '.[robots]')")
     if _is_sweep(path):
         prepared = prepare_sweep(load_sweep(path))
