@@ -21,6 +21,7 @@ import pytest
 from arm_clac.comparison import load_config
 from arm_clac.errors import ConfigError
 from arm_clac.paths import experiments_dir
+from arm_clac.sweep.extends import resolve_extends
 from arm_clac.sweep.runner import prepare_sweep
 from arm_clac.sweep.spec import load_sweep
 
@@ -37,10 +38,8 @@ FILES = sorted(p.name for p in experiments_dir().glob("*.toml") if p.name not in
 
 
 def _text(path: Path) -> str:
-    """The file's text and that of every file it extends (``extends`` is beside it)."""
-    text = path.read_text()
-    parent = tomllib.loads(text).get("extends")
-    return text + (_text(path.parent / parent) if isinstance(parent, str) else "")
+    """The file with its ``extends`` chain laid out as the sweep reads it, as text."""
+    return str(resolve_extends(tomllib.loads(path.read_text()), path))
 
 
 def _robots_installed() -> bool:
