@@ -329,6 +329,18 @@ def test_shipped_studies_are_valid(name: str) -> None:
     ) * len(spec.variants) * len(spec.tune.objectives)
 
 
+def test_the_thirds_of_the_panda_tasks_study_are_its_runs() -> None:
+    """Each task's file plans the whole study's tune runs of that task, run for run."""
+    whole = prepare_sweep(load_sweep(experiment("study_tasks_panda.toml")))
+    tasks = ("point_to_point", "pick_and_place", "intermittent")
+    parts = [prepare_sweep(load_sweep(experiment(f"study_tasks_panda_{t}.toml"))) for t in tasks]
+    for task, part in zip(tasks, parts, strict=True):
+        mine = [r for r in whole.first if r.values["reference.kind"] == task]
+        assert [r.key for r in part.first] == [r.key for r in mine]
+        assert [r.config_text for r in part.first] == [r.config_text for r in mine]
+    assert sum(p.total for p in parts) == whole.total
+
+
 def test_a_key_a_variant_does_not_read_does_not_multiply_its_runs(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
