@@ -103,4 +103,4 @@ def test_a_bad_max_damping_step_is_refused_by_name(value: object) -> None:
 
 def test_armature_for_a_joint_that_is_not_controlled_is_refused(tmp_path: Path) -> None:
     with pytest.raises(ModelError, match="armature for 'nowhere', not a controlled joint"):
-        load_robot(_urdf(tmp_path), armature={"nowhere": 1.0})
+        load_robot(_urdf(tmp_path), armature=[({"nowhere": 1.0}, "given")])

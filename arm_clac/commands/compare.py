@@ -77,6 +77,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         choices=("model", "ignore"),
         help="an MJCF's frictionloss: model it (Coulomb column, default) or drop it from the plant",
     )
+    p.add_argument(
+        "--rotor-inertia",
+        type=float,
+        metavar="KG_M2",
+        help="least armature of every controlled joint: the rotor inertia a URDF omits "
+        "(a model change, noted; default: the file's)",
+    )
     add_common_arguments(p)
     p.set_defaults(func=run)
 
@@ -90,6 +97,8 @@ def compare_overrides(args: argparse.Namespace) -> dict[str, Any]:
         changes["robot.joints"] = name_list("--joints", args.joints, "joint")
     if args.friction is not None:
         changes["robot.friction"] = args.friction
+    if args.rotor_inertia is not None:
+        changes["robot.rotor_inertia"] = args.rotor_inertia
     if args.seed is not None:
         check_int_range("--seed", args.seed, 0)
         changes["reference.seed"] = args.seed

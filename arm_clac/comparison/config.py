@@ -27,6 +27,7 @@ from arm_clac.reference import REFERENCES, ReferenceConfig
 from arm_clac.regressor import REGRESSORS
 from arm_clac.robot.damping import DEFAULT_MAX_DAMPING_STEP
 from arm_clac.robot.friction import DEFAULT_COULOMB_VELOCITY
+from arm_clac.robot.rotor import check_rotor_inertia
 from arm_clac.scenarios import ScenarioConfig
 from arm_clac.simulation import DivergenceConfig
 from arm_clac.tuning import TuningConfig
@@ -60,6 +61,10 @@ class RobotConfig:
             control period; a joint beyond it gets the armature that brings it there, a
             model change noted in ``model_notes`` (:mod:`arm_clac.robot.damping`).
             ``inf``: the file's armature as it is.
+        rotor_inertia: Least armature [kg·m² or kg] of every controlled joint (a number) or
+            by joint name (a table): the rotor inertia reflected through the gear, which
+            URDF cannot state; a joint whose file states less is raised to it, a model
+            change noted in ``model_notes`` (:mod:`arm_clac.robot.rotor`). None: the file's.
     """
 
     model: str = "two_link_arm.xml"
@@ -70,9 +75,11 @@ class RobotConfig:
     coulomb_velocity: float = DEFAULT_COULOMB_VELOCITY
     self_collision: bool = False
     max_damping_step: float = DEFAULT_MAX_DAMPING_STEP
+    rotor_inertia: float | dict[str, float] | None = None
 
     def __post_init__(self) -> None:
         check_choice("robot.friction", self.friction, ("model", "ignore"))
+        check_rotor_inertia(self.rotor_inertia)
         h = self.max_damping_step
         if isinstance(h, bool) or not isinstance(h, int | float) or not h > 0:  # NaN fails
             raise ConfigError(

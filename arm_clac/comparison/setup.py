@@ -19,6 +19,7 @@ from arm_clac.reference import Task
 from arm_clac.regressor import Regressor, make_regressor
 from arm_clac.robot import RobotModel, load_robot
 from arm_clac.robot.damping import armature_reason, damping_armature
+from arm_clac.robot.rotor import ROTOR_REASON, rotor_armature
 from arm_clac.scenarios import ScenarioPlan, prepare_scenario
 from arm_clac.scenarios.payload import PayloadConfig, composed_theta, load_composed_robot
 from arm_clac.task_metrics import task_excitation
@@ -98,8 +99,9 @@ def _vector(name: str, value: tuple[float, ...] | None, n: int, default: np.ndar
 def load_arm(robot: RobotConfig, dt: float) -> RobotModel:
     """Load ``robot`` for a loop at ``dt`` [s], with the armature its damping needs.
 
-    Loads once, and again with :func:`~arm_clac.robot.damping.damping_armature`'s armature
-    when a joint's damping step ``dt D_j / M_jj`` exceeds ``robot.max_damping_step``.
+    Loads once, again with ``robot.rotor_inertia`` (:mod:`arm_clac.robot.rotor`) when it is
+    set, and again with :func:`~arm_clac.robot.damping.damping_armature`'s armature when a
+    joint's damping step ``dt D_j / M_jj`` then exceeds ``robot.max_damping_step``.
     """
     options: dict[str, Any] = {
         "joints": robot.joints,
@@ -110,11 +112,16 @@ def load_arm(robot: RobotConfig, dt: float) -> RobotModel:
     }
     path = resolve_model_path(robot.model)
     loaded = load_robot(path, **options)
+    raises: list[tuple[dict[str, float], str]] = []
+    if robot.rotor_inertia is not None:
+        least = rotor_armature(robot.rotor_inertia, loaded.joint_names, robot.model)
+        raises.append((least, ROTOR_REASON))
+        loaded = load_robot(path, armature=raises, **options)
     armature = damping_armature(loaded, dt, robot.max_damping_step)
     if not armature:
         return loaded
-    reason = armature_reason(dt, robot.max_damping_step)
-    return load_robot(path, armature=armature, armature_reason=reason, **options)
+    raises.append((armature, armature_reason(dt, robot.max_damping_step)))
+    return load_robot(path, armature=raises, **options)
 
 
 def prepare(config: ArmExperimentConfig) -> ArmSetup:

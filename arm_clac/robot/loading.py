@@ -87,8 +87,7 @@ def load_robot(
     friction: str = "model",
     coulomb_velocity: float = DEFAULT_COULOMB_VELOCITY,
     self_collision: bool = False,
-    armature: Mapping[str, float] | None = None,
-    armature_reason: str = "given",
+    armature: Sequence[tuple[Mapping[str, float], str]] = (),
 ) -> RobotModel:
     """Load an MJCF or URDF arm into MuJoCo and Pinocchio and check that they agree.
 
@@ -124,10 +123,9 @@ def load_robot(
         self_collision: Simulate contacts between the arm's own geoms (MuJoCo's default
             filter: never between a body and its parent); False (default): contacts off,
             with a note when the arm has geoms that could collide.
-        armature: Least armature [kg·m² or kg] of controlled joints, by name; a joint
-            raised to it gets a note with ``armature_reason``
-            (:mod:`arm_clac.robot.damping`).
-        armature_reason: The why of that note.
+        armature: Raises of the armature, in order: each a least armature [kg·m² or kg]
+            of controlled joints by name, and the why of the note a joint raised by it
+            gets (:mod:`arm_clac.robot.damping`).
 
     Returns:
         The checked robot model.
@@ -221,7 +219,8 @@ def load_robot(
         motor.gear[0] = 1.0
         motor.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
         motor.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
-    notes += raise_armature(spec, armature or {}, names, armature_reason, p)
+    for least, why in armature:
+        notes += raise_armature(spec, least, names, why, p)
     mj_model = _compile(spec, kind, p)
     pin_model.gravity = pin.Motion(np.concatenate([_mj_gravity(mj_model), np.zeros(3)]))
     _copy_armature(mj_model, pin_model, names, p)

@@ -185,8 +185,12 @@ def load_composed_robot(robot: RobotModel, payload: PayloadConfig) -> RobotModel
             coulomb_velocity=robot.coulomb_velocity,
             self_collision=not robot.mj_model.opt.disableflags
             & int(mujoco.mjtDisableBit.mjDSBL_CONTACT),
-            armature=dict(zip(joints, robot.armature.tolist(), strict=True)),
-            armature_reason="the armature of the arm without the payload",
+            armature=[
+                (
+                    dict(zip(joints, robot.armature.tolist(), strict=True)),
+                    "the armature of the arm without the payload",
+                )
+            ],
         )
     if loaded.joint_names != robot.joint_names:
         raise ModelError(

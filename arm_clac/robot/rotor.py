@@ -1,0 +1,72 @@
+"""The rotor inertia a description file omits: ``robot.rotor_inertia``.
+
+A geared joint's motor adds its rotor inertia reflected through the gear, ``N² J_rotor``
+[kg·m²], to the joint's own inertia. MuJoCo calls it armature and Pinocchio
+``model.armature``; URDF has no field for it, so a URDF arm from a description package
+is simulated as if its light wrist links were driven directly: ``M_jj`` down to 2e-5
+kg·m² (SO-100's wrist) where the real joint has a rotor several orders of magnitude
+heavier. Menagerie's MJCF models of the same arms state 0.1 kg·m² per joint (UR e-series,
+SO-100, Panda).
+
+``robot.rotor_inertia`` gives it: a number [kg·m² or kg] for every controlled joint, or a
+table by joint name. A joint whose file states a smaller armature is raised to it, in both
+engines (a model change, one note per joint in ``model_notes``); a joint whose file states
+more keeps the file's. The default, None, simulates the file as it is. The added armature
+is part of the plant and of the true θ, and the regressor's ``JOINT.armature`` column
+learns it like any armature a file states.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+from arm_clac.errors import ConfigError
+
+ROTOR_REASON = "a model change: robot.rotor_inertia, the rotor inertia the file omits"
+"""The why of the note a joint raised by ``robot.rotor_inertia`` gets."""
+
+
+def check_rotor_inertia(value: float | Mapping[str, float] | None) -> None:
+    """Refuse a value that is not None, a number ≥ 0 or a table of them, in one line.
+
+    Raises:
+        ConfigError: naming ``robot.rotor_inertia`` (and the joint) and what is allowed.
+    """
+    if value is None:
+        return
+    items = value.items() if isinstance(value, Mapping) else [("", value)]
+    for name, x in items:
+        where = f"robot.rotor_inertia.{name}" if name else "robot.rotor_inertia"
+        if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x) or x < 0:
+            raise ConfigError(
+                f"{where} must be a number ≥ 0 [kg·m² or kg] (or a table of them by joint), "
+                f"got {x!r}"
+            )
+
+
+def rotor_armature(
+    value: float | Mapping[str, float], joints: Sequence[str], model: str
+) -> dict[str, float]:
+    """The least armature ``robot.rotor_inertia`` asks of each controlled joint.
+
+    Args:
+        value: A number for every joint, or a table by joint name [kg·m² or kg].
+        joints: The controlled joints of the loaded arm.
+        model: The arm's file, for the message.
+
+    Returns:
+        ``{joint: least armature}``.
+
+    Raises:
+        ConfigError: a table names a joint that is not controlled.
+    """
+    if not isinstance(value, Mapping):
+        return dict.fromkeys(joints, float(value))
+    unknown = sorted(set(value) - set(joints))
+    if unknown:
+        raise ConfigError(
+            f"robot.rotor_inertia: {unknown[0]!r} is not a controlled joint of {model}; "
+            f"its controlled joints: {', '.join(joints)}"
+        )
+    return {name: float(x) for name, x in value.items()}
