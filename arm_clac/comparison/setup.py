@@ -97,7 +97,7 @@ def _vector(name: str, value: tuple[float, ...] | None, n: int, default: np.ndar
 
 
 def load_arm(robot: RobotConfig, dt: float) -> RobotModel:
-    """Load ``robot`` for a loop at ``dt`` [s], with the armature its damping needs.
+    """Load ``robot`` for a loop at ``dt`` [s]: its rotor inertia, the armature its damping needs.
 
     Loads once, again with ``robot.rotor_inertia`` (:mod:`arm_clac.robot.rotor`) when it is
     set, and again with :func:`~arm_clac.robot.damping.damping_armature`'s armature when a

@@ -125,7 +125,7 @@ def load_robot(
             with a note when the arm has geoms that could collide.
         armature: Raises of the armature, in order: each a least armature [kg·m² or kg]
             of controlled joints by name, and the why of the note a joint raised by it
-            gets (:mod:`arm_clac.robot.damping`).
+            gets (:mod:`arm_clac.robot.rotor`, :mod:`arm_clac.robot.damping`).
 
     Returns:
         The checked robot model.

@@ -3,10 +3,9 @@
 A geared joint's motor adds its rotor inertia reflected through the gear, ``N² J_rotor``
 [kg·m²], to the joint's own inertia. MuJoCo calls it armature and Pinocchio
 ``model.armature``; URDF has no field for it, so a URDF arm from a description package
-is simulated as if its light wrist links were driven directly: ``M_jj`` down to 2e-5
-kg·m² (SO-100's wrist) where the real joint has a rotor several orders of magnitude
-heavier. Menagerie's MJCF models of the same arms state 0.1 kg·m² per joint (UR e-series,
-SO-100, Panda).
+is simulated as if its light wrist links were driven directly: the smallest ``M_jj`` of
+SO-100's gripper and wrist roll is 2.2e-5 and 6.2e-5 kg·m². Menagerie's MJCF models of
+the same arms state 0.1 kg·m² per joint (UR10e, SO-100, Panda).
 
 ``robot.rotor_inertia`` gives it: a number [kg·m² or kg] for every controlled joint, or a
 table by joint name. A joint whose file states a smaller armature is raised to it, in both
