@@ -4,7 +4,8 @@ This catches a shipped file that no other test reads (the arm panels, the quick 
 Panda task files) going stale when a key is renamed or a value's rules change. A sweep
 file is expanded as ``arm-clac sweep`` does before it runs anything, which also prepares
 each arm once (loads it, fits the reference, derives the gains). Not here: the five
-studies (``test_sweep.py::test_shipped_studies_are_valid`` expands them) and Case B and
+studies (``test_sweep.py::test_shipped_studies_are_valid`` expands them) and the Panda
+tasks study's thirds (``test_sweep.py`` plans them against the whole), Case B and
 Case C, which have their own config types (``test_case_b.py``, ``test_case_c.py``). A
 file with ``example-robot-data:`` models is skipped where that optional extra is not
 installed (``pip install ".[robots]"``).
@@ -32,6 +33,9 @@ ELSEWHERE = {
     "study_payload.toml",
     "study_tasks.toml",
     "study_tasks_panda.toml",
+    "study_tasks_panda_point_to_point.toml",  # the thirds: test_sweep.py plans them too
+    "study_tasks_panda_pick_and_place.toml",
+    "study_tasks_panda_intermittent.toml",
     "study_noise.toml",
 }
 FILES = sorted(p.name for p in experiments_dir().glob("*.toml") if p.name not in ELSEWHERE)

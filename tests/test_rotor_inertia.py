@@ -18,15 +18,15 @@ from arm_clac.comparison.config import RobotConfig
 from arm_clac.comparison.setup import load_arm
 from arm_clac.errors import ConfigError
 from arm_clac.paths import resolve_model_path
+from arm_clac.robot import RobotModel
 
 DT = 1e-3  # [s]
 ROTOR = 0.05  # [kg·m²]
 
 
-def _mass_diagonal(robot: object, q: np.ndarray) -> np.ndarray:
-    model = robot.pin_model  # type: ignore[attr-defined]
-    conf = robot.pin_configuration(q)  # type: ignore[attr-defined]
-    return np.diag(pin.crba(model, model.createData(), conf)).copy()
+def _mass_diagonal(robot: RobotModel, q: np.ndarray) -> np.ndarray:
+    model = robot.pin_model
+    return np.diag(pin.crba(model, model.createData(), robot.pin_configuration(q))).copy()
 
 
 def test_every_joint_gets_the_rotor_inertia_in_both_engines() -> None:
@@ -83,7 +83,9 @@ def test_the_damping_rule_raises_on_top_of_it(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("value", [-0.1, math.nan, math.inf, True, "0.1", {"elbow": -1.0}])
 def test_a_bad_value_is_refused_by_name(value: object) -> None:
-    with pytest.raises(ConfigError, match=r"^robot\.rotor_inertia(\.elbow)? must be a number ≥ 0"):
+    with pytest.raises(
+        ConfigError, match=r"^robot\.rotor_inertia(\.elbow)? must be a finite number >= 0, got "
+    ):
         RobotConfig(rotor_inertia=value)  # type: ignore[arg-type]
 
 
@@ -99,5 +101,7 @@ def test_compare_refuses_a_negative_value_in_one_line(
     out = tmp_path / "out"
     code = main(["compare", "two_link_arm.xml", "--rotor-inertia", "-1", "--out", str(out)])
     err = capsys.readouterr().err.strip()
-    assert code == 2 and "\n" not in err and "robot.rotor_inertia must be a number ≥ 0" in err
+    assert (
+        code == 2 and "\n" not in err and "robot.rotor_inertia must be a finite number >= 0" in err
+    )
     assert not out.exists()

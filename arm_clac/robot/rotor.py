@@ -17,9 +17,9 @@ learns it like any armature a file states.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 
+from arm_clac.config import check_nonnegative
 from arm_clac.errors import ConfigError
 
 ROTOR_REASON = "a model change: robot.rotor_inertia, the rotor inertia the file omits"
@@ -27,7 +27,7 @@ ROTOR_REASON = "a model change: robot.rotor_inertia, the rotor inertia the file 
 
 
 def check_rotor_inertia(value: float | Mapping[str, float] | None) -> None:
-    """Refuse a value that is not None, a number ≥ 0 or a table of them, in one line.
+    """Refuse a value that is not None, a finite number ≥ 0 or a table of them, in one line.
 
     Raises:
         ConfigError: naming ``robot.rotor_inertia`` (and the joint) and what is allowed.
@@ -36,12 +36,7 @@ def check_rotor_inertia(value: float | Mapping[str, float] | None) -> None:
         return
     items = value.items() if isinstance(value, Mapping) else [("", value)]
     for name, x in items:
-        where = f"robot.rotor_inertia.{name}" if name else "robot.rotor_inertia"
-        if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x) or x < 0:
-            raise ConfigError(
-                f"{where} must be a number ≥ 0 [kg·m² or kg] (or a table of them by joint), "
-                f"got {x!r}"
-            )
+        check_nonnegative(f"robot.rotor_inertia.{name}" if name else "robot.rotor_inertia", x)
 
 
 def rotor_armature(
