@@ -70,8 +70,16 @@ def entry() -> NoReturn:
 
     The process ends after the command, so the signal handling stays in place through the
     interpreter's exit: a Ctrl-C landing then is swallowed, not an uncaught interrupt.
+
+    ``exec("pass")`` before the exit clears a flag of CPython's: a ``KeyboardInterrupt``
+    raised inside code that ``exec``/``eval`` ran from a string (Numba, dataclasses and
+    ``.pth`` files do so while importing) marks itself unhandled even when :func:`main`
+    caught it, and ``python -m`` then ends the process by SIGINT (status −2), not 130. A
+    string that runs to its end resets the flag.
     """
-    raise SystemExit(main(at_exit=True))
+    status = main(at_exit=True)
+    exec("pass")  # resets CPython's "unhandled KeyboardInterrupt" flag (see above)
+    raise SystemExit(status)
 
 
 def main(argv: Sequence[str] | None = None, *, at_exit: bool = False) -> int:

@@ -235,6 +235,35 @@ def test_ctrl_c_pressed_again_and_again_is_still_one_line_and_status_130(
     _assert_untouched(out)
 
 
+INTERRUPTED_IN_EXEC = """
+import os, signal, time
+exec("os.kill(os.getpid(), signal.SIGINT)\\ntime.sleep(30)")
+"""
+"""A plugin whose import is interrupted inside code run by ``exec`` from a string."""
+
+
+def test_ctrl_c_inside_exec_of_a_string_is_still_status_130(tmp_path: Path) -> None:
+    """Numba, dataclasses and .pth files run generated code with ``exec``: a Ctrl-C landing
+    there marks itself unhandled in CPython even once caught, and ``python -m`` then ended
+    by SIGINT (status -2) after printing the one line (a flake of the burst test above)."""
+    (tmp_path / "interrupted_in_exec.py").write_text(INTERRUPTED_IN_EXEC)
+    out = _earlier_output(tmp_path)
+    command = [sys.executable, "-m", "arm_clac", "case-a", "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(
+        [*command, "--overwrite", "--plugin", "interrupted_in_exec"],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=_default_sigint,
+    )
+    stderr = _stopped(proc)
+    assert proc.returncode == 130, stderr
+    _one_stop_line(stderr, signal.SIGINT)
+    _assert_untouched(out)
+
+
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
 def test_a_worker_ended_by_a_signal_interrupts_the_command(tmp_path: Path, signum: int) -> None:
     """One worker ends by SIGINT (exit 130) or SIGTERM: the command was interrupted, no run
