@@ -77,6 +77,7 @@ nav:
       - Tasks: results/tasks.md
       - Tasks study, two-link (generated): results/study_tasks/report.md
       - Tasks study, Panda pick-and-place (generated): results/study_tasks_panda_pick_and_place/report.md
+      - Tasks study, Panda point-to-point (generated): results/study_tasks_panda_point_to_point/report.md
       - Tasks study, Panda, small budget (generated): results/study_tasks_panda_quick/report.md
       - Scenarios: results/scenarios.md
   - Performance: performance.md
