@@ -72,8 +72,8 @@ def entry() -> NoReturn:
     interpreter's exit: a Ctrl-C landing then is swallowed, not an uncaught interrupt.
 
     ``exec("pass")`` before the exit clears a flag of CPython's: a ``KeyboardInterrupt``
-    raised inside code that ``exec``/``eval`` ran from a string (Numba, dataclasses and
-    ``.pth`` files do so while importing) marks itself unhandled even when :func:`main`
+    raised inside code that ``exec``/``eval`` ran from a string (a dataclass's generated
+    methods, a ``.pth`` line: imports run many) marks itself unhandled even when :func:`main`
     caught it, and ``python -m`` then ends the process by SIGINT (status −2), not 130. A
     string that runs to its end resets the flag.
     """

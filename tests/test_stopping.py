@@ -243,7 +243,7 @@ exec("os.kill(os.getpid(), signal.SIGINT)\\ntime.sleep(30)")
 
 
 def test_ctrl_c_inside_exec_of_a_string_is_still_status_130(tmp_path: Path) -> None:
-    """Numba, dataclasses and .pth files run generated code with ``exec``: a Ctrl-C landing
+    """Dataclasses and .pth files run generated code with ``exec``: a Ctrl-C landing
     there marks itself unhandled in CPython even once caught, and ``python -m`` then ended
     by SIGINT (status -2) after printing the one line (a flake of the burst test above)."""
     (tmp_path / "interrupted_in_exec.py").write_text(INTERRUPTED_IN_EXEC)
