@@ -58,10 +58,13 @@ def _default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def _popen(command: list[str], sigint_ignored: bool = False) -> subprocess.Popen[str]:
-    """Start ``command`` in its own session (its own process group)."""
+def _popen(
+    command: list[str], sigint_ignored: bool = False, cwd: Path | None = None
+) -> subprocess.Popen[str]:
+    """Start ``command`` in its own session (its own process group), in folder ``cwd``."""
     return subprocess.Popen(
         command,
+        cwd=cwd,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -76,9 +79,10 @@ def _start(
     *extra: str,
     entry: tuple[str, ...] = (sys.executable, "-m", "arm_clac"),
     sigint_ignored: bool = False,
+    cwd: Path | None = None,
 ) -> subprocess.Popen[str]:
     command = [*entry, "case-a", "--duration", str(duration), "--out", str(out), "--quiet"]
-    return _popen([*command, *extra], sigint_ignored)
+    return _popen([*command, *extra], sigint_ignored, cwd)
 
 
 def _stopped(proc: subprocess.Popen[str], limit: float = PROMPT) -> str:
@@ -248,16 +252,7 @@ def test_ctrl_c_inside_exec_of_a_string_is_still_status_130(tmp_path: Path) -> N
     by SIGINT (status -2) after printing the one line (a flake of the burst test above)."""
     (tmp_path / "interrupted_in_exec.py").write_text(INTERRUPTED_IN_EXEC)
     out = _earlier_output(tmp_path)
-    command = [sys.executable, "-m", "arm_clac", "case-a", "--out", str(out), "--quiet"]
-    proc = subprocess.Popen(
-        [*command, "--overwrite", "--plugin", "interrupted_in_exec"],
-        cwd=tmp_path,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-        preexec_fn=_default_sigint,
-    )
+    proc = _start(out, 1500.0, "--overwrite", "--plugin", "interrupted_in_exec", cwd=tmp_path)
     stderr = _stopped(proc)
     assert proc.returncode == 130, stderr
     _one_stop_line(stderr, signal.SIGINT)
