@@ -78,6 +78,7 @@ nav:
       - Tasks study, two-link (generated): results/study_tasks/report.md
       - Tasks study, Panda pick-and-place (generated): results/study_tasks_panda_pick_and_place/report.md
       - Tasks study, Panda point-to-point (generated): results/study_tasks_panda_point_to_point/report.md
+      - Tasks study, Panda intermittent (generated): results/study_tasks_panda_intermittent/report.md
       - Tasks study, Panda, small budget (generated): results/study_tasks_panda_quick/report.md
       - Scenarios: results/scenarios.md
   - Performance: performance.md
