@@ -294,6 +294,21 @@ def _parse_toml_value(text: str) -> Any:
         return text
 
 
+def parse_assignments(assignments: Sequence[str]) -> dict[str, Any]:
+    """``--set KEY=VALUE`` items as ``{dotted KEY: value}``, in order (a later KEY wins).
+
+    Raises:
+        ConfigError: an assignment without ``=`` or with an empty key part.
+    """
+    out: dict[str, Any] = {}
+    for item in assignments:
+        key, sep, value = item.partition("=")
+        if not sep or not all(key.strip().split(".")):
+            raise ConfigError(f"--set expects KEY=VALUE with a dotted KEY, got {item!r}")
+        out[key.strip()] = _parse_toml_value(value.strip())
+    return out
+
+
 def apply_overrides(data: dict[str, Any], assignments: Sequence[str]) -> dict[str, Any]:
     """Return a copy of ``data`` with each ``KEY=VALUE`` (dotted KEY) applied.
 
@@ -301,11 +316,8 @@ def apply_overrides(data: dict[str, Any], assignments: Sequence[str]) -> dict[st
         ConfigError: an assignment without ``=`` or with an empty key part.
     """
     out = copy.deepcopy(data)
-    for item in assignments:
-        key, sep, value = item.partition("=")
-        if not sep or not all(key.strip().split(".")):
-            raise ConfigError(f"--set expects KEY=VALUE with a dotted KEY, got {item!r}")
-        set_dotted(out, key.strip(), _parse_toml_value(value.strip()), "--set")
+    for key, value in parse_assignments(assignments).items():
+        set_dotted(out, key, value, "--set")
     return out
 
 

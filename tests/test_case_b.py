@@ -353,3 +353,14 @@ def test_the_help_example_of_set_is_accepted(capsys: pytest.CaptureFixture[str])
     example = re.search(r"e\.g\.\s+--set\s+(\S+)", capsys.readouterr().out)
     assert example is not None
     resolve_config(None, [example.group(1)], SHORT)
+
+
+def test_run_takes_set_as_case_b_does(tmp_path: Path) -> None:
+    """``arm-clac run case_b.toml --set KEY=VALUE`` resolves as ``case-b --set`` does."""
+    from arm_clac.paths import experiment
+
+    out = tmp_path / "run"
+    flags = ["--set", f"duration={SHORT}", "--set", "estimator.spectral.sigma_min=2"]
+    assert main(["run", str(experiment("case_b.toml")), "--out", str(out), "--quiet", *flags]) == 0
+    resolved = tomllib.loads((out / "config.toml").read_text())
+    assert resolved["duration"] == SHORT and resolved["estimator"]["spectral"]["sigma_min"] == 2

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import json
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -200,6 +201,10 @@ GHOST = """<robot name="ghost"><link name="world"/><link name="a"/>
         ("ghost.urdf", GHOST, [], "mass matrix is singular"),
         ("arm.sdf", "<sdf version='1.6'><model name='m'/></sdf>", [], "neither URDF"),
         ("notxml.urdf", "solid cube\nendsolid\n", [], "malformed XML"),
+        (ARM, None, ["--set", "tuning.nope=1"], "unknown key 'tuning.nope'; allowed keys:"),
+        (ARM, None, ["--set", "tuning"], "--set expects KEY=VALUE with a dotted KEY"),
+        (ARM, None, ["--set", "tuning.parameter_scale=big"], "choose one of: none, probe"),
+        (ARM, None, ["--set", "simulation.duration=-1"], "simulation.duration"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(
@@ -219,6 +224,27 @@ def test_bad_input_is_one_line_and_exit_2(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and fragment in err[0], err
     assert not out.exists()
+
+
+def test_set_reaches_the_resolved_config_after_the_other_flags(tmp_path: Path) -> None:
+    """``--set`` takes any key; it is applied after ``--duration``, and ``run`` takes it too."""
+    out = tmp_path / "c"
+    flags = ["--variants", "spectral", "--duration", "5", "--set", "simulation.duration=0.2"]
+    flags += ["--set", "tuning.rank_ratio=2e-5", "--set", "tuning.parameter_scale=probe"]
+    metrics = _compare(out, ARM, *flags)
+    resolved = tomllib.loads((out / "config.toml").read_text())
+    assert resolved["simulation"]["duration"] == 0.2
+    assert resolved["tuning"]["parameter_scale"] == "probe"
+    assert resolved["tuning"]["rank_ratio"] == 2e-5
+    sigma_min = resolved["estimator"]["spectral"]["sigma_min"]
+    assert resolved["estimator"]["rank_threshold"] == pytest.approx(2e-5 * sigma_min, rel=1e-9)
+    assert metrics["runs"]["spectral"]["status"] == "ok"
+    again = tmp_path / "r"
+    rerun = ["run", str(out / "config.toml"), "--out", str(again), "--quiet"]
+    assert main([*rerun, "--set", "simulation.duration=0.1"]) == 0
+    changed = tomllib.loads((again / "config.toml").read_text())
+    assert changed["simulation"].pop("duration") == 0.1
+    assert resolved["simulation"].pop("duration") == 0.2 and changed == resolved
 
 
 def test_effort_limit_too_low_for_the_reference_scales_it(tmp_path: Path) -> None:

@@ -160,3 +160,26 @@ def test_inspect_joints_locks_the_others(capsys: pytest.CaptureFixture[str]) -> 
     assert cli.main(["inspect", "three_link_arm.urdf", "--joints", "wrist"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "movable joints: base_yaw, shoulder, elbow" in err[0]
+
+
+def test_a_urdf_without_rotor_inertia_gets_a_hint_that_the_flag_answers(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The hint names the flag; with it the armature and the derived γ rise, without a hint."""
+    code, out, _ = _run(capsys, "three_link_arm.urdf", "--json")
+    bare = json.loads(out)
+    assert code == 0 and "--rotor-inertia" in bare["rotor_hint"]
+    assert max(bare["armature"]) == 0.0
+    code, out, _ = _run(capsys, "three_link_arm.urdf", "--json", "--rotor-inertia", "0.1")
+    rotor = json.loads(out)
+    assert code == 0 and rotor["rotor_hint"] is None
+    assert rotor["armature"] == [0.1, 0.1, 0.1]
+    assert rotor["n_params_base"] > bare["n_params_base"]  # the armature columns
+    assert rotor["tuning"]["gamma"] > bare["tuning"]["gamma"]
+    code, out, _ = _run(capsys, "three_link_arm.urdf")
+    assert code == 0 and out.count("\nhint    ") == 1
+
+
+def test_an_mjcf_gets_no_rotor_hint(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = _run(capsys, "two_link_arm.xml", "--json")
+    assert code == 0 and json.loads(out)["rotor_hint"] is None

@@ -17,7 +17,7 @@ from arm_clac.comparison import (
     default_jobs,
     run_comparison,
 )
-from arm_clac.config import check_choice, check_int_range, load_toml
+from arm_clac.config import check_choice, check_int_range, load_toml, parse_assignments
 from arm_clac.errors import ConfigError
 from arm_clac.outputs import default_run_dir
 from arm_clac.paths import experiment
@@ -71,6 +71,23 @@ def add_regression_argument(p: argparse.ArgumentParser) -> None:
         help="regression form: acceleration (the paper's, from the measured q̈) or momentum "
         "(q̈-free: filtered ṗ − Cᵀq̇ + g + Dq̇ = τ)",
     )
+
+
+def add_set_argument(p: argparse.ArgumentParser) -> None:
+    """``--set KEY=VALUE`` (repeatable): any config key, applied after the other flags."""
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override any config key (dotted, e.g. tuning.parameter_scale=probe; VALUE is "
+        "read as TOML, else as a string; repeatable; applied after the other flags)",
+    )
+
+
+def set_overrides(args: argparse.Namespace, changes: dict[str, Any]) -> dict[str, Any]:
+    """``changes`` with the ``--set`` assignments of ``args`` applied last (a later one wins)."""
+    return {**changes, **parse_assignments(getattr(args, "set", None) or ())}
 
 
 def add_jobs_argument(p: argparse.ArgumentParser) -> None:

@@ -19,7 +19,13 @@ import re
 from pathlib import Path
 from typing import Any
 
-from arm_clac.commands._comparison import add_common_arguments, execute, overrides
+from arm_clac.commands._comparison import (
+    add_common_arguments,
+    add_set_argument,
+    execute,
+    overrides,
+    set_overrides,
+)
 from arm_clac.commands._experiment import name_list
 from arm_clac.comparison import (
     ArmExperimentConfig,
@@ -85,6 +91,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         "(a model change, noted; default: the file's)",
     )
     add_common_arguments(p)
+    add_set_argument(p)
     p.set_defaults(func=run)
 
 
@@ -102,7 +109,7 @@ def compare_overrides(args: argparse.Namespace) -> dict[str, Any]:
     if args.seed is not None:
         check_int_range("--seed", args.seed, 0)
         changes["reference.seed"] = args.seed
-    return changes
+    return set_overrides(args, changes)
 
 
 def run(args: argparse.Namespace) -> int:

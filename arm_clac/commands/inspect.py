@@ -4,7 +4,8 @@ Prints the joints (name, type, sampling range, armature, damping, dry friction, 
 limit), the sizes nq/nv, the parameter counts (standard, base and, for the paper's
 two-link arm, paper), the measured agreement of Pinocchio and MuJoCo at load (max |Δτ|
 against the tolerance), MuJoCo's dry friction against the Coulomb column by band of |q̇|,
-what the loader changed in the file (notes), the regressor's cost per call (median of
+what the loader changed in the file (notes), a hint where a URDF states no rotor inertia
+(:func:`rotor_hint`), the regressor's cost per call (median of
 timed batches) and the estimated size of the recording of ``arm-clac compare MODEL
 --duration S`` (its default variants, ``output.signal_rate = "auto"``). ``--json`` prints
 the same as one JSON object.
@@ -57,6 +58,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         choices=FRICTION_CHOICES,
         default="model",
         help="an MJCF's frictionloss: model it (Coulomb column) or drop it from the plant",
+    )
+    p.add_argument(
+        "--rotor-inertia",
+        type=float,
+        metavar="KG_M2",
+        help="least armature of every controlled joint, as compare --rotor-inertia "
+        "(a model change, noted; default: the file's)",
     )
     p.add_argument(
         "--duration",
@@ -114,6 +122,7 @@ def inspect_model(
     joints: Sequence[str] | None = None,
     friction: str = "model",
     duration: float = DEFAULT_DURATION,
+    rotor_inertia: float | None = None,
 ) -> dict[str, Any]:
     """Everything ``arm-clac inspect`` reports, as a JSON-ready mapping.
 
@@ -123,15 +132,16 @@ def inspect_model(
             None: every non-mimic joint.
         friction: ``model`` or ``ignore`` an MJCF's dry friction (``load_robot``).
         duration: Simulated seconds of the compare run whose recording is estimated.
+        rotor_inertia: ``robot.rotor_inertia`` [kg·m²] (None: the file's armature).
 
     Raises:
         ModelError: the model cannot be loaded or its engines disagree.
     """
     check_positive("--duration", duration)
     path = resolve_model_path(model)
-    config = with_overrides(
-        default_config(model), **{"robot.joints": joints, "robot.friction": friction}
-    )
+    changes: dict[str, Any] = {"robot.joints": joints, "robot.friction": friction}
+    changes["robot.rotor_inertia"] = rotor_inertia
+    config = with_overrides(default_config(model), **changes)
     robot = load_arm(config.robot, config.simulation.dt)  # as compare loads it
     regressors = {kind: make_regressor(robot, kind) for kind in ("standard", "base")}
     try:
@@ -156,6 +166,7 @@ def inspect_model(
         "home": None if robot.home is None else robot.home.tolist(),
         "friction_mismatch": None if robot.friction is None else robot.friction.as_dict(),
         "model_notes": list(robot.notes),
+        "rotor_hint": rotor_hint(str(path), robot.armature, rotor_inertia),
         "n_params_standard": regressors["standard"].n_params,
         "n_params_base": regressors["base"].n_params,
         "n_params_paper": regressors["paper"].n_params if "paper" in regressors else None,
@@ -172,16 +183,34 @@ def inspect_model(
         "recording": recording_estimate(
             model, robot.joint_names, tuple(regressors["base"].param_names), duration
         ),
-        "tuning": derived_settings(model, robot.joint_names, friction),
+        "tuning": derived_settings(model, robot.joint_names, friction, rotor_inertia),
     }
 
 
-def derived_settings(model: str, joints: Sequence[str], friction: str) -> dict[str, Any]:
+def rotor_hint(path: str, armature: np.ndarray, rotor_inertia: float | None) -> str | None:
+    """One line for a URDF whose controlled joints all have zero armature, else None.
+
+    URDF has no field for a motor's reflected rotor inertia ``N² J_rotor`` [kg·m²], so such
+    an arm is simulated with every link driven directly; ``robot.rotor_inertia`` adds it.
+    """
+    if rotor_inertia is not None or not path.lower().endswith(".urdf") or np.any(armature):
+        return None
+    return (
+        "the file states no rotor inertia (URDF has no field for it): each link is driven "
+        "without its motor's N²J; a geared arm's is given with --rotor-inertia KG_M2 "
+        "(a model change; Menagerie's UR10e, SO-100 and Panda state 0.1 kg·m²)"
+    )
+
+
+def derived_settings(
+    model: str, joints: Sequence[str], friction: str, rotor_inertia: float | None = None
+) -> dict[str, Any]:
     """What ``arm-clac compare MODEL`` derives (``tuning.auto``): gains, σ bounds, margins.
 
     ``{"refused": message}`` when no stable setting exists (or the reference cannot fit).
     """
-    changes = {"robot.joints": list(joints), "robot.friction": friction}
+    changes: dict[str, Any] = {"robot.joints": list(joints), "robot.friction": friction}
+    changes["robot.rotor_inertia"] = rotor_inertia
     try:
         setup = prepare(with_overrides(default_config(model), **changes))
     except ConfigError as exc:
@@ -194,7 +223,7 @@ def derived_settings(model: str, joints: Sequence[str], friction: str) -> dict[s
 def run(args: argparse.Namespace) -> int:
     """Print the report of ``args.model`` (text, or JSON with ``--json``); return 0."""
     joints = None if args.joints is None else name_list("--joints", args.joints, "joint")
-    report = inspect_model(args.model, joints, args.friction, args.duration)
+    report = inspect_model(args.model, joints, args.friction, args.duration, args.rotor_inertia)
     if args.json:
         print(json.dumps(jsonable(report), allow_nan=False))
         return 0
@@ -234,6 +263,8 @@ def run(args: argparse.Namespace) -> int:
     _print_friction(report["friction_mismatch"])
     for note in report["model_notes"]:
         print(f"note    {note}")
+    if report["rotor_hint"] is not None:
+        print(f"hint    {report['rotor_hint']}")
     print("cost    µs per call (median)   Y(q,q̇,v,v̇)   Y(q,q̇,q̇,q̈)")
     for kind, us in report["regressor_us_by_kind"].items():
         full = report["regressor_full_us_by_kind"][kind]

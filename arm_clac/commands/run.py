@@ -16,9 +16,10 @@ from arm_clac.commands._comparison import (
     add_jobs_argument,
     add_plugin_argument,
     add_regression_argument,
+    add_set_argument,
 )
 from arm_clac.commands.live import add_live_arguments
-from arm_clac.config import load_toml
+from arm_clac.config import apply_overrides, load_toml, parse_assignments
 from arm_clac.errors import ConfigError
 
 ODE_EXPERIMENTS: dict[str, str] = {
@@ -43,6 +44,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     add_live_arguments(p)
     add_regression_argument(p)
     add_plugin_argument(p)
+    add_set_argument(p)
     p.set_defaults(func=run)
 
 
@@ -54,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
         if args.regression is not None:
             raise ConfigError(f"--regression applies to arm comparisons, not {name}")
         command = importlib.import_module(ODE_EXPERIMENTS[name]).COMMAND
+        data = apply_overrides(data, args.set)
         config = _experiment.in_file(args.file, command.from_mapping, data)
         return int(command.run_config(config, args))
     if "robot" not in data:
@@ -70,4 +73,6 @@ def run(args: argparse.Namespace) -> int:
         config = with_overrides(config, **{"controller.regression": args.regression})
     if args.plugin:
         config = with_overrides(config, plugins=args.plugin)
+    if args.set:
+        config = with_overrides(config, **parse_assignments(args.set))
     return execute(config, args, source=args.file)
