@@ -23,6 +23,7 @@ from pathlib import Path
 import pytest
 
 from arm_clac import cli
+from arm_clac.sweep.sessions import read_sessions
 
 pytestmark = pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs Linux /proc")
 
@@ -327,6 +328,8 @@ def test_a_signal_stops_a_sweep_and_keeps_the_finished_runs(
     assert "the 0 runs finished are kept" in stderr and "--resume" in stderr
     assert not (out / "results.csv").exists()
     assert list((out / "runs").iterdir()) == []
+    (session,) = read_sessions(out)  # the stopped invocation's cost is kept too
+    assert (session["ended"], session["runs_run"]) == ("stopped", "0")
 
 
 def test_an_error_a_signal_caused_while_importing_is_the_interrupt(

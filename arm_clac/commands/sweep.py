@@ -21,8 +21,10 @@ from arm_clac.config import check_int_range
 from arm_clac.interrupts import Interrupted, signal_number
 from arm_clac.outputs import check_output_dir, default_run_dir
 from arm_clac.sweep.backends import BACKENDS, check_backend, start_backend
+from arm_clac.sweep.lock import folder_lock
 from arm_clac.sweep.progress import SweepProgress
 from arm_clac.sweep.runner import Executor, format_summary, prepare_sweep, run_sweep, write_tables
+from arm_clac.sweep.sessions import SessionClock, append_session
 from arm_clac.sweep.spec import load_sweep
 from arm_clac.sweep.store import SweepStore
 from arm_clac.sweep.summary import group_keys
@@ -71,22 +73,28 @@ def run(args: argparse.Namespace) -> int:
         store.check_resumable(run.key for run in prepared.first)
     backend = start_backend(args.backend, jobs, args.address)
     try:
-        store.open(spec, args.overwrite, args.resume)
-        progress = SweepProgress(prepared.total, not args.quiet)
-        executor = Executor(store, backend, progress)
-        try:
-            rows = run_sweep(prepared, executor, jobs)
-        except (KeyboardInterrupt, Interrupted) as exc:
-            signum = signal_number(exc)
-            print(
-                f"arm-clac sweep: stopped by {Signals(signum).name}; the {executor.ran} runs "
-                f"finished are kept in {out}: rerun with --resume to run the others",
-                file=sys.stderr,
-            )
-            return 128 + signum
+        with folder_lock(out):
+            store.open(spec, args.overwrite, args.resume)
+            session = SessionClock()
+            progress = SweepProgress(prepared.total, not args.quiet)
+            executor = Executor(store, backend, progress)
+            try:
+                rows = run_sweep(prepared, executor, jobs)
+                summary = write_tables(prepared, store, rows)
+                session.ended = "done"
+            except (KeyboardInterrupt, Interrupted) as exc:
+                signum = signal_number(exc)
+                session.ended = "stopped"
+                print(
+                    f"arm-clac sweep: stopped by {Signals(signum).name}; the {executor.ran} "
+                    f"runs finished are kept in {out}: rerun with --resume to run the others",
+                    file=sys.stderr,
+                )
+                return 128 + signum
+            finally:
+                append_session(out, session.row(executor.ran, prepared.total))
     finally:
         backend.close()
-    summary = write_tables(prepared, store, rows)
     if not args.quiet:
         print(format_summary(summary, [*group_keys(prepared.swept), "objective"]))
     print(f"wrote {out} ({len(rows)} runs, {executor.ran} run now)")

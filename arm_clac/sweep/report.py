@@ -28,6 +28,7 @@ from arm_clac.errors import ConfigError
 from arm_clac.sweep.folder import SweepFolder
 from arm_clac.sweep.page import Block, Heading, Image, Table, Text, markdown, to_html
 from arm_clac.sweep.report_figures import Point, pareto_figure, tuning_figure
+from arm_clac.sweep.sessions import cost_text, read_sessions
 from arm_clac.sweep.spec import is_seed_key
 from arm_clac.sweep.statistics import (
     RATIO_CAP,
@@ -157,6 +158,9 @@ def build_report(
         Text(f"{len(folder.rows)} runs ({ok} ok, {diverged} diverged, "
              f"{failed} failed) of the variants {', '.join(spec.variants)}."),
     ]  # fmt: skip
+    sessions = read_sessions(folder.out)
+    if sessions:
+        blocks.append(Text(cost_text(sessions)))
     if folder.missing:
         blocks.append(Text(f"Partial: {folder.missing} planned runs are missing from this "
                            "report (an unfinished sweep)."))  # fmt: skip

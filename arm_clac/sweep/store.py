@@ -5,6 +5,7 @@ Layout of ``DIR``::
     sweep.toml            the resolved sweep file (its base config inlined; runnable)
     runs/<run>/           metrics.json, config.toml (+ recording, figures if turned on)
     results.csv, results.parquet, summary.csv, statistics.csv, tuning.csv, figures/*.png
+    sessions.csv          one row per invocation: its wall and CPU time (sweep.sessions)
 
 Each run's folder is staged and renamed into place when the run ends
 (:func:`~arm_clac.outputs.staged_output`), so an interrupted sweep leaves only whole
@@ -49,7 +50,11 @@ class SweepStore:
             raise OutputError(f"--out {out}: not a sweep folder (no sweep.toml) to --resume")
         try:
             if overwrite and not resume and out.exists():
-                shutil.rmtree(out)
+                for child in out.iterdir():  # the folder itself stays: it is what is locked
+                    if child.is_dir() and not child.is_symlink():
+                        shutil.rmtree(child)
+                    else:
+                        child.unlink()
             (out / RUNS).mkdir(parents=True, exist_ok=True)
             self.write_text("sweep.toml", resolved_sweep(spec))
         except OSError as exc:
