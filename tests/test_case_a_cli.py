@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -24,6 +25,8 @@ from arm_clac.cli import main
         (["--regressor", "fancy"], "robot.regressor"),
         (["--update", "implicit"], "adaptive_law.discretisation"),
         (["--duration", "-1"], "--duration"),
+        (["--set", "estimator.uniform.forgeting_rate=1"], "unknown key 'estimator.uniform.forg"),
+        (["--set", "estimator.uniform.forgetting_rate=2000"], "forgetting_rate·dt must be < 1"),
     ],
 )
 def test_bad_flags_are_refused(
@@ -220,3 +223,14 @@ def test_errors_found_with_the_arm_name_the_config_file(
     assert len(err) == 1
     assert "three_gains.toml: controller.k_q must have 2 entries, got 3" in err[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_set_overrides_a_key_of_case_a(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    flags = ["--variants", "uniform", "--duration", "0.2", "--quiet"]
+    assert (
+        main(["case-a", "--out", str(out), *flags, "--set", "estimator.uniform.forgetting_rate=1"])
+        == 0
+    )
+    resolved = tomllib.loads((out / "config.toml").read_text())
+    assert resolved["estimator"]["uniform"]["forgetting_rate"] == 1.0

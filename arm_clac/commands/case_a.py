@@ -6,7 +6,14 @@ import argparse
 from pathlib import Path
 
 from arm_clac.cases.case_a import preset
-from arm_clac.commands._comparison import add_common_arguments, execute, overrides, scenario_names
+from arm_clac.commands._comparison import (
+    add_common_arguments,
+    add_set_argument,
+    execute,
+    overrides,
+    scenario_names,
+    set_overrides,
+)
 from arm_clac.comparison import load_config, with_overrides
 
 
@@ -19,6 +26,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     )
     p.add_argument("--config", type=Path, help="TOML config (default: experiments/case_a.toml)")
     add_common_arguments(p)
+    add_set_argument(p)
     p.set_defaults(func=run)
 
 
@@ -31,4 +39,5 @@ def run(args: argparse.Namespace) -> int:
     """
     path = args.config if args.config is not None else preset(scenario_names(args))
     config = load_config(path)
-    return execute(with_overrides(config, **overrides(args)), args, source=path)
+    changes = set_overrides(args, overrides(args))
+    return execute(with_overrides(config, **changes), args, source=path)
