@@ -188,12 +188,14 @@ def inspect_model(
 
 
 def rotor_hint(path: str, armature: np.ndarray, rotor_inertia: float | None) -> str | None:
-    """One line for a URDF whose controlled joints all have zero armature, else None.
+    """One line for a URDF with a controlled joint of zero armature, else None.
 
     URDF has no field for a motor's reflected rotor inertia ``N² J_rotor`` [kg·m²], so such
-    an arm is simulated with every link driven directly; ``robot.rotor_inertia`` adds it.
+    a joint's link is driven directly; ``robot.rotor_inertia`` adds it. (The armature the
+    loader's damping rule adds to some joints does not answer the hint.)
     """
-    if rotor_inertia is not None or not path.lower().endswith(".urdf") or np.any(armature):
+    urdf = path.lower().endswith(".urdf")
+    if rotor_inertia is not None or not urdf or np.all(armature > 0):
         return None
     return (
         "the file states no rotor inertia (URDF has no field for it): each link is driven "
