@@ -7,7 +7,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 from tolerances import TORQUE_ATOL
 
@@ -184,11 +183,3 @@ def test_a_urdf_without_rotor_inertia_gets_a_hint_that_the_flag_answers(
 def test_an_mjcf_gets_no_rotor_hint(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = _run(capsys, "two_link_arm.xml", "--json")
     assert code == 0 and json.loads(out)["rotor_hint"] is None
-
-
-def test_the_hint_stays_where_the_damping_rule_added_armature_to_some_joints() -> None:
-    """The loader's damping armature on a few joints is not a rotor inertia: still a hint."""
-    assert inspect_command.rotor_hint("arm.urdf", np.array([0.0, 0.0045]), None) is not None
-    assert inspect_command.rotor_hint("arm.urdf", np.array([0.1, 0.0045]), None) is None
-    assert inspect_command.rotor_hint("arm.xml", np.array([0.0, 0.0]), None) is None
-    assert inspect_command.rotor_hint("arm.URDF", np.array([0.0, 0.0]), 0.1) is None

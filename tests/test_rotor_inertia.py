@@ -6,6 +6,7 @@ Panda MJCF (armature 0.1 kg·m² on every joint).
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -19,6 +20,7 @@ from arm_clac.comparison.setup import load_arm
 from arm_clac.errors import ConfigError
 from arm_clac.paths import resolve_model_path
 from arm_clac.robot import RobotModel
+from arm_clac.robot.rotor import rotor_hint
 
 DT = 1e-3  # [s]
 ROTOR = 0.05  # [kg·m²]
@@ -105,3 +107,26 @@ def test_compare_refuses_a_negative_value_in_one_line(
         code == 2 and "\n" not in err and "robot.rotor_inertia must be a finite number >= 0" in err
     )
     assert not out.exists()
+
+
+def test_the_hint_asks_for_a_urdf_joint_without_armature() -> None:
+    """The loader's damping armature on a few joints is not a rotor inertia: still a hint."""
+    assert rotor_hint("arm.urdf", np.array([0.0, 0.0045]), None) is not None
+    assert rotor_hint("arm.urdf", np.array([0.1, 0.0045]), None) is None
+    assert rotor_hint("arm.xml", np.array([0.0, 0.0]), None) is None  # MJCF can state it
+    assert rotor_hint("arm.URDF", np.array([0.0, 0.0]), 0.1) is None  # given
+
+
+def test_compare_prints_the_hint_and_keeps_it_in_metrics(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    flags = ["--variants", "spectral", "--duration", "0.1"]
+    assert main(["compare", "three_link_arm.urdf", *flags, "--out", str(tmp_path / "a")]) == 0
+    out = capsys.readouterr().out
+    hints = json.loads((tmp_path / "a" / "metrics.json").read_text())["model_hints"]
+    assert len(hints) == 1 and "--rotor-inertia" in hints[0]
+    assert out.count("\nhint: ") == 1 and f"hint: {hints[0]}\n" in out
+    given = [*flags, "--rotor-inertia", "0.05", "--out", str(tmp_path / "b")]
+    assert main(["compare", "three_link_arm.urdf", *given]) == 0
+    assert "hint:" not in capsys.readouterr().out
+    assert json.loads((tmp_path / "b" / "metrics.json").read_text())["model_hints"] == []

@@ -170,6 +170,8 @@ def execute(
     )  # fmt: skip
     if not args.quiet:
         print(table)
+        for hint in data.get("model_hints", ()):
+            print(f"hint: {hint}")
     print(f"wrote {out}")
     if config.output.recording:
         stream_recording(out / f"{config.experiment}.rrd", args)

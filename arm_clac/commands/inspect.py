@@ -5,7 +5,7 @@ limit), the sizes nq/nv, the parameter counts (standard, base and, for the paper
 two-link arm, paper), the measured agreement of Pinocchio and MuJoCo at load (max |Δτ|
 against the tolerance), MuJoCo's dry friction against the Coulomb column by band of |q̇|,
 what the loader changed in the file (notes), a hint where a URDF states no rotor inertia
-(:func:`rotor_hint`), the regressor's cost per call (median of
+(:func:`~arm_clac.robot.rotor.rotor_hint`), the regressor's cost per call (median of
 timed batches) and the estimated size of the recording of ``arm-clac compare MODEL
 --duration S`` (its default variants, ``output.signal_rate = "auto"``). ``--json`` prints
 the same as one JSON object.
@@ -33,6 +33,7 @@ from arm_clac.outputs import jsonable
 from arm_clac.paths import resolve_model_path
 from arm_clac.regressor import Regressor, make_regressor
 from arm_clac.robot.loading import FRICTION_CHOICES
+from arm_clac.robot.rotor import rotor_hint
 
 TIMING_BATCHES = 15
 """Timed batches per figure; the median batch is reported."""
@@ -185,23 +186,6 @@ def inspect_model(
         ),
         "tuning": derived_settings(model, robot.joint_names, friction, rotor_inertia),
     }
-
-
-def rotor_hint(path: str, armature: np.ndarray, rotor_inertia: float | None) -> str | None:
-    """One line for a URDF with a controlled joint of zero armature, else None.
-
-    URDF has no field for a motor's reflected rotor inertia ``N² J_rotor`` [kg·m²], so such
-    a joint's link is driven directly; ``robot.rotor_inertia`` adds it. (The armature the
-    loader's damping rule adds to some joints does not answer the hint.)
-    """
-    urdf = path.lower().endswith(".urdf")
-    if rotor_inertia is not None or not urdf or np.all(armature > 0):
-        return None
-    return (
-        "the file states no rotor inertia (URDF has no field for it): each link is driven "
-        "without its motor's N²J; a geared arm's is given with --rotor-inertia KG_M2 "
-        "(a model change; Menagerie's UR10e, SO-100 and Panda state 0.1 kg·m²)"
-    )
 
 
 def derived_settings(

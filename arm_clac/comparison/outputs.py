@@ -23,6 +23,7 @@ from arm_clac.outputs import check_output_dir, staged_output
 from arm_clac.recorder import ArmGeometry, write_recording
 from arm_clac.recorder.live import LiveTarget
 from arm_clac.robot import RobotModel
+from arm_clac.robot.rotor import rotor_hint
 from arm_clac.scenarios import ScenarioPlan
 from arm_clac.trace import Trace
 from arm_clac.workers import Failure, can_fork, run_tasks
@@ -111,6 +112,7 @@ def write_outputs(
                 zip(setup.robot.locked_joints, setup.robot.locked_posture, strict=True)
             ),
             "model_notes": list(setup.robot.notes),
+            "model_hints": model_hints(setup),
             "reference_notes": list(setup.reference_notes),
             **_plant_limits(setup.robot),
             "tuning": None if setup.tuning is None else setup.tuning.as_dict(),
@@ -272,6 +274,16 @@ def run_comparison(
     if note is not None and (config.output.recording or live is not None):
         print(note, file=sys.stderr)
     return data, format_table({v: r.metrics for v, r in results.items()})
+
+
+def model_hints(setup: ArmSetup) -> list[str]:
+    """What the arm's file lacks that its user may want to give (``model_hints``).
+
+    Today the rotor inertia a URDF cannot state (:func:`~arm_clac.robot.rotor.rotor_hint`).
+    """
+    robot = setup.robot
+    hint = rotor_hint(str(robot.path), robot.armature, setup.config.robot.rotor_inertia)
+    return [] if hint is None else [hint]
 
 
 def _plant_limits(robot: RobotModel) -> dict[str, Any]:

@@ -13,11 +13,16 @@ engines (a model change, one note per joint in ``model_notes``); a joint whose f
 more keeps the file's. The default, None, simulates the file as it is. The added armature
 is part of the plant and of the true θ, and the regressor's ``JOINT.armature`` column
 learns it like any armature a file states.
+
+:func:`rotor_hint` is the one line ``inspect`` and ``compare`` print, and ``metrics.json``
+keeps in ``model_hints``, for a URDF arm left without it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+
+import numpy as np
 
 from arm_clac.config import check_nonnegative
 from arm_clac.errors import ConfigError
@@ -64,3 +69,27 @@ def rotor_armature(
             f"its controlled joints: {', '.join(joints)}"
         )
     return {name: float(x) for name, x in value.items()}
+
+
+def rotor_hint(
+    path: str, armature: np.ndarray, rotor_inertia: float | Mapping[str, float] | None
+) -> str | None:
+    """One line for a URDF with a controlled joint of zero armature, else None.
+
+    URDF has no field for a motor's reflected rotor inertia ``N² J_rotor`` [kg·m²], so such
+    a joint's link is driven directly; ``robot.rotor_inertia`` adds it. (The armature the
+    loader's damping rule adds to some joints does not answer the hint.)
+
+    Args:
+        path: The arm's file.
+        armature: The loaded armature of each controlled joint [kg·m² or kg].
+        rotor_inertia: ``robot.rotor_inertia`` (None: unset).
+    """
+    urdf = path.lower().endswith(".urdf")
+    if rotor_inertia is not None or not urdf or np.all(np.asarray(armature) > 0):
+        return None
+    return (
+        "the file states no rotor inertia (URDF has no field for it): each link is driven "
+        "without its motor's N²J; a geared arm's is given with --rotor-inertia KG_M2 "
+        "(a model change; Menagerie's UR10e, SO-100 and Panda state 0.1 kg·m²)"
+    )
