@@ -6,6 +6,7 @@ Panda MJCF (armature 0.1 kg·m² on every joint).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -109,12 +110,20 @@ def test_compare_refuses_a_negative_value_in_one_line(
     assert not out.exists()
 
 
-def test_the_hint_asks_for_a_urdf_joint_without_armature() -> None:
-    """The loader's damping armature on a few joints is not a rotor inertia: still a hint."""
-    assert rotor_hint("arm.urdf", np.array([0.0, 0.0045]), None) is not None
-    assert rotor_hint("arm.urdf", np.array([0.1, 0.0045]), None) is None
-    assert rotor_hint("arm.xml", np.array([0.0, 0.0]), None) is None  # MJCF can state it
-    assert rotor_hint("arm.URDF", np.array([0.0, 0.0]), 0.1) is None  # given
+def test_the_hint_asks_for_a_urdf_joint_without_armature(tmp_path: Path) -> None:
+    """The loader's damping armature on a few joints is not a rotor inertia: still a hint.
+    The format is the root element's, as the loader reads it, not the file name's."""
+    renamed = tmp_path / "three_link_arm.xml"  # a URDF under an MJCF-like name
+    renamed.write_text(resolve_model_path("three_link_arm.urdf").read_text())
+    urdf = load_arm(RobotConfig(model=str(renamed), regressor="base"), DT)
+    assert urdf.file_format == "URDF"
+    some = dataclasses.replace(urdf, armature=np.array([0.0, 0.0045, 0.0045]))
+    assert rotor_hint(some, None) is not None
+    every = dataclasses.replace(urdf, armature=np.array([0.1, 0.0045, 0.0045]))
+    assert rotor_hint(every, None) is None
+    assert rotor_hint(urdf, 0.1) is None  # given
+    mjcf = load_arm(RobotConfig(model="two_link_arm.xml", regressor="paper"), DT)
+    assert mjcf.file_format == "MJCF" and rotor_hint(mjcf, None) is None  # MJCF can state it
 
 
 def test_compare_prints_the_hint_and_keeps_it_in_metrics(

@@ -73,18 +73,6 @@ def add_regression_argument(p: argparse.ArgumentParser) -> None:
     )
 
 
-def add_set_argument(p: argparse.ArgumentParser) -> None:
-    """``--set KEY=VALUE`` (repeatable): any config key, applied after the other flags."""
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override any config key (dotted, e.g. tuning.parameter_scale=probe; VALUE is "
-        "read as TOML, else as a string; repeatable; applied after the other flags)",
-    )
-
-
 def set_overrides(args: argparse.Namespace, changes: dict[str, Any]) -> dict[str, Any]:
     """``changes`` with the ``--set`` assignments of ``args`` applied last (a later one wins)."""
     return {**changes, **parse_assignments(getattr(args, "set", None) or ())}

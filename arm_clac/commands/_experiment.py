@@ -25,6 +25,18 @@ from arm_clac.paths import experiment
 C = TypeVar("C")
 
 
+def add_set_argument(p: argparse.ArgumentParser, example: str) -> None:
+    """``--set KEY=VALUE`` (repeatable), read by :func:`~arm_clac.config.parse_assignments`."""
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help=f"override one config key, e.g. --set {example} (dotted KEY; VALUE read as "
+        "TOML, else as a string; repeatable)",
+    )
+
+
 @dataclass(frozen=True)
 class OdeCommand(Generic[C]):
     """The subcommand of one ODE case: ``add_parser``, ``run`` and what ``arm-clac run`` uses.
@@ -56,13 +68,7 @@ class OdeCommand(Generic[C]):
         p.add_argument(
             "--config", type=Path, help=f"TOML config (default: experiments/{name}.toml)"
         )
-        p.add_argument(
-            "--set",
-            action="append",
-            default=[],
-            metavar="KEY=VALUE",
-            help=f"override one setting, e.g. --set {self.set_example} (repeatable)",
-        )
+        add_set_argument(p, self.set_example)
         p.add_argument("--out", type=Path, help=f"output folder (default: runs/{name}-<time>)")
         p.add_argument(
             "--duration",

@@ -8,12 +8,12 @@ from pathlib import Path
 from arm_clac.cases.case_a import preset
 from arm_clac.commands._comparison import (
     add_common_arguments,
-    add_set_argument,
     execute,
     overrides,
     scenario_names,
     set_overrides,
 )
+from arm_clac.commands._experiment import add_set_argument
 from arm_clac.comparison import load_config, with_overrides
 
 
@@ -26,7 +26,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     )
     p.add_argument("--config", type=Path, help="TOML config (default: experiments/case_a.toml)")
     add_common_arguments(p)
-    add_set_argument(p)
+    add_set_argument(p, "estimator.uniform.forgetting_rate=1")
     p.set_defaults(func=run)
 
 

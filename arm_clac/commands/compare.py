@@ -21,12 +21,11 @@ from typing import Any
 
 from arm_clac.commands._comparison import (
     add_common_arguments,
-    add_set_argument,
     execute,
     overrides,
     set_overrides,
 )
-from arm_clac.commands._experiment import name_list
+from arm_clac.commands._experiment import add_set_argument, name_list
 from arm_clac.comparison import (
     ArmExperimentConfig,
     RobotConfig,
@@ -91,7 +90,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         "(a model change, noted; default: the file's)",
     )
     add_common_arguments(p)
-    add_set_argument(p)
+    add_set_argument(p, "tuning.parameter_scale=probe")
     p.set_defaults(func=run)
 
 

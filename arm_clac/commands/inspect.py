@@ -140,8 +140,11 @@ def inspect_model(
     """
     check_positive("--duration", duration)
     path = resolve_model_path(model)
-    changes: dict[str, Any] = {"robot.joints": joints, "robot.friction": friction}
-    changes["robot.rotor_inertia"] = rotor_inertia
+    changes = {
+        "robot.joints": joints,
+        "robot.friction": friction,
+        "robot.rotor_inertia": rotor_inertia,
+    }
     config = with_overrides(default_config(model), **changes)
     robot = load_arm(config.robot, config.simulation.dt)  # as compare loads it
     regressors = {kind: make_regressor(robot, kind) for kind in ("standard", "base")}
@@ -167,7 +170,7 @@ def inspect_model(
         "home": None if robot.home is None else robot.home.tolist(),
         "friction_mismatch": None if robot.friction is None else robot.friction.as_dict(),
         "model_notes": list(robot.notes),
-        "rotor_hint": rotor_hint(str(path), robot.armature, rotor_inertia),
+        "rotor_hint": rotor_hint(robot, rotor_inertia),
         "n_params_standard": regressors["standard"].n_params,
         "n_params_base": regressors["base"].n_params,
         "n_params_paper": regressors["paper"].n_params if "paper" in regressors else None,
@@ -195,8 +198,11 @@ def derived_settings(
 
     ``{"refused": message}`` when no stable setting exists (or the reference cannot fit).
     """
-    changes: dict[str, Any] = {"robot.joints": list(joints), "robot.friction": friction}
-    changes["robot.rotor_inertia"] = rotor_inertia
+    changes = {
+        "robot.joints": list(joints),
+        "robot.friction": friction,
+        "robot.rotor_inertia": rotor_inertia,
+    }
     try:
         setup = prepare(with_overrides(default_config(model), **changes))
     except ConfigError as exc:

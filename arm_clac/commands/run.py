@@ -16,7 +16,6 @@ from arm_clac.commands._comparison import (
     add_jobs_argument,
     add_plugin_argument,
     add_regression_argument,
-    add_set_argument,
 )
 from arm_clac.commands.live import add_live_arguments
 from arm_clac.config import apply_overrides, load_toml, parse_assignments
@@ -44,7 +43,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     add_live_arguments(p)
     add_regression_argument(p)
     add_plugin_argument(p)
-    add_set_argument(p)
+    _experiment.add_set_argument(p, "simulation.duration=5")
     p.set_defaults(func=run)
 
 

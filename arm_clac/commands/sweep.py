@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
                 )
                 return 128 + signum
             finally:
-                append_session(out, session.row(executor.ran, prepared.total))
+                append_session(store, session.row(executor.ran, prepared.total))
     finally:
         backend.close()
     if not args.quiet:

@@ -281,8 +281,7 @@ def model_hints(setup: ArmSetup) -> list[str]:
 
     Today the rotor inertia a URDF cannot state (:func:`~arm_clac.robot.rotor.rotor_hint`).
     """
-    robot = setup.robot
-    hint = rotor_hint(str(robot.path), robot.armature, setup.config.robot.rotor_inertia)
+    hint = rotor_hint(setup.robot, setup.config.robot.rotor_inertia)
     return [] if hint is None else [hint]
 
 

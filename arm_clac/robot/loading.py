@@ -239,6 +239,7 @@ def load_robot(
         locked_posture=tuple(float(v) for v in posture.values()),
         notes=tuple(notes),
         home=None if not home else np.array([home.get(n, np.nan) for n in names]),
+        file_format=kind,
     )
 
 

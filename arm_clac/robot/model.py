@@ -92,6 +92,8 @@ class RobotModel:
             (``None`` without dry friction).
         home: The file's home keyframe (key ``home``, else the first) at the controlled
             joints (nv,) [rad or m]; ``None`` when the file has no keyframe.
+        file_format: ``"URDF"`` or ``"MJCF"``, as the loader read it from the root
+            element; ``""`` for models built in memory.
     """
 
     path: Path | None
@@ -121,6 +123,7 @@ class RobotModel:
     coulomb_velocity: float = DEFAULT_COULOMB_VELOCITY
     friction: FrictionMismatch | None = None
     home: np.ndarray | None = None
+    file_format: str = ""
 
     @classmethod
     def from_models(

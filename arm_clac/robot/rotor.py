@@ -26,6 +26,7 @@ import numpy as np
 
 from arm_clac.config import check_nonnegative
 from arm_clac.errors import ConfigError
+from arm_clac.robot.model import RobotModel
 
 ROTOR_REASON = "a model change: robot.rotor_inertia, the rotor inertia the file omits"
 """The why of the note a joint raised by ``robot.rotor_inertia`` gets."""
@@ -71,22 +72,18 @@ def rotor_armature(
     return {name: float(x) for name, x in value.items()}
 
 
-def rotor_hint(
-    path: str, armature: np.ndarray, rotor_inertia: float | Mapping[str, float] | None
-) -> str | None:
-    """One line for a URDF with a controlled joint of zero armature, else None.
+def rotor_hint(robot: RobotModel, rotor_inertia: float | Mapping[str, float] | None) -> str | None:
+    """One line for a URDF arm with a controlled joint of zero armature, else None.
 
     URDF has no field for a motor's reflected rotor inertia ``N² J_rotor`` [kg·m²], so such
     a joint's link is driven directly; ``robot.rotor_inertia`` adds it. (The armature the
     loader's damping rule adds to some joints does not answer the hint.)
 
     Args:
-        path: The arm's file.
-        armature: The loaded armature of each controlled joint [kg·m² or kg].
+        robot: The loaded arm (its ``file_format`` and controlled joints' ``armature``).
         rotor_inertia: ``robot.rotor_inertia`` (None: unset).
     """
-    urdf = path.lower().endswith(".urdf")
-    if rotor_inertia is not None or not urdf or np.all(np.asarray(armature) > 0):
+    if rotor_inertia is not None or robot.file_format != "URDF" or np.all(robot.armature > 0):
         return None
     return (
         "the file states no rotor inertia (URDF has no field for it): each link is driven "

@@ -24,6 +24,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from arm_clac.errors import ConfigError
+from arm_clac.sweep.progress import clock
+from arm_clac.sweep.store import SweepStore
 
 SESSIONS = "sessions.csv"
 """File name, in the sweep folder."""
@@ -59,21 +61,16 @@ class SessionClock:
         }
 
 
-def append_session(out: Path, row: dict[str, str]) -> None:
-    """Append ``row`` to ``out/sessions.csv`` (header first), through a temporary file."""
-    path = out / SESSIONS
+def append_session(store: SweepStore, row: dict[str, str]) -> None:
+    """Append ``row`` to the folder's ``sessions.csv`` (header first), never half-written."""
+    path = store.out / SESSIONS
     old = path.read_text() if path.is_file() else ""
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=COLUMNS, lineterminator="\n")
     if not old:
         writer.writeheader()
     writer.writerow(row)
-    tmp = path.with_name(f".{SESSIONS}.tmp-{os.getpid()}")
-    try:
-        tmp.write_text(old + buffer.getvalue())
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    store.write_text(SESSIONS, old + buffer.getvalue())
 
 
 def read_sessions(out: Path) -> list[dict[str, str]]:
@@ -92,21 +89,14 @@ def read_sessions(out: Path) -> list[dict[str, str]]:
         raise ConfigError(f"{path}: header must be {','.join(COLUMNS)}")
     for line, row in enumerate(rows, 2):
         try:
-            [float(row[k]) for k in ("wall_s", "cpu_s")] + [int(row[k]) for k in COLUMNS[4:]]
+            for key, kind in (("wall_s", float), ("cpu_s", float), ("runs_run", int),
+                              ("runs_total", int)):  # fmt: skip
+                kind(row[key])
         except (TypeError, ValueError):
             raise ConfigError(
                 f"{path}: line {line}: wall_s, cpu_s, runs_* must be numbers"
             ) from None
     return rows
-
-
-def _clock(seconds: float) -> str:
-    """``1 h 02 min 03 s``, ``4 min 05 s`` or ``6.1 s``."""
-    if seconds < 60:
-        return f"{seconds:.1f} s"
-    m, s = divmod(round(seconds), 60)
-    h, m = divmod(m, 60)
-    return f"{h} h {m:02d} min {s:02d} s" if h else f"{m} min {s:02d} s"
 
 
 def cost_text(rows: list[dict[str, str]]) -> str:
@@ -117,6 +107,6 @@ def cost_text(rows: list[dict[str, str]]) -> str:
     ran = sum(int(r["runs_run"]) for r in rows)
     return (
         f"Cost: {len(rows)} invocation{'s' if len(rows) != 1 else ''} of `arm-clac sweep` "
-        f"({stopped} stopped), which ran {ran} runs in {_clock(wall)} of wall time and "
-        f"{_clock(cpu)} of CPU time (its process and its local workers; `sessions.csv`)."
+        f"({stopped} stopped), which ran {ran} runs in {clock(wall)} of wall time and "
+        f"{clock(cpu)} of CPU time (its process and its local workers; `sessions.csv`)."
     )
